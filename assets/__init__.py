@@ -1,0 +1,1 @@
+"""Shipped data: fixed scene sets, default checkpoints, the generated Baxter MJCF."""

@@ -1,0 +1,54 @@
+"""Exception types of sa_arm. Each names what was wrong and what was expected."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+
+class SaArmError(Exception):
+    """Base class of sa_arm's own errors."""
+
+
+class UnknownNameError(SaArmError, ValueError):
+    """A name (scene family, mode, participant, split, world) that does not exist."""
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = sorted(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+
+
+class InvalidCommandError(SaArmError, ValueError):
+    """A command of the wrong shape, or with NaN or inf in it."""
+
+
+class SceneError(SaArmError, ValueError):
+    """A scene or scene file that is malformed or does not fit this package's workspace."""
+
+
+class DataFileError(SaArmError, ValueError):
+    """An episode file that is missing, corrupt, truncated or of an unexpected layout."""
+
+
+class CheckpointError(SaArmError, ValueError):
+    """A checkpoint that is missing, corrupt, or of another architecture or version."""
+
+
+def check_finite_vector(value: object, field: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``value`` as a float64 array of ``shape``, or raise naming ``field``.
+
+    Raises:
+        InvalidCommandError: wrong shape, or a NaN or inf entry.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    if arr.shape != shape:
+        raise InvalidCommandError(f"{field}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidCommandError(f"{field}: contains NaN or inf: {arr.tolist()}")
+    return arr

@@ -1,0 +1,402 @@
+"""Scenes of the pick-and-place task: objects, hidden target, place location, obstacles.
+
+A scene lives in the planar workspace ``[0, W] x [0, H]`` [m] of :mod:`sa_arm.constants`. The
+gripper starts near the bottom edge (the operator's side), the four square objects lie in a band
+near the top, the place location near the bottom, and obstacles (``obstacles`` family only) in the
+band between, so that they stand in the way of both the reach and the carry.
+
+Sampling is seeded and enforces minimum separations; every object and the place location are
+checked to be reachable from the start through free space with a clearance of at least
+:data:`PATH_CLEARANCE`, by a breadth-first search over a 5 mm grid.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sa_arm.constants import (
+    MAX_OBSTACLES,
+    N_OBJECTS,
+    OBJECT_SIDE_RANGE,
+    PLACE_RADIUS,
+    WORKSPACE_SIZE,
+)
+from sa_arm.errors import SceneError, UnknownNameError
+from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
+
+SCENE_FORMAT_VERSION = 1
+
+# Sampling bands [m] (x range shared by all; y ranges per role).
+X_RANGE = (0.04, 0.36)
+START_Y = (0.03, 0.08)
+PLACE_Y = (0.04, 0.11)
+OBJECT_Y = (0.25, 0.36)
+OBSTACLE_Y = (0.14, 0.21)
+MIN_OBJECT_SEPARATION = 0.075
+"""Centre-to-centre distance between objects [m]; grasp regions never overlap."""
+MIN_START_PLACE_SEPARATION = 0.08
+"""Distance between start and place location [m]."""
+OBSTACLE_CLEARANCE = 0.04
+"""Distance from an obstacle surface to the start, objects and place location [m]."""
+PATH_CLEARANCE = 0.015
+"""Free-space clearance a path to every object and the place location must have [m]."""
+DISC_RADIUS_RANGE = (0.02, 0.045)
+BOX_HALF_X_RANGE = (0.02, 0.07)
+BOX_HALF_Y_RANGE = (0.012, 0.03)
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A disc obstacle: ``center`` [m], ``radius`` [m]."""
+
+    center: tuple[float, float]
+    radius: float
+
+    def encode(self) -> list[float]:
+        return [1.0, 0.0, self.center[0], self.center[1], self.radius, self.radius]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "disc", "center": list(self.center), "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box obstacle: ``center`` [m], ``half_extents`` (hx, hy) [m]."""
+
+    center: tuple[float, float]
+    half_extents: tuple[float, float]
+
+    def encode(self) -> list[float]:
+        return [1.0, 1.0, *self.center, *self.half_extents]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "box", "center": list(self.center), "half_extents": list(self.half_extents)}
+
+
+Obstacle = Disc | Box
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One pick-and-place scene.
+
+    Attributes:
+        objects: Object centres, shape (4, 2) [m].
+        object_sides: Side length of each square object, shape (4,) [m].
+        target: Index of the operator's hidden target object. Only the operator (and the
+            evaluation) may read it; policies are given the objects without it.
+        place: Centre of the place location [m].
+        start: Initial gripper position [m].
+        obstacles: 0 to 3 discs or boxes.
+        family: The family the scene was sampled from (``open`` or ``obstacles``).
+        place_radius: Radius of the place location [m].
+        seed: The seed it was sampled with, if any.
+    """
+
+    objects: np.ndarray
+    object_sides: np.ndarray
+    target: int
+    place: np.ndarray
+    start: np.ndarray
+    obstacles: tuple[Obstacle, ...] = ()
+    family: str = "open"
+    place_radius: float = PLACE_RADIUS
+    seed: int | None = None
+    workspace: tuple[float, float] = field(default=WORKSPACE_SIZE)
+
+    def __post_init__(self) -> None:
+        objects = np.asarray(self.objects, dtype=float)
+        sides = np.asarray(self.object_sides, dtype=float)
+        object.__setattr__(self, "objects", objects)
+        object.__setattr__(self, "object_sides", sides)
+        object.__setattr__(self, "place", np.asarray(self.place, dtype=float))
+        object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "workspace", tuple(float(w) for w in self.workspace))
+        if objects.shape != (N_OBJECTS, 2):
+            raise SceneError(f"objects: expected shape ({N_OBJECTS}, 2), got {objects.shape}")
+        if sides.shape != (N_OBJECTS,) or np.any(sides <= 0):
+            raise SceneError(f"object_sides: expected {N_OBJECTS} positive sides, got {sides}")
+        if not 0 <= int(self.target) < N_OBJECTS:
+            raise SceneError(f"target: expected an index in [0, {N_OBJECTS}), got {self.target}")
+        if len(self.obstacles) > MAX_OBSTACLES:
+            raise SceneError(
+                f"obstacles: at most {MAX_OBSTACLES} are supported, got {len(self.obstacles)}"
+            )
+        if not np.allclose(self.workspace, WORKSPACE_SIZE):
+            raise SceneError(
+                f"workspace: this package's workspace is {WORKSPACE_SIZE} m, the scene's is "
+                f"{self.workspace} m"
+            )
+        for name in ("place", "start"):
+            p = getattr(self, name)
+            if p.shape != (2,):
+                raise SceneError(f"{name}: expected shape (2,), got {p.shape}")
+        for name, p in (("objects", objects), ("place", self.place), ("start", self.start)):
+            if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(p > np.array(self.workspace)):
+                raise SceneError(f"{name}: outside the workspace {self.workspace} m: {p.tolist()}")
+
+    # --- derived views ------------------------------------------------------------------
+    @property
+    def grasp_radii(self) -> np.ndarray:
+        """Grasp radius of each object [m]: half its side (the gripper is over the object)."""
+        return self.object_sides / 2.0
+
+    @property
+    def target_position(self) -> np.ndarray:
+        """Centre of the hidden target [m]."""
+        return self.objects[self.target]
+
+    def obstacle_array(self) -> np.ndarray:
+        """Fixed-size obstacle encoding, shape (MAX_OBSTACLES, 6); see :mod:`sa_arm.geometry`."""
+        out = np.zeros((MAX_OBSTACLES, OBSTACLE_FEATURES))
+        for i, obs in enumerate(self.obstacles):
+            out[i] = obs.encode()
+        return out
+
+    def with_target(self, target: int) -> Scene:
+        """The same scene with another hidden target."""
+        return Scene(**{**self.__dict__, "target": int(target)})
+
+    # --- JSON ---------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "version": SCENE_FORMAT_VERSION,
+            "family": self.family,
+            "workspace": list(self.workspace),
+            "objects": self.objects.tolist(),
+            "object_sides": self.object_sides.tolist(),
+            "target": int(self.target),
+            "place": self.place.tolist(),
+            "place_radius": float(self.place_radius),
+            "start": self.start.tolist(),
+            "obstacles": [o.to_dict() for o in self.obstacles],
+            "seed": self.seed,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict())
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Scene:
+        """Build a scene from :meth:`to_dict` output, naming any missing or bad field."""
+        if not isinstance(d, dict):
+            raise SceneError(f"scene: expected a JSON object, got {type(d).__name__}")
+        if d.get("version") != SCENE_FORMAT_VERSION:
+            raise SceneError(
+                f"scene version: expected {SCENE_FORMAT_VERSION}, got {d.get('version')!r}"
+            )
+        required = ("objects", "object_sides", "target", "place", "start", "obstacles")
+        missing = [k for k in required if k not in d]
+        if missing:
+            raise SceneError(f"scene: missing fields {missing}")
+        obstacles: list[Obstacle] = []
+        for i, o in enumerate(d["obstacles"]):
+            kind = o.get("kind") if isinstance(o, dict) else None
+            try:
+                if kind == "disc":
+                    obstacles.append(Disc(tuple(map(float, o["center"])), float(o["radius"])))
+                elif kind == "box":
+                    obstacles.append(
+                        Box(tuple(map(float, o["center"])), tuple(map(float, o["half_extents"])))
+                    )
+                else:
+                    raise SceneError(f"obstacles[{i}].kind: expected 'disc' or 'box', got {kind!r}")
+            except (KeyError, TypeError) as exc:
+                raise SceneError(f"obstacles[{i}]: malformed ({exc!r})") from None
+        return cls(
+            objects=np.asarray(d["objects"], dtype=float),
+            object_sides=np.asarray(d["object_sides"], dtype=float),
+            target=int(d["target"]),
+            place=np.asarray(d["place"], dtype=float),
+            start=np.asarray(d["start"], dtype=float),
+            obstacles=tuple(obstacles),
+            family=str(d.get("family", "open")),
+            place_radius=float(d.get("place_radius", PLACE_RADIUS)),
+            seed=d.get("seed"),
+            workspace=tuple(d.get("workspace", WORKSPACE_SIZE)),
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> Scene:
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise SceneError(f"scene JSON: {exc}") from None
+        return cls.from_dict(d)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Scene) and self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(self.to_json())
+
+
+# --- sampling ---------------------------------------------------------------------------------
+SCENE_FAMILIES: dict[str, tuple[int, int]] = {"open": (0, 0), "obstacles": (1, MAX_OBSTACLES)}
+"""Scene families and their (min, max) obstacle counts."""
+
+
+def check_family(family: str) -> str:
+    if family not in SCENE_FAMILIES:
+        raise UnknownNameError("scene family", family, SCENE_FAMILIES)
+    return family
+
+
+def _uniform(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
+    return float(rng.uniform(*lo_hi))
+
+
+def _sample_obstacle(rng: np.random.Generator) -> Obstacle:
+    center = (_uniform(rng, X_RANGE), _uniform(rng, OBSTACLE_Y))
+    if rng.random() < 0.5:
+        return Disc(center, _uniform(rng, DISC_RADIUS_RANGE))
+    return Box(center, (_uniform(rng, BOX_HALF_X_RANGE), _uniform(rng, BOX_HALF_Y_RANGE)))
+
+
+def reachable(
+    start: np.ndarray,
+    goals: np.ndarray,
+    obstacles: np.ndarray,
+    clearance: float = PATH_CLEARANCE,
+    resolution: float = 0.005,
+) -> np.ndarray:
+    """Whether each goal [G, 2] is connected to ``start`` through free space [bool, G].
+
+    Breadth-first search over a grid of ``resolution`` [m] on the cells whose signed distance
+    to every obstacle is at least ``clearance`` [m].
+    """
+    nx = int(round(WORKSPACE_SIZE[0] / resolution)) + 1
+    ny = int(round(WORKSPACE_SIZE[1] / resolution)) + 1
+    xs = np.linspace(0.0, WORKSPACE_SIZE[0], nx)
+    ys = np.linspace(0.0, WORKSPACE_SIZE[1], ny)
+    grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+    free = scene_sdf(grid, obstacles) >= clearance
+
+    def cell(p: np.ndarray) -> tuple[int, int]:
+        return (int(round(p[0] / resolution)), int(round(p[1] / resolution)))
+
+    s = cell(start)
+    seen = np.zeros_like(free)
+    if free[s]:
+        seen[s] = True
+        queue = deque([s])
+        while queue:
+            i, j = queue.popleft()
+            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                a, b = i + di, j + dj
+                if 0 <= a < nx and 0 <= b < ny and free[a, b] and not seen[a, b]:
+                    seen[a, b] = True
+                    queue.append((a, b))
+    return np.array([bool(seen[cell(g)]) for g in goals])
+
+
+def sample_scene(family: str, seed: int, target: int | None = None) -> Scene:
+    """Sample one scene of ``family`` deterministically from ``seed``.
+
+    Raises:
+        UnknownNameError: ``family`` is not one of :data:`SCENE_FAMILIES`.
+    """
+    lo, hi = SCENE_FAMILIES[check_family(family)]
+    rng = np.random.default_rng([seed, 0x5CE7E])
+    for _ in range(1000):
+        start = np.array([_uniform(rng, X_RANGE), _uniform(rng, START_Y)])
+        place = np.array([_uniform(rng, X_RANGE), _uniform(rng, PLACE_Y)])
+        if np.linalg.norm(place - start) < MIN_START_PLACE_SEPARATION:
+            continue
+        objects: list[np.ndarray] = []
+        for _ in range(200):
+            cand = np.array([_uniform(rng, X_RANGE), _uniform(rng, OBJECT_Y)])
+            if all(np.linalg.norm(cand - o) >= MIN_OBJECT_SEPARATION for o in objects):
+                objects.append(cand)
+                if len(objects) == N_OBJECTS:
+                    break
+        if len(objects) < N_OBJECTS:
+            continue
+        sides = rng.uniform(*OBJECT_SIDE_RANGE, size=N_OBJECTS)
+        n_obs = int(rng.integers(lo, hi + 1))
+        obstacles: list[Obstacle] = []
+        keypoints = np.vstack([start, place, *objects])
+        for _ in range(200):
+            if len(obstacles) == n_obs:
+                break
+            obs = _sample_obstacle(rng)
+            enc = np.array([obs.encode()])
+            if np.min(scene_sdf(keypoints, enc)) < OBSTACLE_CLEARANCE:
+                continue
+            obstacles.append(obs)
+        if len(obstacles) < n_obs:
+            continue
+        scene = Scene(
+            objects=np.array(objects),
+            object_sides=sides,
+            target=int(rng.integers(N_OBJECTS)) if target is None else int(target),
+            place=place,
+            start=start,
+            obstacles=tuple(obstacles),
+            family=family,
+            seed=int(seed),
+        )
+        goals = np.vstack([scene.objects, scene.place])
+        if obstacles and not np.all(reachable(start, goals, scene.obstacle_array())):
+            continue
+        return scene
+    raise SceneError(f"could not sample a valid {family!r} scene for seed {seed}")
+
+
+def sample_scenes(family: str, n: int, seed: int) -> list[Scene]:
+    """``n`` scenes of ``family``; scene ``i`` is ``sample_scene(family, seed * 1_000_003 + i)``."""
+    check_family(family)
+    return [sample_scene(family, seed * 1_000_003 + i) for i in range(n)]
+
+
+# --- scene sets on disk ------------------------------------------------------------------------
+def save_scene_set(path: str | os.PathLike[str], scenes: Sequence[Scene], **meta: Any) -> None:
+    """Write scenes to a JSON file atomically (temporary file, then rename)."""
+    path = Path(path)
+    payload = {"version": SCENE_FORMAT_VERSION, **meta, "scenes": [s.to_dict() for s in scenes]}
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=1))
+    os.replace(tmp, path)
+
+
+def load_scene_set(path: str | os.PathLike[str]) -> list[Scene]:
+    """Read a scene-set file, naming the file and the scene index of any bad entry."""
+    path = Path(path)
+    try:
+        payload = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene-set file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: not a JSON scene set ({exc})") from None
+    if not isinstance(payload, dict) or "scenes" not in payload:
+        raise SceneError(f"{path}: expected an object with a 'scenes' list")
+    scenes = []
+    for i, d in enumerate(payload["scenes"]):
+        try:
+            scenes.append(Scene.from_dict(d))
+        except SceneError as exc:
+            raise SceneError(f"{path}: scene {i}: {exc}") from None
+    return scenes
+
+
+EVAL_SET_SEED = 7_000
+"""Seed of the shipped evaluation scene sets (training code samples with other seeds)."""
+EVAL_SET_SIZE = 200
+
+
+def eval_scene_set(family: str) -> list[Scene]:
+    """The shipped, fixed evaluation scenes of ``family`` (``assets/scenes/<family>.json``)."""
+    from importlib.resources import files
+
+    check_family(family)
+    path = files("sa_arm.assets").joinpath("scenes", f"{family}.json")
+    return load_scene_set(Path(str(path)))
