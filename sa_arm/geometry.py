@@ -98,6 +98,55 @@ def sdf_gradient(p: np.ndarray, obstacles: np.ndarray, eps: float = 1e-6) -> np.
     return np.stack([gx, gy], axis=-1)
 
 
+def toi_disc(
+    px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+    cx: np.ndarray, cy: np.ndarray, r: np.ndarray,
+) -> np.ndarray:
+    """First contact of segments ``p -> p + d`` with discs (flat arrays) [fraction or inf].
+
+    Solves ``|m + t d|^2 = r^2`` with ``m = p - c`` for the smallest root in [0, 1]. A start on
+    or inside the disc that moves further in (``m . d < 0``) gives 0.
+    """
+    mx = px - cx
+    my = py - cy
+    a = dx * dx + dy * dy
+    b = mx * dx + my * dy
+    c = mx * mx + my * my - r * r
+    disc = b * b - a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = (-b - np.sqrt(np.maximum(disc, 0.0))) / np.where(a > 0, a, 1.0)
+    hit = (a > 0) & (disc >= 0) & (t <= 1.0) & ((t >= 0) | ((c <= 0) & (b < 0)))
+    return np.where(hit, np.maximum(t, 0.0), np.inf)
+
+
+def toi_box(
+    px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+    cx: np.ndarray, cy: np.ndarray, hx: np.ndarray, hy: np.ndarray,
+) -> np.ndarray:
+    """First contact of segments ``p -> p + d`` with axis-aligned boxes (flat arrays).
+
+    Slab method. A start on or inside the box that moves further in along the axis of least
+    penetration gives 0.
+    """
+    mx = px - cx
+    my = py - cy
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        sx = np.where(np.abs(dx) < _TINY, _TINY, dx)
+        sy = np.where(np.abs(dy) < _TINY, _TINY, dy)
+        ax = (-hx - mx) / sx
+        bx = (hx - mx) / sx
+        ay = (-hy - my) / sy
+        by = (hy - my) / sy
+    t_near = np.maximum(np.minimum(ax, bx), np.minimum(ay, by))
+    t_far = np.minimum(np.maximum(ax, bx), np.maximum(ay, by))
+    qx = np.abs(mx) - hx
+    qy = np.abs(my) - hy
+    inside = (qx <= 0) & (qy <= 0)
+    moving_in = np.where(qx >= qy, mx * dx < 0, my * dy < 0)
+    hit = np.where(inside, moving_in, (t_near <= t_far) & (t_near >= 0) & (t_near <= 1.0))
+    return np.where(hit, np.clip(t_near, 0.0, 1.0), np.inf)
+
+
 def time_of_impact(p0: np.ndarray, delta: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     """First contact of the segment ``p0 -> p0 + delta`` with each obstacle slot.
 
@@ -115,35 +164,14 @@ def time_of_impact(p0: np.ndarray, delta: np.ndarray, obstacles: np.ndarray) -> 
     """
     p0 = np.asarray(p0, dtype=float)[..., None, :]
     d = np.asarray(delta, dtype=float)[..., None, :]
-    present = obstacles[..., 0] > 0.5
-    is_box = obstacles[..., 1] > 0.5
-    m = p0 - obstacles[..., 2:4]
-    size = obstacles[..., 4:6]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # Disc: |m + t d|^2 = r^2.
-        a = d[..., 0] ** 2 + d[..., 1] ** 2
-        b = m[..., 0] * d[..., 0] + m[..., 1] * d[..., 1]
-        c = m[..., 0] ** 2 + m[..., 1] ** 2 - size[..., 0] ** 2
-        disc_ = b * b - a * c
-        t_disc = (-b - np.sqrt(np.maximum(disc_, 0.0))) / np.where(a > 0, a, 1.0)
-        hit_disc = (a > 0) & (disc_ >= 0) & (t_disc <= 1.0) & ((t_disc >= 0) | ((c <= 0) & (b < 0)))
-        t_disc = np.where(hit_disc, np.maximum(t_disc, 0.0), np.inf)
-        # Box: slab intersection.
-        d_safe = np.where(np.abs(d) < _TINY, _TINY, d)
-        t1 = (-size - m) / d_safe
-        t2 = (size - m) / d_safe
-        t_near = np.minimum(t1, t2).max(axis=-1)
-        t_far = np.maximum(t1, t2).min(axis=-1)
-        inside = np.all(np.abs(m) <= size, axis=-1)
-        # Inside (or on the surface): blocked only when moving further in.
-        q = np.abs(m) - size
-        axis_out = np.argmax(q, axis=-1)
-        mo = np.take_along_axis(m, axis_out[..., None], axis=-1)[..., 0]
-        do = np.take_along_axis(d, axis_out[..., None], axis=-1)[..., 0]
-        moving_in = mo * do < 0
-        hit_box = np.where(
-            inside, moving_in, (t_near <= t_far) & (t_far >= 0) & (t_near <= 1.0) & (t_near >= 0)
-        )
-        t_box = np.where(hit_box, np.clip(t_near, 0.0, 1.0), np.inf)
-    t = np.where(is_box, t_box, t_disc)
-    return np.where(present, t, np.inf)
+    shape = np.broadcast_shapes(p0.shape[:-1], d.shape[:-1], obstacles.shape[:-1])
+    p0 = np.broadcast_to(p0, (*shape, 2))
+    d = np.broadcast_to(d, (*shape, 2))
+    obs = np.broadcast_to(obstacles, (*shape, obstacles.shape[-1]))
+    args = (p0[..., 0], p0[..., 1], d[..., 0], d[..., 1], obs[..., 2], obs[..., 3])
+    t = np.where(
+        obs[..., 1] > 0.5,
+        toi_box(*args, obs[..., 4], obs[..., 5]),
+        toi_disc(*args, obs[..., 4]),
+    )
+    return np.where(obs[..., 0] > 0.5, t, np.inf)

@@ -1,0 +1,136 @@
+"""Execution backends: run independent jobs on a local process pool or on a Ray cluster.
+
+Jobs are pure functions of their arguments (each carries its own seed), so every backend gives
+bit-identical results; results come back in job order. The job decomposition never depends on
+the number of workers.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
+
+from sa_arm.errors import UnknownNameError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+BACKENDS = ("process", "ray", "serial")
+
+
+def default_workers() -> int:
+    """Worker count: ``SA_ARM_WORKERS`` if set, else the CPUs this process may use."""
+    env = os.environ.get("SA_ARM_WORKERS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _progress(total: int, desc: str, enabled: bool) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, disable=not enabled, leave=False, dynamic_ncols=True)
+
+
+def _init_worker() -> None:
+    # One BLAS/torch thread per worker: the pool supplies the parallelism.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def imap_jobs(
+    fn: Callable[[T], R],
+    jobs: Sequence[T],
+    backend: str = "process",
+    workers: int | None = None,
+    desc: str = "jobs",
+    progress: bool = True,
+) -> Iterator[R]:
+    """Yield ``fn(job)`` for every job, in job order, as results arrive.
+
+    Args:
+        fn: A picklable, module-level function.
+        jobs: Its arguments, one per job.
+        backend: ``process`` (local process pool), ``ray`` (``ray.init()`` on the local machine
+            unless ``RAY_ADDRESS`` names a cluster), or ``serial`` (this process).
+        workers: Pool size (default :func:`default_workers`).
+        desc: Progress-bar label.
+        progress: Show a progress bar on stderr.
+    """
+    if backend not in BACKENDS:
+        raise UnknownNameError("backend", backend, BACKENDS)
+    workers = workers or default_workers()
+    bar = _progress(len(jobs), desc, progress)
+    try:
+        if backend == "serial" or (backend == "process" and (workers == 1 or len(jobs) <= 1)):
+            for job in jobs:
+                yield fn(job)
+                bar.update(1)
+        elif backend == "process":
+            import multiprocessing as mp
+
+            ctx = mp.get_context("forkserver" if os.name == "posix" else "spawn")
+            with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as pool:
+                for result in pool.map(fn, jobs):
+                    yield result
+                    bar.update(1)
+        else:
+            yield from _ray_map(fn, jobs, workers, bar)
+    finally:
+        bar.close()
+
+
+def map_jobs(
+    fn: Callable[[T], R],
+    jobs: Sequence[T],
+    backend: str = "process",
+    workers: int | None = None,
+    desc: str = "jobs",
+    progress: bool = True,
+) -> list[R]:
+    """List form of :func:`imap_jobs`."""
+    return list(imap_jobs(fn, jobs, backend, workers, desc, progress))
+
+
+def _ray_map(fn: Callable[[T], R], jobs: Sequence[T], workers: int, bar: Any) -> Iterator[R]:
+    try:
+        import ray
+    except ImportError:
+        raise ImportError("the ray backend needs the [ray] extra: pip install 'sa-arm[ray]'") from None
+    started_here = False
+    if not ray.is_initialized():
+        address = os.environ.get("RAY_ADDRESS")
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(
+                num_cpus=workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                _node_ip_address="127.0.0.1",
+            )
+        started_here = True
+    try:
+        remote = ray.remote(num_cpus=1)(_ray_call)
+        refs = [remote.remote(fn, job) for job in jobs]
+        for ref in refs:
+            yield ray.get(ref)
+            bar.update(1)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _ray_call(fn: Callable[[Any], Any], job: Any) -> Any:
+    _init_worker()
+    return fn(job)
