@@ -1,0 +1,294 @@
+"""Levenberg-Marquardt trajectory optimizer: the expert the motion network imitates.
+
+The paper trains its motion generation network on trajectories of a Gauss-Newton trajectory
+optimizer (Sec. "Motion generation", after Mainprice et al. 2016). This module solves the
+sum-of-squares problem of :mod:`sa_arm.expert.problem` by Gauss-Newton steps damped
+Levenberg-Marquardt style, each solving the banded normal equations with
+:func:`scipy.linalg.solveh_banded` (O(T) per iteration).
+
+Initialisation is the exact solution of the quadratic part (smoothness + goal tracking; one banded
+solve). Around obstacles a few detour initialisations (a via point on either side of each blocking
+obstacle) are tried as well and the best feasible solution is kept. The returned trajectory is
+always checked against the hard limits; anything infeasible or unconverged says so in
+:attr:`TrajectoryResult.converged` and :attr:`TrajectoryResult.status`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import LinAlgError, solveh_banded
+
+from sa_arm.constants import DT, WORKSPACE_SIZE
+from sa_arm.errors import InvalidCommandError, SaArmError, SceneError, check_finite_vector
+from sa_arm.expert.problem import BANDWIDTH, ProblemConfig, Residuals, accelerations, commands
+from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
+
+FEASIBILITY_TOL = 1e-6
+"""Tolerance of the hard-limit checks [m], [m/s], [m/s^2]."""
+
+
+class InfeasibleProblemError(SaArmError, ValueError):
+    """A trajectory problem that cannot have a feasible solution (e.g. a goal inside an obstacle)."""
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Levenberg-Marquardt settings.
+
+    Attributes:
+        problem: Weights and limits of the problem.
+        max_iterations: Iterations per initialisation [-].
+        ftol: Stop when the relative cost decrease of an accepted step is below this [-].
+        xtol: Stop when the largest position update is below this [m].
+        damping: Initial damping relative to the largest diagonal entry of J^T J [-].
+        line_search_steps: Step halvings tried before the damping is raised [-].
+        detours: Try via-point initialisations around blocking obstacles.
+    """
+
+    problem: ProblemConfig = field(default_factory=ProblemConfig)
+    max_iterations: int = 60
+    ftol: float = 1e-7
+    xtol: float = 1e-7
+    damping: float = 1e-6
+    line_search_steps: int = 12
+    detours: bool = True
+
+
+@dataclass(frozen=True)
+class Violation:
+    """Largest excess over each hard limit (0 when satisfied).
+
+    Attributes:
+        speed: Over the speed limit, commands and velocities [m/s].
+        accel: Over the acceleration limit [m/s^2].
+        clearance: Short of the obstacle margin [m].
+        workspace: Outside the workspace [m].
+    """
+
+    speed: float
+    accel: float
+    clearance: float
+    workspace: float
+
+    @property
+    def feasible(self) -> bool:
+        return max(self.speed, self.accel, self.clearance, self.workspace) <= FEASIBILITY_TOL
+
+
+@dataclass(frozen=True)
+class TrajectoryResult:
+    """One optimized trajectory, ``t = 0..T`` at the decision period DT.
+
+    Attributes:
+        positions: Positions ``x_t`` (T+1, 2) [m]; ``x_0`` the start, ``x_T`` the goal.
+        velocities: Velocities ``v_t`` (T+1, 2) [m/s]; ``v_0`` the start velocity.
+        commands: Commands ``u_t`` (T+1, 2) [m/s] that drive the planar world from
+            ``(x_t, v_t)`` to ``(x_{t+1}, v_{t+1})`` (the motion network's labels).
+        cost: Final value of half the squared residual sum [-].
+        violation: Hard-limit excess of the returned trajectory.
+        converged: The solver stopped on its tolerances *and* the trajectory is feasible.
+        iterations: LM iterations in total over all initialisations [-].
+        status: Why the solver stopped, in words.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    commands: np.ndarray
+    cost: float
+    violation: Violation
+    converged: bool
+    iterations: int
+    status: str
+
+
+def _check_inputs(
+    start: object, start_velocity: object, goal: object, obstacles: object, margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    p0 = check_finite_vector(start, "start", (2,))
+    v0 = check_finite_vector(start_velocity, "start_velocity", (2,))
+    g = check_finite_vector(goal, "goal", (2,))
+    obs = np.asarray(obstacles, dtype=float).reshape(-1, OBSTACLE_FEATURES) if np.size(
+        obstacles
+    ) else np.zeros((0, OBSTACLE_FEATURES))
+    if not np.all(np.isfinite(obs)):
+        raise InvalidCommandError("obstacles: contains NaN or inf")
+    hi = np.asarray(WORKSPACE_SIZE)
+    for name, p in (("start", p0), ("goal", g)):
+        if np.any(p < 0) or np.any(p > hi):
+            raise SceneError(f"{name}: outside the workspace [0, {hi[0]}] x [0, {hi[1]}] m: {p}")
+    obs = obs[obs[:, 0] > 0.5]
+    if len(obs):
+        d_goal = float(scene_sdf(g, obs))
+        if d_goal < margin:
+            raise InfeasibleProblemError(
+                f"goal {g.tolist()} is {d_goal:.4f} m from an obstacle; it must be at least the "
+                f"margin {margin} m away"
+            )
+    return p0, v0, g, obs
+
+
+def _violation(P: np.ndarray, obs: np.ndarray, cfg: ProblemConfig) -> Violation:
+    u = commands(P)
+    v = (P[1:] - P[:-1]) / DT
+    a = accelerations(P)
+    speed = max(np.max(np.linalg.norm(u, axis=1)), np.max(np.linalg.norm(v[1:], axis=1)))
+    x = P[2:-2]
+    hi = np.asarray(WORKSPACE_SIZE)
+    ws = float(max(np.max(-x), np.max(x - hi), 0.0))
+    clear = 0.0
+    if len(obs):
+        clear = max(0.0, cfg.margin - float(np.min(scene_sdf(x, obs))))
+    return Violation(
+        speed=max(0.0, float(speed) - cfg.max_speed),
+        accel=max(0.0, float(np.max(np.linalg.norm(a, axis=1))) - cfg.max_accel),
+        clearance=clear,
+        workspace=ws,
+    )
+
+
+def _solve_lm(res: Residuals, z0: np.ndarray, cfg: SolverConfig) -> tuple[np.ndarray, float, int, str]:
+    """Levenberg-Marquardt from ``z0`` (T-1, 2); returns (z, cost, iterations, status)."""
+    z = z0
+    terms = res.cost_terms(res.padded(z))
+    f = res.cost(terms)
+    lam = None
+    for it in range(1, cfg.max_iterations + 1):
+        ab, g = res.normal_equations(terms)
+        if lam is None:
+            lam = cfg.damping * float(np.mean(ab[BANDWIDTH]))
+        for _ in range(cfg.line_search_steps):
+            abd = ab.copy()
+            abd[BANDWIDTH] += lam
+            try:
+                step = -solveh_banded(abd, g, check_finite=False)
+            except LinAlgError:
+                lam *= 10.0
+                continue
+            z_new = z + step.reshape(-1, 2)
+            t_new = res.cost_terms(res.padded(z_new))
+            f_new = res.cost(t_new)
+            if f_new <= f:
+                break
+            lam *= 8.0
+        else:
+            return z, f, it, "no cost decrease at any damping"
+        dx = float(np.max(np.abs(step)))
+        decrease = f - f_new
+        z, terms, f = z_new, t_new, f_new
+        lam = max(lam / 4.0, 1e-9)
+        if decrease <= cfg.ftol * max(f, 1e-12) or dx <= cfg.xtol:
+            return z, f, it, "converged"
+    return z, f, cfg.max_iterations, "iteration limit"
+
+
+def _quadratic_init(res: Residuals, via: list[tuple[int, np.ndarray]], w_via: float) -> np.ndarray:
+    """Exact minimiser of the quadratic terms (+ optional via points), one banded solve."""
+    T = res.T
+    zero = np.zeros((T - 1, 2))
+    terms = res.cost_terms(res.padded(zero))
+    for k in ("r_speed", "r_accel", "r_lo", "r_hi", "r_clear", "un", "an"):
+        if k in terms:
+            terms[k] = np.zeros_like(terms[k])
+    terms["x"] = np.full_like(terms["x"], 0.5 * WORKSPACE_SIZE[0])
+    if "d" in terms:
+        terms["d"] = np.full_like(terms["d"], np.inf)
+    ab, g = res.normal_equations(terms)
+    g = g.reshape(-1, 2)
+    for t, p in via:
+        ab[BANDWIDTH, 2 * (t - 1) : 2 * t] += w_via**2
+        g[t - 1] -= w_via**2 * p
+    return -solveh_banded(ab, g.reshape(-1), check_finite=False).reshape(-1, 2)
+
+
+def _detour_inits(res: Residuals, z_lin: np.ndarray, cfg: ProblemConfig) -> list[np.ndarray]:
+    """Initialisations passing either side of each obstacle the quadratic solution enters."""
+    inits = []
+    for ob in res.obstacles:
+        d = scene_sdf(z_lin, ob[None])
+        t = int(np.argmin(d))
+        if d[t] >= cfg.margin + cfg.margin_slack:
+            continue
+        lo, hi = max(t - 1, 0), min(t + 1, len(z_lin) - 1)
+        tangent = z_lin[hi] - z_lin[lo]
+        if np.linalg.norm(tangent) < 1e-9:
+            tangent = res.goal - z_lin[t]
+        tangent = tangent / max(np.linalg.norm(tangent), 1e-12)
+        normal = np.array([-tangent[1], tangent[0]])
+        extent = (abs(normal[0]) * ob[4] + abs(normal[1]) * ob[5]) if ob[1] > 0.5 else ob[4]
+        offset = extent + cfg.margin + 0.02
+        for side in (1.0, -1.0):
+            via = ob[2:4] + side * offset * normal
+            via = np.clip(via, 0.005, np.asarray(WORKSPACE_SIZE) - 0.005)
+            inits.append(_quadratic_init(res, [(t + 1, via)], w_via=30.0))
+    return inits
+
+
+def optimize_trajectory(
+    start: np.ndarray,
+    start_velocity: np.ndarray,
+    goal: np.ndarray,
+    obstacles: np.ndarray | None = None,
+    cfg: SolverConfig | None = None,
+) -> TrajectoryResult:
+    """Optimize a trajectory from ``(start, start_velocity)`` to ``goal`` at rest.
+
+    Args:
+        start: Start position (2,) [m], inside the workspace.
+        start_velocity: Start velocity (2,) [m/s].
+        goal: Goal position (2,) [m], inside the workspace and ``margin`` clear of obstacles.
+        obstacles: Obstacle encoding (K, 6) (see :mod:`sa_arm.geometry`); empty slots ignored.
+        cfg: Solver settings (defaults reproduce the shipped expert datasets).
+
+    Returns:
+        The trajectory; check :attr:`TrajectoryResult.converged` before using it.
+
+    Raises:
+        InvalidCommandError: NaN / inf or wrongly shaped input.
+        SceneError: start or goal outside the workspace.
+        InfeasibleProblemError: goal inside an obstacle or its margin.
+    """
+    cfg = cfg or SolverConfig()
+    pc = cfg.problem
+    obs_in = np.zeros((0, OBSTACLE_FEATURES)) if obstacles is None else obstacles
+    p0, v0, g, obs = _check_inputs(start, start_velocity, goal, obs_in, pc.margin)
+    res = Residuals(p0, v0, g, obs, pc)
+    z_lin = _quadratic_init(res, [], 0.0)
+    best: tuple[float, np.ndarray, str] | None = None
+    first: tuple[float, np.ndarray, str] | None = None
+    iterations = 0
+    candidates = [z_lin]
+    tried_detours = False
+    while candidates:
+        z0 = candidates.pop(0)
+        z, f, it, status = _solve_lm(res, z0, cfg)
+        iterations += it
+        P = res.padded(z)
+        ok = status == "converged" and _violation(P, obs, pc).feasible
+        if first is None:
+            first = (f, z, status)
+        if ok and (best is None or f < best[0]):
+            best = (f, z, status)
+        if best is None and not tried_detours and cfg.detours and len(obs):
+            candidates += _detour_inits(res, z_lin, pc)
+            tried_detours = True
+    assert first is not None
+    f, z, status = best if best is not None else first
+    P = res.padded(z)
+    viol = _violation(P, obs, pc)
+    converged = status == "converged" and viol.feasible
+    if status == "converged" and not viol.feasible:
+        status = f"infeasible local minimum ({viol})"
+    positions = P[1:-1]
+    velocities = (P[1:-1] - P[:-2]) / DT
+    return TrajectoryResult(
+        positions=positions,
+        velocities=velocities,
+        commands=commands(P),
+        cost=float(f),
+        violation=viol,
+        converged=converged,
+        iterations=iterations,
+        status=status,
+    )
