@@ -256,7 +256,7 @@ def robot_tree(options: BuildOptions | None = None, robot: Robot | None = None) 
     options = options or BuildOptions()
     robot = robot or baxter_urdf()
     root = ET.Element("mujoco", model="baxter")
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false",
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto",
                   fusestatic="true")
     ET.SubElement(root, "option", timestep=_num(1.0 / (CONTROL_RATE * PHYSICS_SUBSTEPS)),
                   integrator="implicitfast", cone="elliptic", impratio="10")

@@ -1,0 +1,114 @@
+"""The Operator protocol: what a (simulated or real) person does at the screen.
+
+An operator sees only what a person at the screen sees: the scene (objects, place location,
+obstacles) and the gripper's actual position and motion, through a
+:class:`~sa_arm.worlds.base.PlanarView`. It never sees the robot's intent prediction, its
+command or the arbitration. It knows its own hidden target (``scene.target``), given at
+:meth:`Operator.reset`. Each step it returns a 2-D velocity command ``a_u`` [m/s] and a grasp
+flag (a press of the grasp button on that step).
+
+Two forms:
+
+- :class:`Operator`: one episode at a time. This is the form a user implements to plug in their
+  own model; ``sa-arm evaluate --operator module:factory`` calls ``factory(seed)`` once per
+  episode and works with both worlds.
+- :class:`OperatorBatch`: N episodes at once, for fast planar rollouts. The simulated
+  participants are natively batched; :class:`BatchOfOperators` runs any list of single
+  operators as a batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from sa_arm.errors import InvalidCommandError
+from sa_arm.scene import Scene
+from sa_arm.worlds.base import PlanarView
+
+
+class OperatorCommand(NamedTuple):
+    """One operator step: velocity ``a_u`` (2,) [m/s] and a grasp press."""
+
+    velocity: np.ndarray
+    grasp: bool
+
+
+@runtime_checkable
+class Operator(Protocol):
+    """A person model for one episode at a time."""
+
+    def reset(self, scene: Scene) -> None:
+        """Start an episode in ``scene`` (whose ``target`` is the operator's intention)."""
+        ...
+
+    def act(self, view: PlanarView) -> OperatorCommand:
+        """Return the command for the current view."""
+        ...
+
+
+@runtime_checkable
+class OperatorBatch(Protocol):
+    """N operators stepped together, one per episode row."""
+
+    def reset(self, scenes: Sequence[Scene], seeds: Sequence[int]) -> None:
+        """Start N episodes; row ``i`` draws all its randomness from ``seeds[i]``."""
+        ...
+
+    def act(self, view: PlanarView) -> tuple[np.ndarray, np.ndarray]:
+        """Commands for a batched view: velocities (N, 2) [m/s] and grasp presses (N,)."""
+        ...
+
+
+def describe(operator: object) -> dict[str, Any]:
+    """Parameters of an operator for episode records (``describe()`` if it has one)."""
+    fn = getattr(operator, "describe", None)
+    if callable(fn):
+        return dict(fn())
+    return {"class": f"{type(operator).__module__}.{type(operator).__qualname__}"}
+
+
+def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
+    """Check a single operator's output; raise naming the field if it is malformed."""
+    try:
+        v = np.asarray(velocity, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    if v.shape != (2,):
+        raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
+    return OperatorCommand(v, bool(grasp))
+
+
+class BatchOfOperators:
+    """Run single-episode :class:`Operator` objects as an :class:`OperatorBatch`.
+
+    Args:
+        operators: One operator per row (e.g. ``[factory(seed) for seed in seeds]``).
+    """
+
+    def __init__(self, operators: Sequence[Operator]) -> None:
+        self.operators = list(operators)
+
+    def reset(self, scenes: Sequence[Scene], seeds: Sequence[int]) -> None:
+        if len(scenes) != len(self.operators):
+            raise ValueError(f"got {len(scenes)} scenes for {len(self.operators)} operators")
+        for op, scene in zip(self.operators, scenes):
+            op.reset(scene)
+
+    def act(self, view: PlanarView) -> tuple[np.ndarray, np.ndarray]:
+        n = len(self.operators)
+        vel = np.zeros((n, 2))
+        grasp = np.zeros(n, dtype=bool)
+        for i, op in enumerate(self.operators):
+            cmd = op.act(view.row(i))
+            checked = validate_command(cmd[0], cmd[1], field=f"a_u (operator of row {i})")
+            vel[i] = checked.velocity
+            grasp[i] = checked.grasp
+        return vel, grasp
+
+    def describe(self, i: int) -> dict[str, Any]:
+        return describe(self.operators[i])

@@ -1,0 +1,58 @@
+"""Populations of named simulated participants, with fixed train and held-out splits.
+
+``population(n, seed)`` draws ``n`` distinct participants reproducibly: participant ``i`` draws
+each parameter uniformly from its range in :data:`sa_arm.operators.params.PARAMETER_RANGES`
+with the generator ``default_rng([seed, i])``.
+
+Splits:
+
+- ``train``: 19 participants (as in the paper: intent data from 19 people), seed
+  :data:`TRAIN_SEED`, named ``T01`` ... ``T19``. Everything is trained on these.
+- ``heldout``: 12 participants from another seed, named ``H01`` ... ``H12``. Every reported
+  figure is measured on these; no code was tuned on them.
+- ``all``: both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sa_arm.errors import UnknownNameError
+from sa_arm.operators.params import PARAMETER_RANGES, ParticipantParams
+
+TRAIN_SEED = 19
+HELDOUT_SEED = 2019
+N_TRAIN = 19
+N_HELDOUT = 12
+
+
+def population(n: int, seed: int, prefix: str = "P") -> list[ParticipantParams]:
+    """``n`` reproducible, distinct participants named ``{prefix}01`` ..."""
+    people = []
+    for i in range(n):
+        rng = np.random.default_rng([seed, i])
+        values = {k: float(rng.uniform(lo, hi)) for k, (lo, hi, _) in PARAMETER_RANGES.items()}
+        people.append(ParticipantParams(name=f"{prefix}{i + 1:02d}", **values))
+    return people
+
+
+SPLITS = ("train", "heldout", "all")
+
+
+def participants(split: str) -> list[ParticipantParams]:
+    """The participants of a named split (``train``, ``heldout`` or ``all``)."""
+    if split == "train":
+        return population(N_TRAIN, TRAIN_SEED, "T")
+    if split == "heldout":
+        return population(N_HELDOUT, HELDOUT_SEED, "H")
+    if split == "all":
+        return participants("train") + participants("heldout")
+    raise UnknownNameError("participant split", split, SPLITS)
+
+
+def participant(name: str) -> ParticipantParams:
+    """One participant by name (e.g. ``T03`` or ``H07``)."""
+    people = {p.name: p for p in participants("all")}
+    if name not in people:
+        raise UnknownNameError("participant", name, people)
+    return people[name]
