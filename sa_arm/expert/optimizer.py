@@ -15,6 +15,7 @@ always checked against the hard limits; anything infeasible or unconverged says 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +23,7 @@ from scipy.linalg import LinAlgError, solveh_banded
 
 from sa_arm.constants import DT, WORKSPACE_SIZE
 from sa_arm.errors import InvalidCommandError, SaArmError, SceneError, check_finite_vector
-from sa_arm.expert.problem import BANDWIDTH, ProblemConfig, Residuals, accelerations, commands
+from sa_arm.expert.problem import BANDWIDTH, RESPONSE_GAIN, ProblemConfig, Residuals, accelerations, commands
 from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
 
 FEASIBILITY_TOL = 1e-6
@@ -42,7 +43,7 @@ class SolverConfig:
         max_iterations: Iterations per initialisation [-].
         ftol: Stop when the relative cost decrease of an accepted step is below this [-].
         xtol: Stop when the largest position update is below this [m].
-        damping: Initial damping relative to the largest diagonal entry of J^T J [-].
+        damping: Initial Marquardt damping, relative to the diagonal of J^T J [-].
         line_search_steps: Step halvings tried before the damping is raised [-].
         detours: Try via-point initialisations around blocking obstacles.
     """
@@ -51,8 +52,8 @@ class SolverConfig:
     max_iterations: int = 60
     ftol: float = 1e-7
     xtol: float = 1e-7
-    damping: float = 1e-6
-    line_search_steps: int = 12
+    damping: float = 1e-3
+    line_search_steps: int = 20
     detours: bool = True
 
 
@@ -157,10 +158,11 @@ def _solve_lm(res: Residuals, z0: np.ndarray, cfg: SolverConfig) -> tuple[np.nda
     for it in range(1, cfg.max_iterations + 1):
         ab, g = res.normal_equations(terms)
         if lam is None:
-            lam = cfg.damping * float(np.mean(ab[BANDWIDTH]))
+            lam = cfg.damping
+        scale = np.maximum(ab[BANDWIDTH], 1e-6 * float(np.max(ab[BANDWIDTH])))
         for _ in range(cfg.line_search_steps):
             abd = ab.copy()
-            abd[BANDWIDTH] += lam
+            abd[BANDWIDTH] += lam * scale
             try:
                 step = -solveh_banded(abd, g, check_finite=False)
             except LinAlgError:
@@ -171,13 +173,13 @@ def _solve_lm(res: Residuals, z0: np.ndarray, cfg: SolverConfig) -> tuple[np.nda
             f_new = res.cost(t_new)
             if f_new <= f:
                 break
-            lam *= 8.0
+            lam *= 4.0
         else:
             return z, f, it, "no cost decrease at any damping"
         dx = float(np.max(np.abs(step)))
         decrease = f - f_new
         z, terms, f = z_new, t_new, f_new
-        lam = max(lam / 4.0, 1e-9)
+        lam = max(lam / 10.0, 1e-12)
         if decrease <= cfg.ftol * max(f, 1e-12) or dx <= cfg.xtol:
             return z, f, it, "converged"
     return z, f, cfg.max_iterations, "iteration limit"
@@ -202,6 +204,32 @@ def _quadratic_init(res: Residuals, via: list[tuple[int, np.ndarray]], w_via: fl
     return -solveh_banded(ab, g.reshape(-1), check_finite=False).reshape(-1, 2)
 
 
+def _retime(res: Residuals, path: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
+    """Re-time a geometric path so that it respects the world's limits (a feasible-ish init).
+
+    Simulates the planar world's first-order response along the path's arc length: the command
+    is the largest speed that can still brake to rest at the goal, capped at the speed target;
+    the speed change per step is capped by the acceleration target. Returns (T-1, 2) [m].
+    """
+    pts = np.vstack([res.start, path, res.goal])
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    length = float(arc[-1])
+    k = RESPONSE_GAIN
+    v_cap = cfg.speed_target
+    dv_cap = 0.8 * cfg.accel_target * DT
+    brake = 0.5 * cfg.accel_target
+    v = min(float(np.linalg.norm(res.start_velocity)), v_cap)
+    s = 0.0
+    out = np.empty(res.T - 1)
+    for t in range(res.T - 1):
+        cmd = min(v_cap, math.sqrt(2.0 * brake * max(length - s, 0.0)))
+        v = v + max(-dv_cap, min(dv_cap, k * (cmd - v)))
+        s = min(s + v * DT, length)
+        out[t] = s
+    return np.stack([np.interp(out, arc, pts[:, 0]), np.interp(out, arc, pts[:, 1])], axis=-1)
+
+
 def _detour_inits(res: Residuals, z_lin: np.ndarray, cfg: ProblemConfig) -> list[np.ndarray]:
     """Initialisations passing either side of each obstacle the quadratic solution enters."""
     inits = []
@@ -221,7 +249,7 @@ def _detour_inits(res: Residuals, z_lin: np.ndarray, cfg: ProblemConfig) -> list
         for side in (1.0, -1.0):
             via = ob[2:4] + side * offset * normal
             via = np.clip(via, 0.005, np.asarray(WORKSPACE_SIZE) - 0.005)
-            inits.append(_quadratic_init(res, [(t + 1, via)], w_via=30.0))
+            inits.append(_retime(res, _quadratic_init(res, [(t + 1, via)], w_via=30.0), cfg))
     return inits
 
 
@@ -258,7 +286,7 @@ def optimize_trajectory(
     best: tuple[float, np.ndarray, str] | None = None
     first: tuple[float, np.ndarray, str] | None = None
     iterations = 0
-    candidates = [z_lin]
+    candidates = [_retime(res, z_lin, pc)]
     tried_detours = False
     while candidates:
         z0 = candidates.pop(0)

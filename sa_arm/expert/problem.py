@@ -54,7 +54,9 @@ class ProblemConfig:
         horizon: Steps ``T`` to reach the goal at rest [steps] (3 s at DT = 0.05 s).
         w_acc: Weight of accelerations [1 / (m/s^2)].
         w_goal: Weight of the distance to the goal at every step [1 / m].
-        w_limit: Weight of speed / acceleration / workspace excess [1 / (m/s)], [1 / m].
+        w_limit: Weight of speed and workspace excess [1 / (m/s)], [1 / m].
+        w_accel_limit: Weight of acceleration excess [1 / (m/s^2)] (``w_limit * DT``: an
+            excess of ``a`` costs as much as a speed excess of ``a * DT``).
         w_clear: Weight of clearance deficit [1 / m].
         margin: Clearance every waypoint keeps from every obstacle [m].
         margin_slack: Extra clearance the hinge aims for, so that the soft hinge leaves the
@@ -68,6 +70,7 @@ class ProblemConfig:
     w_acc: float = 1.0
     w_goal: float = 12.0
     w_limit: float = 300.0
+    w_accel_limit: float = 15.0
     w_clear: float = 3000.0
     margin: float = 0.02
     margin_slack: float = 0.002
@@ -167,6 +170,8 @@ class Residuals:
         self.cfg = cfg
         self.T = cfg.horizon
         self.goal = goal
+        self.start = start
+        self.start_velocity = start_velocity
         self.obstacles = obstacles
         P = np.empty((self.T + 3, 2))
         P[0] = start - start_velocity * DT
@@ -197,7 +202,7 @@ class Residuals:
             "r_acc": c.w_acc * a,
             "r_goal": c.w_goal * (x - self.goal),
             "r_speed": c.w_limit * np.maximum(un - c.speed_target, 0.0),
-            "r_accel": c.w_limit * np.maximum(an - c.accel_target, 0.0),
+            "r_accel": c.w_accel_limit * np.maximum(an - c.accel_target, 0.0),
             "r_lo": c.w_limit * np.maximum(_LO - x, 0.0),
             "r_hi": c.w_limit * np.maximum(x - _HI, 0.0),
         }
@@ -227,9 +232,9 @@ class Residuals:
         for j in range(3):
             for m in range(3):
                 blocks[:, 2 * j : 2 * j + 2, 2 * m : 2 * m + 2] += w2 * _ACC[j] * _ACC[m] * eye
-        for key, coef, norm, val, near in (
-            ("r_speed", _CMD, terms["un"], terms["u"], c.speed_target - SPEED_BAND),
-            ("r_accel", _ACC, terms["an"], terms["a"], c.accel_target - ACCEL_BAND),
+        for key, coef, norm, val, near, w in (
+            ("r_speed", _CMD, terms["un"], terms["u"], c.speed_target - SPEED_BAND, c.w_limit),
+            ("r_accel", _ACC, terms["an"], terms["a"], c.accel_target - ACCEL_BAND, c.w_accel_limit),
         ):
             r = terms[key]
             active = r > 0
@@ -239,13 +244,13 @@ class Residuals:
             # Gauss-Newton term w^2 n n^T plus the (PSD) curvature of the norm,
             # w r (I - n n^T) / |.|: the full Hessian of this hinge, which keeps steps
             # tangent to the limit circle from overshooting.
-            nn = c.w_limit**2 * n[:, :, None] * n[:, None, :]
-            curv = np.where(active, c.w_limit * r / np.maximum(norm, 1e-12), 0.0)
+            nn = w**2 * n[:, :, None] * n[:, None, :]
+            curv = np.where(active, w * r / np.maximum(norm, 1e-12), 0.0)
             nn += curv[:, None, None] * (eye - n[:, :, None] * n[:, None, :])
             for j in range(3):
                 for m in range(3):
                     blocks[:, 2 * j : 2 * j + 2, 2 * m : 2 * m + 2] += coef[j] * coef[m] * nn
-                grad[j : j + T + 1] += (c.w_limit * coef[j] * r)[:, None] * n
+                grad[j : j + T + 1] += (w * coef[j] * r)[:, None] * n
         for j in range(3):
             grad[j : j + T + 1] += c.w_acc * _ACC[j] * terms["r_acc"]
         for a in range(6):
