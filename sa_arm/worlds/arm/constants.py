@@ -115,8 +115,11 @@ def finger_limits() -> JointLimits:
 
 
 # --- table and scene layout ---------------------------------------------------------------------
-TABLE_ORIGIN: tuple[float, float] = (0.40, -0.05)
-"""Base-frame (x, y) [m] of the planar workspace origin (0, 0)."""
+TABLE_ORIGIN: tuple[float, float] = (0.42, -0.10)
+"""Base-frame (x, y) [m] of the planar workspace origin (0, 0): the rectangle is
+x in [0.42, 0.82], y in [-0.50, -0.10]. Shifted 2 cm forward and 5 cm right of the first guess
+(x in [0.40, 0.80], y in [-0.45, -0.05]), where the near-left corner needed ``right_s0`` at its
+limit; here every joint keeps >= 0.12 rad from its limits on a 6 x 6 x 2 grid."""
 TABLE_ROTATION: float = -np.pi / 2
 """Rotation [rad] about base z from planar axes to base axes (planar x -> base -y)."""
 TABLE_TOP_Z: float = -0.115
@@ -141,6 +144,14 @@ OBSTACLE_HEIGHT: float = 0.15
 at hover height, while the gripper body (>= 0.20 m above the table at hover) passes over."""
 PLACE_MARKER_HEIGHT: float = 0.001
 """Thickness of the place-location marker disc [m] (visual only)."""
+
+EE_ROTATION: tuple[tuple[float, float, float], ...] = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+"""Commanded orientation of the gripper frame in the base frame (rows of the matrix): z down,
+fingers closing along base x (planar y), so the gripper is only 1 cm wide across planar y, the
+direction in which it threads between obstacles."""
+READY_POSTURE: tuple[float, ...] = (1.087, -0.987, -0.379, 1.935, 0.329, 0.683, 1.293)
+"""Arm posture [rad] with the gripper pointing down above the middle of the rectangle; the
+seed of every static IK solve and the PostureTask target."""
 
 # --- control ------------------------------------------------------------------------------------
 CONTROL_RATE: float = 500.0

@@ -1,7 +1,7 @@
 """The rigid map between the planar workspace and the table rectangle (no rescaling).
 
 ``base_xy = TABLE_ORIGIN + R(TABLE_ROTATION) @ planar_xy`` with ``R`` a 2-D rotation: planar
-``(0, 0)`` is base ``(0.40, -0.05)``, planar ``+y`` (away from the operator's side) is base
+``(0, 0)`` is base ``(0.42, -0.10)``, planar ``+y`` (away from the operator's side) is base
 ``+x`` (away from the robot), planar ``+x`` is base ``-y`` (the robot's right). Heights are
 measured from the table top (:data:`~sa_arm.worlds.arm.constants.TABLE_TOP_Z`).
 """
