@@ -1,0 +1,48 @@
+"""Episodes on disk: the schema, the in-memory :class:`Episode`, an append-safe HDF5 writer
+and a validating reader.
+
+Layout (robomimic-like) and per-step fields: :mod:`sa_arm.data.schema`.
+"""
+
+from sa_arm.data.episode import Episode
+from sa_arm.data.errors import (
+    DuplicateEpisodeError,
+    EnvArgsMismatchError,
+    EpisodeError,
+    Problem,
+    WriterBusyError,
+)
+from sa_arm.data.reader import EpisodeFile
+from sa_arm.data.schema import (
+    EPISODE_ATTRS,
+    FORMAT_VERSION,
+    KEY_ATTR,
+    REQUIRED_FIELDS,
+    STEP_FIELDS,
+    AttrSpec,
+    FieldSpec,
+    episode_name,
+)
+from sa_arm.data.writer import EpisodeWriter, write_episodes
+from sa_arm.errors import DataFileError
+
+__all__ = [
+    "EPISODE_ATTRS",
+    "FORMAT_VERSION",
+    "KEY_ATTR",
+    "REQUIRED_FIELDS",
+    "STEP_FIELDS",
+    "AttrSpec",
+    "DataFileError",
+    "DuplicateEpisodeError",
+    "EnvArgsMismatchError",
+    "Episode",
+    "EpisodeError",
+    "EpisodeFile",
+    "EpisodeWriter",
+    "FieldSpec",
+    "Problem",
+    "WriterBusyError",
+    "episode_name",
+    "write_episodes",
+]

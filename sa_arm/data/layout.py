@@ -1,0 +1,201 @@
+"""Low-level HDF5 layout: writing and reading episode groups, file attributes and masks.
+
+Everything here works on open :mod:`h5py` objects; the writer and reader own the files. Datasets
+are written as one chunk each with a Fletcher-32 checksum, so a corrupted byte in an episode's
+data is reported as a problem of that episode instead of being read back silently.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import h5py
+import numpy as np
+
+from sa_arm import __version__
+from sa_arm.data.episode import Episode
+from sa_arm.data.errors import EpisodeError, file_error
+from sa_arm.data.schema import (
+    DATA_GROUP,
+    FILE_ATTRS,
+    FORMAT_VERSION,
+    JSON_ATTRS,
+    MASK_GROUP,
+    episode_index,
+)
+
+LIBVER: tuple[str, str] = ("v110", "v112")
+"""HDF5 format bounds: v1.10 objects (metadata checksums), readable by HDF5 >= 1.10."""
+
+PathLike = str | os.PathLike[str]
+
+
+# --- file level ---------------------------------------------------------------------------------
+def env_args_json(env_args: Mapping[str, Any]) -> str:
+    """Canonical JSON of ``env_args`` (sorted keys), as stored in ``/data.attrs['env_args']``."""
+    try:
+        return json.dumps(dict(env_args), sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"env_args: not JSON serialisable ({exc})") from None
+
+
+def init_data_group(f: h5py.File, env_args: Mapping[str, Any]) -> h5py.Group:
+    """Create ``/data`` with its attributes in a new file."""
+    g = f.create_group(DATA_GROUP)
+    g.attrs["env_args"] = env_args_json(env_args)
+    g.attrs["total"] = np.int64(0)
+    g.attrs["format_version"] = np.int64(FORMAT_VERSION)
+    g.attrs["sa_arm_version"] = __version__
+    return g
+
+
+def open_h5(path: PathLike, mode: str = "r") -> h5py.File:
+    """Open an HDF5 file, turning "missing" and "not HDF5 / corrupt" into DataFileErrors."""
+    if mode == "r" and not os.path.exists(path):
+        raise file_error(path, "no such file")
+    try:
+        return h5py.File(path, mode, libver=LIBVER)
+    except OSError as exc:
+        raise file_error(path, f"not a readable HDF5 file (corrupt or truncated?): {exc}") from None
+
+
+def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
+    """Validated ``/data`` attributes: env_args (parsed dict), total, format_version, version.
+
+    Raises:
+        DataFileError: no ``/data`` group, a missing attribute, bad JSON or a newer format.
+    """
+    try:
+        g = f.get(DATA_GROUP)
+        if not isinstance(g, h5py.Group):
+            raise file_error(path, f"no /{DATA_GROUP} group (not an sa_arm episode file)")
+        raw = {k: _py(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs}
+    except (OSError, KeyError, RuntimeError) as exc:
+        raise file_error(path, f"/{DATA_GROUP} unreadable: {exc}") from None
+    missing = [k for k in FILE_ATTRS if k not in raw]
+    if missing:
+        raise file_error(path, f"/{DATA_GROUP} is missing attrs {missing}")
+    try:
+        raw["env_args"] = json.loads(raw["env_args"])
+    except (TypeError, json.JSONDecodeError) as exc:
+        raise file_error(path, f"/{DATA_GROUP}.attrs['env_args'] is not JSON: {exc}") from None
+    version = raw["format_version"]
+    if type(version) is not int or not 1 <= version <= FORMAT_VERSION:
+        raise file_error(
+            path, f"format_version {version!r}; this sa_arm reads versions 1..{FORMAT_VERSION}"
+        )
+    if type(raw["total"]) is not int:
+        raise file_error(path, f"/{DATA_GROUP}.attrs['total'] is not an int: {raw['total']!r}")
+    return raw
+
+
+def episode_names(data: h5py.Group) -> list[str]:
+    """Names of the episode groups under ``/data``, in index order (demo_2 before demo_10)."""
+    named = [(episode_index(k), k) for k in data]
+    return [k for i, k in sorted((i, k) for i, k in named if i is not None)]
+
+
+# --- episodes -----------------------------------------------------------------------------------
+def write_episode(data: h5py.Group, name: str, ep: Episode) -> None:
+    """Write ``ep`` (already validated) as ``data/<name>``."""
+    g = data.create_group(name)
+    for field, a in ep.steps.items():
+        a = np.ascontiguousarray(a)
+        g.create_dataset(field, data=a, chunks=a.shape if a.size else None, fletcher32=a.size > 0)
+    g.attrs["num_samples"] = np.int64(ep.num_samples)
+    for k, v in ep.attrs.items():
+        g.attrs[k] = _h5_attr(k, v)
+
+
+def read_episode_attrs(group: h5py.Group) -> dict[str, Any]:
+    """Raw episode attributes as Python values (JSON attrs still strings)."""
+    return {k: _py(group.attrs[k]) for k in group.attrs}
+
+
+def read_episode(group: h5py.Group, path: PathLike) -> Episode:
+    """Read and validate one episode group.
+
+    Raises:
+        EpisodeError: naming ``path``, the episode and every problem found.
+    """
+    name = group.name.rsplit("/", 1)[-1]
+    problems: list[str] = []
+    try:
+        attrs = read_episode_attrs(group)
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise EpisodeError([f"attrs unreadable: {exc}"], path=path, episode=name) from None
+    for k in JSON_ATTRS:
+        if isinstance(attrs.get(k), str):
+            try:
+                attrs[k] = json.loads(attrs[k])
+            except json.JSONDecodeError as exc:
+                problems.append(f"attr {k!r}: not JSON ({exc})")
+                del attrs[k]
+    if "num_samples" not in attrs:
+        problems.append("missing attr 'num_samples'")
+    steps: dict[str, np.ndarray] = {}
+    for k in group:
+        try:
+            obj = group.get(k)
+            if not isinstance(obj, h5py.Dataset):
+                problems.append(f"{k!r} is not a dataset")
+                continue
+            steps[k] = obj[()]
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:
+            problems.append(f"dataset {k!r} unreadable (corrupt?): {exc}")
+    ep = Episode(steps, attrs)
+    problems += ep.problems()
+    if problems:
+        raise EpisodeError(problems, path=path, episode=name)
+    ep.attrs.pop("num_samples", None)
+    return ep
+
+
+def _h5_attr(key: str, v: Any) -> Any:
+    if key in JSON_ATTRS:
+        return json.dumps(v, sort_keys=True)
+    if isinstance(v, bool):
+        return np.bool_(v)
+    if isinstance(v, int):
+        return np.int64(v)
+    if isinstance(v, float):
+        return np.float64(v)
+    return v
+
+
+def _py(v: Any) -> Any:
+    """An attribute value read by h5py as a plain Python value."""
+    if isinstance(v, bytes):
+        return v.decode("utf-8", errors="replace")
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray) and v.shape == ():
+        return _py(v[()])
+    return v
+
+
+# --- masks --------------------------------------------------------------------------------------
+def write_masks(f: h5py.File, masks: Mapping[str, Iterable[str]]) -> None:
+    """Create or replace ``/mask/<split>`` for each split in ``masks``."""
+    g = f.require_group(MASK_GROUP)
+    for split, names in masks.items():
+        if split in g:
+            del g[split]
+        g.create_dataset(split, data=np.array([n.encode() for n in names], dtype="S"))
+
+
+def read_masks(f: h5py.File, path: PathLike) -> dict[str, list[str]]:
+    """``/mask/<split>`` -> episode names; {} if the file has no masks."""
+    g = f.get(MASK_GROUP)
+    if g is None:
+        return {}
+    out: dict[str, list[str]] = {}
+    try:
+        for split in g:
+            out[split] = [_py(n) for n in np.atleast_1d(g[split][()])]
+    except (OSError, RuntimeError, TypeError) as exc:
+        raise file_error(path, f"/{MASK_GROUP} unreadable: {exc}") from None
+    return out
