@@ -145,10 +145,14 @@ at hover height, while the gripper body (>= 0.20 m above the table at hover) pas
 PLACE_MARKER_HEIGHT: float = 0.001
 """Thickness of the place-location marker disc [m] (visual only)."""
 
-EE_ROTATION: tuple[tuple[float, float, float], ...] = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+EE_ROTATION: tuple[tuple[float, float, float], ...] = (
+    (0.0, 1.0, 0.0),
+    (1.0, 0.0, 0.0),
+    (0.0, 0.0, -1.0),
+)
 """Commanded orientation of the gripper frame in the base frame (rows of the matrix): z down,
-fingers closing along base x (planar y), so the gripper is only 1 cm wide across planar y, the
-direction in which it threads between obstacles."""
+fingers closing along base x (planar y), so the fingers are only 1 cm wide along planar x, the
+direction across the gaps between obstacles that the gripper threads through."""
 READY_POSTURE: tuple[float, ...] = (1.087, -0.987, -0.379, 1.935, 0.329, 0.683, 1.293)
 """Arm posture [rad] with the gripper pointing down above the middle of the rectangle; the
 seed of every static IK solve and the PostureTask target."""

@@ -59,4 +59,6 @@ def solve_pose(
             v = mink.solve_ik(cfg, [task, posture], 0.05, "daqp", damping=1e-5, limits=limits)
             cfg.integrate_inplace(v, 0.05)
     err = task.compute_error(cfg)
-    return PoseSolution(cfg.q.copy(), float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:])))
+    return PoseSolution(
+        cfg.q.copy(), float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
+    )
