@@ -230,27 +230,62 @@ def _retime(res: Residuals, path: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
     return np.stack([np.interp(out, arc, pts[:, 0]), np.interp(out, arc, pts[:, 1])], axis=-1)
 
 
-def _detour_inits(res: Residuals, z_lin: np.ndarray, cfg: ProblemConfig) -> list[np.ndarray]:
-    """Initialisations passing either side of each obstacle the quadratic solution enters."""
-    inits = []
-    for ob in res.obstacles:
-        d = scene_sdf(z_lin, ob[None])
-        t = int(np.argmin(d))
-        if d[t] >= cfg.margin + cfg.margin_slack:
-            continue
-        lo, hi = max(t - 1, 0), min(t + 1, len(z_lin) - 1)
-        tangent = z_lin[hi] - z_lin[lo]
-        if np.linalg.norm(tangent) < 1e-9:
-            tangent = res.goal - z_lin[t]
-        tangent = tangent / max(np.linalg.norm(tangent), 1e-12)
-        normal = np.array([-tangent[1], tangent[0]])
-        extent = (abs(normal[0]) * ob[4] + abs(normal[1]) * ob[5]) if ob[1] > 0.5 else ob[4]
-        offset = extent + cfg.margin + 0.02
-        for side in (1.0, -1.0):
-            via = ob[2:4] + side * offset * normal
-            via = np.clip(via, 0.005, np.asarray(WORKSPACE_SIZE) - 0.005)
-            inits.append(_retime(res, _quadratic_init(res, [(t + 1, via)], w_via=30.0), cfg))
-    return inits
+def _via_points(ob: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
+    """Points just outside an obstacle's margin a detour can pass through (V, 2) [m]."""
+    off = cfg.margin + cfg.margin_slack + 0.01
+    c = ob[2:4]
+    if ob[1] > 0.5:
+        corners = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
+        return c + corners * (ob[4:6] + off / math.sqrt(2.0) + 0.005)
+    ang = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
+    return c + (ob[4] + off + 0.005) * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+
+
+def _polyline_clearance(pts: np.ndarray, obs: np.ndarray) -> float:
+    """Smallest signed distance along a polyline, sampled every 5 mm [m]."""
+    samples = [pts[:1]]
+    for a, b in zip(pts[:-1], pts[1:]):
+        n = max(2, int(np.linalg.norm(b - a) / 0.005) + 1)
+        samples.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+    return float(np.min(scene_sdf(np.vstack(samples), obs)))
+
+
+def _detour_inits(res: Residuals, cfg: ProblemConfig, limit: int = 4) -> list[np.ndarray]:
+    """Re-timed polylines start -> via point(s) -> goal around the obstacles, shortest first.
+
+    Via points sit just outside the margin of every obstacle (box corners, points around
+    discs). Polylines through one via point that keep the margin come first, then through two;
+    at most ``limit`` initialisations are returned.
+    """
+    obs = res.obstacles
+    vias = np.vstack([_via_points(ob, cfg) for ob in obs])
+    hi = np.asarray(WORKSPACE_SIZE)
+    vias = vias[np.all((vias > 0.003) & (vias < hi - 0.003), axis=1)]
+    vias = vias[scene_sdf(vias, obs) >= cfg.margin]
+    need = cfg.margin
+    paths: list[tuple[float, np.ndarray]] = []
+    for v in vias:
+        pts = np.vstack([res.start, v, res.goal])
+        if _polyline_clearance(pts, obs) >= need:
+            paths.append((float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))), pts))
+    if len(paths) < limit:
+        for i, a in enumerate(vias):
+            for b in vias[i + 1 :]:
+                for pair in ((a, b), (b, a)):
+                    pts = np.vstack([res.start, *pair, res.goal])
+                    length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+                    if _polyline_clearance(pts, obs) >= need:
+                        paths.append((length + 1e-3, pts))
+    paths.sort(key=lambda lp: lp[0])
+    return [_retime(res, _resample(pts, res.T), cfg) for _, pts in paths[:limit]]
+
+
+def _resample(pts: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points evenly spaced along a polyline (its start excluded) [m]."""
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, arc[-1], n + 1)[1:]
+    return np.stack([np.interp(s, arc, pts[:, 0]), np.interp(s, arc, pts[:, 1])], axis=-1)
 
 
 def optimize_trajectory(
@@ -286,7 +321,7 @@ def optimize_trajectory(
     best: tuple[float, np.ndarray, str] | None = None
     first: tuple[float, np.ndarray, str] | None = None
     iterations = 0
-    candidates = [_retime(res, z_lin, pc)]
+    candidates = [z_lin]
     tried_detours = False
     while candidates:
         z0 = candidates.pop(0)
@@ -299,7 +334,7 @@ def optimize_trajectory(
         if ok and (best is None or f < best[0]):
             best = (f, z, status)
         if best is None and not tried_detours and cfg.detours and len(obs):
-            candidates += _detour_inits(res, z_lin, pc)
+            candidates += _detour_inits(res, pc)
             tried_detours = True
     assert first is not None
     f, z, status = best if best is not None else first

@@ -56,13 +56,25 @@ def _env_geom(parent: ET.Element, **attrs: str) -> None:
                   group="2", **attrs)
 
 
-def add_environment(world: ET.Element, scene: Scene) -> None:
-    """Table and obstacles (fixed, in the world body)."""
+def add_environment(world: ET.Element, scene: Scene, table_plane: bool = False) -> None:
+    """Table and obstacles (fixed, in the world body).
+
+    Args:
+        world: The ``<worldbody>`` element.
+        scene: The scene whose obstacles to add.
+        table_plane: Make the table top a plane (cheap exact distances for mink) instead of a
+            box.
+    """
     x0, x1, y0, y1 = TABLE_EXTENT
-    _env_geom(world, name="table", type="box",
-              pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z - TABLE_THICKNESS / 2)),
-              size=_v(((x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2)),
-              rgba="0.72 0.6 0.45 1", friction="0.6 0.005 0.0001")
+    if table_plane:
+        _env_geom(world, name="table", type="plane",
+                  pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z)),
+                  size=_v(((x1 - x0) / 2, (y1 - y0) / 2, 0.05)))
+    else:
+        _env_geom(world, name="table", type="box",
+                  pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z - TABLE_THICKNESS / 2)),
+                  size=_v(((x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2)),
+                  rgba="0.72 0.6 0.45 1", friction="0.6 0.005 0.0001")
     zc = TABLE_TOP_Z + OBSTACLE_HEIGHT / 2
     for i, obs in enumerate(scene.obstacles):
         cx, cy = planar_to_base(np.array(obs.center))
@@ -117,7 +129,7 @@ def ik_mjcf(scene: Scene) -> str:
     root = robot_tree(BuildOptions(finger_joints=False, visuals=False, actuators=False))
     world = root.find("worldbody")
     assert world is not None
-    add_environment(world, scene)
+    add_environment(world, scene, table_plane=True)
     side = float(scene.object_sides[scene.target])
     gripper = _find_body(root, EE_FRAME)
     ET.SubElement(gripper, "geom", name=HELD_PROXY, type="box", pos=_v(PROXY_PARKED_POS),

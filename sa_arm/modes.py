@@ -1,0 +1,83 @@
+"""The registry of shared-control modes (``--modes`` names).
+
+A mode is built by a factory from :class:`ModeConfig` (which checkpoints to use). Subsystems
+register their modes with :func:`register_mode`; :func:`build_mode` raises an error listing
+the valid names for an unknown one.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sa_arm.errors import UnknownNameError
+from sa_arm.policy.base import Assistance, Direct
+
+
+@dataclass(frozen=True)
+class ModeConfig:
+    """Which trained networks a mode uses (None: the shipped defaults for the scene family).
+
+    Attributes:
+        scenes: Scene family the episodes run in (selects default checkpoints).
+        checkpoints: Overrides, e.g. ``{"motion": "path.pt", "intent": ..., "arbitration": ...}``.
+    """
+
+    scenes: str = "open"
+    checkpoints: dict[str, str] = field(default_factory=dict)
+
+
+ModeFactory = Callable[[ModeConfig, str], Assistance]
+_MODES: dict[str, ModeFactory] = {}
+_ROUND = re.compile(r"^(?P<base>[a-z-]+)@(?P<round>\d+)$")
+
+
+def register_mode(name: str, factory: ModeFactory) -> None:
+    """Register ``factory(config, name) -> Assistance`` under ``name``."""
+    _MODES[name] = factory
+
+
+def mode_names() -> list[str]:
+    _load_builtin_modes()
+    return sorted(_MODES)
+
+
+def check_mode(name: str) -> str:
+    """Return ``name`` if it is a known mode (``learned@R`` counts as ``learned``)."""
+    _load_builtin_modes()
+    m = _ROUND.match(name)
+    base = m.group("base") if m else name
+    if base not in _MODES:
+        raise UnknownNameError("mode", name, _MODES)
+    return name
+
+
+def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:
+    """Build the assistance policy of mode ``name``."""
+    check_mode(name)
+    m = _ROUND.match(name)
+    base = m.group("base") if m else name
+    return _MODES[base](config or ModeConfig(), name)
+
+
+_LOADED = False
+
+
+def _load_builtin_modes() -> None:
+    """Import the modules that register the built-in modes (once)."""
+    global _LOADED
+    if _LOADED:
+        return
+    _LOADED = True
+    import importlib
+
+    for module in ("sa_arm.policy.autonomy", "sa_arm.policy.arbiters"):
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+
+
+register_mode("direct", lambda config, name: Direct())

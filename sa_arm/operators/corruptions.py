@@ -1,0 +1,101 @@
+"""The field's standard operator corruptions, as wrappers around any operator.
+
+- **laggy** (``laggy:P``): with probability ``P`` per step the command is the previous step's
+  command again (a dropped or late input, as with a laggy interface).
+- **noisy** (``noisy:EPS``): with probability ``EPS`` per step the command is replaced by a
+  random one: a uniformly random direction at a speed uniform in [0, MAX_SPEED] (epsilon-random
+  inputs, as in Reddy, Dragan & Levine 2018). The grasp button is left as the person pressed it.
+
+Each wrapper draws its randomness per episode from the episode seed, so episodes stay
+bit-identical across batches and backends. Both the batched (:class:`OperatorBatch`) and the
+single-episode (:class:`Operator`) forms are wrapped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sa_arm.constants import MAX_SPEED, MAX_STEPS
+from sa_arm.errors import UnknownNameError
+from sa_arm.operators.base import OperatorBatch
+from sa_arm.scene import Scene
+from sa_arm.worlds.base import PlanarView
+
+CORRUPTIONS = ("laggy", "noisy")
+
+
+class _Corrupted:
+    """Shared machinery: per-row uniform streams drawn at reset."""
+
+    kind = ""
+
+    def __init__(self, inner: OperatorBatch, probability: float, max_steps: int = MAX_STEPS) -> None:
+        if not 0.0 <= probability <= 1.0:
+            raise ValueError(f"{self.kind}: probability must be in [0, 1], got {probability}")
+        self.inner = inner
+        self.probability = float(probability)
+        self.max_steps = max_steps
+
+    def reset(self, scenes: Sequence[Scene], seeds: Sequence[int]) -> None:
+        self.inner.reset(scenes, seeds)
+        n, T = len(seeds), self.max_steps + 1
+        self.u = np.empty((n, T, 3))
+        for i, seed in enumerate(seeds):
+            self.u[i] = np.random.default_rng([int(seed), 0xC0 + len(self.kind)]).random((T, 3))
+        self.t = 0
+        self.last = np.zeros((n, 2))
+
+    def describe(self, i: int) -> dict[str, Any]:
+        fn = getattr(self.inner, "describe", None)
+        base = dict(fn(i)) if callable(fn) else {}
+        return {**base, "corruption": self.kind, "corruption_probability": self.probability}
+
+    def act(self, view: PlanarView) -> tuple[np.ndarray, np.ndarray]:
+        vel, grasp = self.inner.act(view)
+        u = self.u[:, min(self.t, self.max_steps)]
+        self.t += 1
+        vel = self._corrupt(np.asarray(vel, dtype=float), u)
+        self.last = vel
+        return vel, grasp
+
+    def _corrupt(self, vel: np.ndarray, u: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class Laggy(_Corrupted):
+    """Repeat the previous command with probability ``probability`` per step."""
+
+    kind = "laggy"
+
+    def _corrupt(self, vel: np.ndarray, u: np.ndarray) -> np.ndarray:
+        repeat = u[:, 0] < self.probability
+        return np.where(repeat[:, None], self.last, vel)
+
+
+class Noisy(_Corrupted):
+    """Replace the command by a random one with probability ``probability`` per step."""
+
+    kind = "noisy"
+
+    def _corrupt(self, vel: np.ndarray, u: np.ndarray) -> np.ndarray:
+        random = u[:, 0] < self.probability
+        angle = 2.0 * np.pi * u[:, 1]
+        speed = MAX_SPEED * u[:, 2]
+        rand = np.stack([np.cos(angle), np.sin(angle)], axis=-1) * speed[:, None]
+        return np.where(random[:, None], rand, vel)
+
+
+def corrupt(inner: OperatorBatch, spec: str) -> OperatorBatch:
+    """Wrap ``inner`` by a corruption spec ``laggy:P`` or ``noisy:EPS``."""
+    kind, _, value = spec.partition(":")
+    classes = {"laggy": Laggy, "noisy": Noisy}
+    if kind not in classes:
+        raise UnknownNameError("corruption", kind, CORRUPTIONS)
+    try:
+        p = float(value)
+    except ValueError:
+        raise ValueError(f"corruption {spec!r}: expected '{kind}:PROBABILITY'") from None
+    return classes[kind](inner, p)

@@ -1,0 +1,80 @@
+"""The assistance interface: how a shared-control mode turns ``a_u`` into ``a_s``.
+
+An assistance policy sees what the world shows in the plane (an observation with the
+attributes of :class:`PlanarObservation`, batched over episodes) and the operator's command
+``a_u``. It returns the shared command ``a_s`` and what it used to get there. It never sees the
+hidden target, except the oracle ``autonomy`` mode, which is given it explicitly at reset.
+Policies never import a world: they read observations by attribute.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+class PlanarObservation(Protocol):
+    """The fields of :class:`sa_arm.worlds.base.PlanarView` a policy may read (batched)."""
+
+    time: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    phase: np.ndarray
+    held: np.ndarray
+    objects: np.ndarray
+    object_sides: np.ndarray
+    place: np.ndarray
+    place_radius: np.ndarray
+    obstacles: np.ndarray
+
+
+@dataclass
+class AssistOutput:
+    """One batched assistance step.
+
+    Attributes:
+        a_s: Shared command (N, 2) [m/s].
+        alpha: Arbitration value (N,) in [0, 1] (0: the person's command unchanged).
+        a_r: Robot command (N, 2) [m/s]; NaN where the mode has none.
+        scores: Per-object intent scores (N, 4), or None when no intent model ran.
+        fallback: Rows that fell back to direct control (N,) [bool], e.g. a network gave NaN.
+        grasp: Grasp presses the mode adds (N,) [bool] (only fully autonomous modes), or None.
+    """
+
+    a_s: np.ndarray
+    alpha: np.ndarray
+    a_r: np.ndarray
+    scores: np.ndarray | None
+    fallback: np.ndarray
+    grasp: np.ndarray | None = None
+
+
+class Assistance(Protocol):
+    """A shared-control mode over N episodes."""
+
+    def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
+        """Start N episodes. ``targets`` (hidden target per row) only for oracle modes."""
+        ...
+
+    def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
+        """Blend the operator's command ``a_u`` (N, 2) [m/s] for the current observation."""
+        ...
+
+
+class Direct:
+    """Direct control: ``a_s = a_u``, ``alpha = 0`` (no assistance)."""
+
+    def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
+        self.n = len(obs.position)
+
+    def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
+        n = len(a_u)
+        return AssistOutput(
+            a_s=np.array(a_u, dtype=float),
+            alpha=np.zeros(n),
+            a_r=np.full((n, 2), np.nan),
+            scores=None,
+            fallback=np.zeros(n, dtype=bool),
+        )

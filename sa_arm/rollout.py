@@ -1,0 +1,364 @@
+"""Run episodes of a shared-control mode with a population of operators in a world.
+
+One shared-control step (ARCHITECTURE.md): the operator sees the world and returns ``a_u`` and a
+grasp press; the mode's assistance turns ``a_u`` into ``a_s``; the world steps with ``a_s``.
+Every field of every step is recorded.
+
+Episodes are described by :class:`EpisodeSpec` (scene, participant, seed) and grouped into
+fixed-size chunks (:data:`CHUNK_SIZE`, independent of the worker count). A chunk is one job for
+:mod:`sa_arm.parallel`; in the planar world it runs as one batch. Each episode draws all its
+randomness from its own seed, so results are bit-identical on every backend.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sa_arm import __version__
+from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
+from sa_arm.errors import InvalidCommandError, SaArmError, UnknownNameError
+from sa_arm.modes import ModeConfig, build_mode
+from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
+from sa_arm.operators.corruptions import corrupt
+from sa_arm.operators.participant import SimulatedParticipants
+from sa_arm.operators.population import participant
+from sa_arm.parallel import imap_jobs
+from sa_arm.scene import Scene
+from sa_arm.worlds.base import Outcome, Phase
+
+log = logging.getLogger(__name__)
+
+CHUNK_SIZE = 64
+"""Episodes per job (planar: one batch)."""
+WORLDS = ("planar", "arm")
+
+
+@dataclass(frozen=True)
+class OperatorSpec:
+    """How to build the operator of each episode.
+
+    Attributes:
+        factory: ``"module:factory"`` of a user's model (``factory(seed) -> Operator``), or
+            None for the simulated participants.
+        corruption: ``None``, ``"laggy:P"`` or ``"noisy:EPS"`` (see
+            :mod:`sa_arm.operators.corruptions`).
+    """
+
+    factory: str | None = None
+    corruption: str | None = None
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode: its scene (JSON), participant name (simulated operators) and seed."""
+
+    index: int
+    scene_json: str
+    participant: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class RolloutJob:
+    """A chunk of episodes of one mode in one world."""
+
+    world: str
+    mode: str
+    episodes: tuple[EpisodeSpec, ...]
+    operator: OperatorSpec = OperatorSpec()
+    mode_config: ModeConfig = ModeConfig()
+    max_steps: int = MAX_STEPS
+    record: bool = True
+    world_options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class EpisodeResult:
+    """A finished episode: per-step arrays (if recorded) and per-episode attributes."""
+
+    steps: dict[str, np.ndarray]
+    attrs: dict[str, Any]
+
+
+def episode_seed(seed: int, index: int) -> int:
+    """The seed of episode ``index`` of a run seeded with ``seed`` (a 31-bit int)."""
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] >> 1)
+
+
+def load_factory(spec: str) -> Callable[[int], Operator]:
+    """Import ``module:factory`` (a user's operator model)."""
+    module, sep, attr = spec.partition(":")
+    if not sep or not module or not attr:
+        raise ValueError(f"--operator: expected 'module:factory', got {spec!r}")
+    try:
+        obj = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"--operator {spec!r}: cannot load ({exc})") from None
+    if not callable(obj):
+        raise ValueError(f"--operator {spec!r}: {attr} is not callable")
+    return obj
+
+
+def build_operators(specs: Sequence[EpisodeSpec], scenes: Sequence[Scene], op: OperatorSpec) -> OperatorBatch:
+    """The batched operator of a chunk, reset for its episodes."""
+    seeds = [s.seed for s in specs]
+    if op.factory is None:
+        batch: OperatorBatch = SimulatedParticipants(
+            [participant(s.participant) for s in specs]
+        )
+    else:
+        factory = load_factory(op.factory)
+        batch = BatchOfOperators([factory(seed) for seed in seeds])
+    if op.corruption:
+        batch = corrupt(batch, op.corruption)
+    batch.reset(scenes, seeds)
+    return batch
+
+
+# --- the planar world ---------------------------------------------------------------------------
+def run_planar(job: RolloutJob) -> list[EpisodeResult]:
+    """Run one chunk in the planar world as one batch."""
+    from sa_arm.worlds.planar import PlanarWorldBatch
+
+    scenes = [Scene.from_json(s.scene_json) for s in job.episodes]
+    world = PlanarWorldBatch(scenes, max_steps=job.max_steps)
+    operators = build_operators(job.episodes, scenes, job.operator)
+    assist = build_mode(job.mode, job.mode_config)
+    view = world.view()
+    assist.reset(view, targets=world.target.copy())
+    rec = _Recorder(len(scenes), job.max_steps, job.record)
+    while not world.done.all():
+        a_u, press = operators.act(view)
+        a_u = _checked_operator_output(a_u, press, len(scenes))
+        out = _safe(assist.step(view, a_u), a_u)
+        if out.grasp is not None:
+            press = press | out.grasp
+        a_s = np.where(world.done[:, None], 0.0, out.a_s)
+        rec.record(view, world, a_u, out, press)
+        view, _, _ = world.step(a_s, press)
+        rec.after_step(world)
+    return rec.results(job, scenes, operators, world.outcome)
+
+
+def _safe(out: Any, a_u: np.ndarray) -> Any:
+    """Rows whose shared command is not finite fall back to direct control (alpha = 0)."""
+    bad = ~np.isfinite(out.a_s).all(axis=1) | ~np.isfinite(out.alpha)
+    if bad.any():
+        log.warning("assistance gave NaN/inf in %d rows; falling back to direct control", bad.sum())
+        out.a_s = np.where(bad[:, None], a_u, out.a_s)
+        out.alpha = np.where(bad, 0.0, out.alpha)
+        out.fallback = out.fallback | bad
+    return out
+
+
+def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.ndarray:
+    a_u = np.asarray(a_u, dtype=float)
+    if a_u.shape != (n, 2):
+        raise InvalidCommandError(f"a_u: operator returned shape {a_u.shape}, expected ({n}, 2)")
+    if np.asarray(press).shape != (n,):
+        raise InvalidCommandError(f"grasp: operator returned shape {np.shape(press)}, expected ({n},)")
+    if not np.isfinite(a_u).all():
+        rows = np.flatnonzero(~np.isfinite(a_u).all(axis=1))[:5].tolist()
+        raise InvalidCommandError(f"a_u: operator returned NaN or inf in rows {rows}")
+    return a_u
+
+
+class _Recorder:
+    """Collects per-step fields of N episodes into preallocated arrays."""
+
+    FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
+        "time": ((), float),
+        "position": ((2,), float),
+        "velocity": ((2,), float),
+        "a_u": ((2,), float),
+        "a_r": ((2,), float),
+        "a_s": ((2,), float),
+        "alpha": ((), float),
+        "grasp": ((), bool),
+        "phase": ((), np.int8),
+        "held": ((), np.int8),
+        "goal_position": ((2,), float),
+        "goal_index": ((), np.int8),
+        "contact": ((), bool),
+        "fallback": ((), bool),
+        "intent_scores": ((N_OBJECTS,), float),
+    }
+
+    def __init__(self, n: int, max_steps: int, enabled: bool) -> None:
+        self.n = n
+        self.enabled = enabled
+        self.t = 0
+        self.length = np.zeros(n, dtype=np.int64)
+        self.path_length = np.zeros(n)
+        self.disagreement_sum = np.zeros(n)
+        self.disagreement_count = np.zeros(n)
+        self.alpha_sum = np.zeros(n)
+        self.fallback_any = np.zeros(n, dtype=bool)
+        self.has_scores = False
+        self._last_pos: np.ndarray | None = None
+        if enabled:
+            self.buf = {
+                k: np.zeros((max_steps + 1, n, *shape), dtype=dt)
+                for k, (shape, dt) in self.FIELDS.items()
+            }
+
+    def record(self, view: Any, world: Any, a_u: np.ndarray, out: Any, press: np.ndarray) -> None:
+        live = ~world.done
+        self.length += live
+        self._last_pos = view.position
+        # Disagreement between the person's and the shared command [deg], where both move.
+        nu = np.linalg.norm(a_u, axis=1)
+        ns = np.linalg.norm(out.a_s, axis=1)
+        both = live & (nu > 1e-6) & (ns > 1e-6)
+        cos = np.sum(a_u * out.a_s, axis=1) / np.maximum(nu * ns, 1e-12)
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        self.disagreement_sum += np.where(both, angle, 0.0)
+        self.disagreement_count += both
+        self.alpha_sum += np.where(live, out.alpha, 0.0)
+        self.fallback_any |= live & out.fallback
+        if out.scores is not None:
+            self.has_scores = True
+        if not self.enabled:
+            return
+        t = self.t
+        b = self.buf
+        carry = view.phase >= int(Phase.CARRY)
+        target = world.target
+        b["time"][t] = view.time
+        b["position"][t] = view.position
+        b["velocity"][t] = view.velocity
+        b["a_u"][t] = a_u
+        b["a_r"][t] = out.a_r
+        b["a_s"][t] = out.a_s
+        b["alpha"][t] = out.alpha
+        b["grasp"][t] = press
+        b["phase"][t] = view.phase
+        b["held"][t] = view.held
+        b["goal_position"][t] = np.where(
+            carry[:, None], view.place, view.objects[np.arange(self.n), target]
+        )
+        b["goal_index"][t] = np.where(carry, N_OBJECTS, target)
+        b["contact"][t] = world.contact
+        b["fallback"][t] = out.fallback
+        if out.scores is not None:
+            b["intent_scores"][t] = out.scores
+
+    def after_step(self, world: Any) -> None:
+        if self._last_pos is not None:
+            moved = np.linalg.norm(world.position - self._last_pos, axis=1)
+            self.path_length += moved
+        self.t += 1
+
+    def results(
+        self, job: RolloutJob, scenes: Sequence[Scene], operators: Any, outcome: np.ndarray
+    ) -> list[EpisodeResult]:
+        out = []
+        for i, spec in enumerate(job.episodes):
+            length = int(self.length[i])
+            steps: dict[str, np.ndarray] = {}
+            if self.enabled:
+                for k in self.FIELDS:
+                    if k == "intent_scores" and not self.has_scores:
+                        continue
+                    steps[k] = np.ascontiguousarray(self.buf[k][:length, i])
+            oc = Outcome(int(outcome[i]))
+            count = self.disagreement_count[i]
+            attrs = {
+                "index": spec.index,
+                "seed": spec.seed,
+                "world": job.world,
+                "mode": job.mode,
+                "participant": spec.participant if job.operator.factory is None else "",
+                "operator": describe_operator(operators, i),
+                "scene": spec.scene_json,
+                "sa_arm_version": __version__,
+                "outcome": oc.name.lower(),
+                "success": bool(oc == Outcome.SUCCESS),
+                "completion_time": length * DT,
+                "path_length": float(self.path_length[i]),
+                "disagreement_deg_mean": float(self.disagreement_sum[i] / count) if count else 0.0,
+                "alpha_mean": float(self.alpha_sum[i] / max(length, 1)),
+                "fallback": bool(self.fallback_any[i]),
+                "num_samples": length,
+            }
+            out.append(EpisodeResult(steps, attrs))
+        return out
+
+
+def describe_operator(operators: Any, i: int) -> dict[str, Any]:
+    fn = getattr(operators, "describe", None)
+    if callable(fn):
+        try:
+            return dict(fn(i))
+        except TypeError:
+            pass
+    return describe(operators)
+
+
+# --- running many ------------------------------------------------------------------------------
+def run_job(job: RolloutJob) -> list[EpisodeResult]:
+    """Run one chunk in its world."""
+    if job.world == "planar":
+        return run_planar(job)
+    if job.world == "arm":
+        from sa_arm.arm_rollout import run_arm
+
+        return run_arm(job)
+    raise UnknownNameError("world", job.world, WORLDS)
+
+
+def make_jobs(
+    world: str,
+    mode: str,
+    specs: Sequence[EpisodeSpec],
+    operator: OperatorSpec = OperatorSpec(),
+    mode_config: ModeConfig = ModeConfig(),
+    max_steps: int = MAX_STEPS,
+    record: bool = True,
+    chunk_size: int = CHUNK_SIZE,
+) -> list[RolloutJob]:
+    """Split episodes into fixed-size jobs."""
+    if world not in WORLDS:
+        raise UnknownNameError("world", world, WORLDS)
+    return [
+        RolloutJob(world, mode, tuple(specs[i : i + chunk_size]), operator, mode_config, max_steps, record)
+        for i in range(0, len(specs), chunk_size)
+    ]
+
+
+def iter_rollouts(
+    jobs: Sequence[RolloutJob],
+    backend: str = "process",
+    workers: int | None = None,
+    desc: str = "episodes",
+    progress: bool = True,
+) -> Iterator[EpisodeResult]:
+    """Yield every episode of ``jobs`` in order, running the jobs on ``backend``."""
+    for results in imap_jobs(run_job, jobs, backend=backend, workers=workers, desc=desc, progress=progress):
+        yield from results
+
+
+def run_rollouts(jobs: Sequence[RolloutJob], **kwargs: Any) -> list[EpisodeResult]:
+    """List form of :func:`iter_rollouts`."""
+    return list(iter_rollouts(jobs, **kwargs))
+
+
+__all__ = [
+    "CHUNK_SIZE",
+    "EpisodeResult",
+    "EpisodeSpec",
+    "OperatorSpec",
+    "RolloutJob",
+    "SaArmError",
+    "episode_seed",
+    "iter_rollouts",
+    "make_jobs",
+    "run_job",
+    "run_rollouts",
+]
