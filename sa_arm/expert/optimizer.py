@@ -23,7 +23,15 @@ from scipy.linalg import LinAlgError, solveh_banded
 
 from sa_arm.constants import DT, WORKSPACE_SIZE
 from sa_arm.errors import InvalidCommandError, SaArmError, SceneError, check_finite_vector
-from sa_arm.expert.problem import BANDWIDTH, RESPONSE_GAIN, ProblemConfig, Residuals, accelerations, commands
+from sa_arm.expert.detour import shortest_free_path
+from sa_arm.expert.problem import (
+    BANDWIDTH,
+    RESPONSE_GAIN,
+    ProblemConfig,
+    Residuals,
+    accelerations,
+    commands,
+)
 from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
 
 FEASIBILITY_TOL = 1e-6
@@ -31,7 +39,7 @@ FEASIBILITY_TOL = 1e-6
 
 
 class InfeasibleProblemError(SaArmError, ValueError):
-    """A trajectory problem that cannot have a feasible solution (e.g. a goal inside an obstacle)."""
+    """A trajectory problem that cannot have a feasible solution (a goal inside an obstacle)."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +57,7 @@ class SolverConfig:
     """
 
     problem: ProblemConfig = field(default_factory=ProblemConfig)
-    max_iterations: int = 60
+    max_iterations: int = 100
     ftol: float = 1e-7
     xtol: float = 1e-7
     damping: float = 1e-3
@@ -149,7 +157,9 @@ def _violation(P: np.ndarray, obs: np.ndarray, cfg: ProblemConfig) -> Violation:
     )
 
 
-def _solve_lm(res: Residuals, z0: np.ndarray, cfg: SolverConfig) -> tuple[np.ndarray, float, int, str]:
+def _solve_lm(
+    res: Residuals, z0: np.ndarray, cfg: SolverConfig
+) -> tuple[np.ndarray, float, int, str]:
     """Levenberg-Marquardt from ``z0`` (T-1, 2); returns (z, cost, iterations, status)."""
     z = z0
     terms = res.cost_terms(res.padded(z))
@@ -230,54 +240,13 @@ def _retime(res: Residuals, path: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
     return np.stack([np.interp(out, arc, pts[:, 0]), np.interp(out, arc, pts[:, 1])], axis=-1)
 
 
-def _via_points(ob: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
-    """Points just outside an obstacle's margin a detour can pass through (V, 2) [m]."""
-    off = cfg.margin + cfg.margin_slack + 0.01
-    c = ob[2:4]
-    if ob[1] > 0.5:
-        corners = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
-        return c + corners * (ob[4:6] + off / math.sqrt(2.0) + 0.005)
-    ang = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
-    return c + (ob[4] + off + 0.005) * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-
-
-def _polyline_clearance(pts: np.ndarray, obs: np.ndarray) -> float:
-    """Smallest signed distance along a polyline, sampled every 5 mm [m]."""
-    samples = [pts[:1]]
-    for a, b in zip(pts[:-1], pts[1:]):
-        n = max(2, int(np.linalg.norm(b - a) / 0.005) + 1)
-        samples.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
-    return float(np.min(scene_sdf(np.vstack(samples), obs)))
-
-
-def _detour_inits(res: Residuals, cfg: ProblemConfig, limit: int = 4) -> list[np.ndarray]:
-    """Re-timed polylines start -> via point(s) -> goal around the obstacles, shortest first.
-
-    Via points sit just outside the margin of every obstacle (box corners, points around
-    discs). Polylines through one via point that keep the margin come first, then through two;
-    at most ``limit`` initialisations are returned.
-    """
-    obs = res.obstacles
-    vias = np.vstack([_via_points(ob, cfg) for ob in obs])
-    hi = np.asarray(WORKSPACE_SIZE)
-    vias = vias[np.all((vias > 0.003) & (vias < hi - 0.003), axis=1)]
-    vias = vias[scene_sdf(vias, obs) >= cfg.margin]
-    need = cfg.margin
-    paths: list[tuple[float, np.ndarray]] = []
-    for v in vias:
-        pts = np.vstack([res.start, v, res.goal])
-        if _polyline_clearance(pts, obs) >= need:
-            paths.append((float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))), pts))
-    if len(paths) < limit:
-        for i, a in enumerate(vias):
-            for b in vias[i + 1 :]:
-                for pair in ((a, b), (b, a)):
-                    pts = np.vstack([res.start, *pair, res.goal])
-                    length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
-                    if _polyline_clearance(pts, obs) >= need:
-                        paths.append((length + 1e-3, pts))
-    paths.sort(key=lambda lp: lp[0])
-    return [_retime(res, _resample(pts, res.T), cfg) for _, pts in paths[:limit]]
+def _detour_inits(res: Residuals, cfg: ProblemConfig) -> list[np.ndarray]:
+    """The shortest free polyline around the obstacles, re-timed (empty if there is none)."""
+    clearance = cfg.margin + cfg.margin_slack + 0.003
+    pts = shortest_free_path(res.start, res.goal, res.obstacles, clearance)
+    if pts is None:
+        return []
+    return [_retime(res, _resample(pts, res.T), cfg)]
 
 
 def _resample(pts: np.ndarray, n: int) -> np.ndarray:

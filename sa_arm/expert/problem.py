@@ -72,7 +72,7 @@ class ProblemConfig:
     w_limit: float = 300.0
     w_accel_limit: float = 15.0
     w_clear: float = 3000.0
-    margin: float = 0.02
+    margin: float = 0.01
     margin_slack: float = 0.002
     limit_slack: float = 0.97
     max_speed: float = MAX_SPEED
@@ -232,9 +232,11 @@ class Residuals:
         for j in range(3):
             for m in range(3):
                 blocks[:, 2 * j : 2 * j + 2, 2 * m : 2 * m + 2] += w2 * _ACC[j] * _ACC[m] * eye
+        speed_near = c.speed_target - SPEED_BAND
+        accel_near = c.accel_target - ACCEL_BAND
         for key, coef, norm, val, near, w in (
-            ("r_speed", _CMD, terms["un"], terms["u"], c.speed_target - SPEED_BAND, c.w_limit),
-            ("r_accel", _ACC, terms["an"], terms["a"], c.accel_target - ACCEL_BAND, c.w_accel_limit),
+            ("r_speed", _CMD, terms["un"], terms["u"], speed_near, c.w_limit),
+            ("r_accel", _ACC, terms["an"], terms["a"], accel_near, c.w_accel_limit),
         ):
             r = terms[key]
             active = r > 0
