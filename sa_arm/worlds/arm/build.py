@@ -78,6 +78,11 @@ PLACEHOLDER_GEOMS: dict[str, tuple[str, tuple[float, ...], tuple[float, float, f
 
 POINT_MASS_INERTIA = 1e-12
 """Inertia [kg m^2] given to the URDF's point masses (inertia 0, which MuJoCo rejects)."""
+PAD_SOLREF = "0.004 1"
+"""Contact time constant [s] and damping ratio of the finger paddles (stiffer than MuJoCo's
+default 0.02 s, so a 20 N squeeze indents a block by well under a millimetre)."""
+PAD_SOLIMP = "0.95 0.99 0.0005"
+"""Contact impedance of the finger paddles (width 0.5 mm)."""
 
 
 @dataclass(frozen=True)
@@ -223,7 +228,8 @@ class _Builder:
                     rgba="0.55 0.12 0.12 1",
                 )
                 if finger_pad:
-                    attrs.update(friction="1.5 0.02 0.001", condim="4", rgba="0.2 0.2 0.2 1")
+                    attrs.update(friction="1.5 0.02 0.001", condim="4", rgba="0.2 0.2 0.2 1",
+                                 solref=PAD_SOLREF, solimp=PAD_SOLIMP)
             else:
                 attrs.update(name=name, contype="0", conaffinity="0", group="1",
                              rgba="0.35 0.35 0.38 1")

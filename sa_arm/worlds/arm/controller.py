@@ -1,0 +1,254 @@
+"""Task-space control of the gripper: ruckig smoothing, then mink differential IK.
+
+One control tick (period ``dt`` [s], 2 ms by default):
+
+1. **Smoothing.** A 3-DoF ruckig generator holds the end-effector *target* (position, velocity,
+   acceleration in the base frame). In velocity mode it tracks a commanded end-effector velocity
+   (the planar command, zero vertical velocity: the height is held); in position mode it moves
+   to a point (the grasp / place primitives), jerk-limited either way.
+2. **Edge stop.** In velocity mode the commanded velocity towards each edge of the table
+   rectangle is limited to ``sqrt(2 a d)`` (``d`` the distance to that edge, ``a`` =
+   :data:`~sa_arm.worlds.arm.constants.EDGE_BRAKE_ACCEL`), so the target brakes to a stop at the
+   edge; the target is finally clamped to the rectangle.
+3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
+   pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
+   ConfigurationLimit, VelocityLimit (URDF velocity limits) and CollisionAvoidanceLimit
+   (gripper and hand vs. table and obstacles; the held-block proxy vs. obstacles), solver daqp.
+   ``q_cmd += v dt``.
+4. **Failure.** ``mink.NoSolutionFound``: ``q_cmd`` holds (zero velocity) and the tick is flagged.
+   When the commanded frame ends up more than
+   :data:`~sa_arm.worlds.arm.constants.IK_FAIL_DISTANCE` from the target (unreachable, or blocked
+   by the collision limit) the tick is flagged ``ik_failed`` and the target is pulled back to the
+   commanded frame at rest, so the arm holds position instead of chasing a target it cannot reach.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+import ruckig
+
+from sa_arm.worlds.arm.constants import (
+    ARM_JOINTS,
+    EDGE_BRAKE_ACCEL,
+    EE_FRAME,
+    EE_MAX_ACCEL,
+    EE_MAX_JERK,
+    EE_MAX_SPEED,
+    EE_ROTATION,
+    IK_DAMPING,
+    IK_DETECTION_DISTANCE,
+    IK_FAIL_DISTANCE,
+    IK_MIN_DISTANCE,
+    IK_ORIENTATION_COST,
+    IK_POSITION_COST,
+    IK_POSTURE_COST,
+    READY_POSTURE,
+    VERTICAL_ACCEL,
+    VERTICAL_SPEED,
+    arm_limits,
+)
+from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
+from sa_arm.worlds.arm.urdf import matrix_to_quaternion
+
+GRIPPER_GEOMS = (
+    "r_gripper_l_finger_pad",
+    "r_gripper_r_finger_pad",
+    "right_gripper_base_link_0",
+    "right_hand_link_0",
+)
+"""IK-model geoms kept away from the table and the obstacles."""
+
+
+@dataclass
+class TickReport:
+    """What one control tick did.
+
+    Attributes:
+        ik_failed: The QP had no solution, or the commanded frame is off the target.
+        no_solution: ``mink.NoSolutionFound`` was raised.
+        edge_stop: The target was clamped at the table-rectangle edge.
+        target_error: Distance from the commanded frame to the smoothed target [m].
+    """
+
+    ik_failed: bool = False
+    no_solution: bool = False
+    edge_stop: bool = False
+    target_error: float = 0.0
+
+
+class TaskSpaceController:
+    """Smoothed end-effector target -> commanded arm joint positions and velocities.
+
+    Args:
+        ik_model: The 7-DoF IK model of the scene (:func:`sa_arm.worlds.arm.scene_mjcf.ik_mjcf`).
+        dt: Control period [s].
+        bounds: Table rectangle in the base frame, ``(lo, hi)`` each (2,) [m] (x, y).
+    """
+
+    def __init__(
+        self, ik_model: mujoco.MjModel, dt: float, bounds: tuple[np.ndarray, np.ndarray]
+    ) -> None:
+        self.model = ik_model
+        self.dt = float(dt)
+        self.lo = np.asarray(bounds[0], dtype=float)
+        self.hi = np.asarray(bounds[1], dtype=float)
+        self.configuration = mink.Configuration(ik_model)
+        self.frame_task = mink.FrameTask(
+            EE_FRAME, "site", position_cost=IK_POSITION_COST, orientation_cost=IK_ORIENTATION_COST
+        )
+        self.posture_task = mink.PostureTask(ik_model, cost=IK_POSTURE_COST)
+        self.posture_task.set_target(np.asarray(READY_POSTURE))
+        lim = arm_limits()
+        env = [ik_model.geom(i).name for i in range(ik_model.ngeom)
+               if ik_model.geom(i).name == "table" or ik_model.geom(i).name.startswith("obstacle")]
+        obstacles = [g for g in env if g != "table"]
+        pairs: list[tuple[list[str], list[str]]] = [(list(GRIPPER_GEOMS), env)]
+        if obstacles:
+            pairs.append(([HELD_PROXY], obstacles))
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(ik_model),
+            mink.VelocityLimit(ik_model, dict(zip(ARM_JOINTS, lim.velocity.tolist()))),
+            mink.CollisionAvoidanceLimit(
+                ik_model,
+                pairs,
+                minimum_distance_from_collisions=IK_MIN_DISTANCE,
+                collision_detection_distance=IK_DETECTION_DISTANCE,
+            ),
+        ]
+        self._proxy = ik_model.geom(HELD_PROXY).id
+        self._site = ik_model.site(EE_FRAME).id
+        self._quat = matrix_to_quaternion(np.asarray(EE_ROTATION))
+        self._otg = ruckig.Ruckig(3, self.dt)
+        self._inp = ruckig.InputParameter(3)
+        self._out = ruckig.OutputParameter(3)
+        self._inp.max_jerk = [EE_MAX_JERK] * 3
+        self._velocity_command = np.zeros(3)
+        self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
+        self.qd_cmd = np.zeros(7)
+        self.target = np.zeros(3)
+        self.target_velocity = np.zeros(3)
+        self.position_mode = False
+
+    # --- state ---------------------------------------------------------------------------------
+    def reset(self, q: np.ndarray) -> None:
+        """Start from configuration ``q`` [rad] at rest, the target on the commanded frame."""
+        self.q_cmd = np.asarray(q, dtype=float).copy()
+        self.qd_cmd = np.zeros(7)
+        self.configuration.update(self.q_cmd)
+        self.target = self.frame_position()
+        self._hold_target(self.target)
+        self.set_velocity(np.zeros(3))
+        self.set_held(False)
+
+    def frame_position(self) -> np.ndarray:
+        """Position of the gripper frame at ``q_cmd`` in the base frame (3,) [m]."""
+        return self.configuration.data.site_xpos[self._site].copy()
+
+    def set_held(self, held: bool) -> None:
+        """Switch the held-block proxy in (at the gripper frame) or out (parked far away)."""
+        self.model.geom_pos[self._proxy] = (0.0, 0.0, 0.0) if held else PROXY_PARKED_POS
+
+    def _hold_target(self, position: np.ndarray) -> None:
+        self._inp.current_position = [float(x) for x in position]
+        self._inp.current_velocity = [0.0, 0.0, 0.0]
+        self._inp.current_acceleration = [0.0, 0.0, 0.0]
+        self.target = np.asarray(position, dtype=float).copy()
+        self.target_velocity = np.zeros(3)
+
+    # --- commands -------------------------------------------------------------------------------
+    def set_velocity(self, velocity: np.ndarray) -> None:
+        """Track an end-effector velocity (3,) [m/s] in the base frame (velocity mode)."""
+        self.position_mode = False
+        self._velocity_command = np.asarray(velocity, dtype=float).copy()
+        self._inp.control_interface = ruckig.ControlInterface.Velocity
+        self._inp.max_velocity = [EE_MAX_SPEED, EE_MAX_SPEED, VERTICAL_SPEED]
+        self._inp.max_acceleration = [EE_MAX_ACCEL] * 3
+
+    def set_position(self, position: np.ndarray, speed: float | None = None) -> None:
+        """Move the target to ``position`` (3,) [m] and stop there (position mode).
+
+        Args:
+            position: Goal of the gripper frame in the base frame [m].
+            speed: Speed limit per axis [m/s] (default: planar limit in x, y and the vertical
+                limit in z).
+        """
+        self.position_mode = True
+        self._inp.control_interface = ruckig.ControlInterface.Position
+        vxy = EE_MAX_SPEED if speed is None else speed
+        vz = VERTICAL_SPEED if speed is None else min(speed, VERTICAL_SPEED)
+        self._inp.max_velocity = [vxy, vxy, vz]
+        self._inp.max_acceleration = [EE_MAX_ACCEL, EE_MAX_ACCEL, VERTICAL_ACCEL]
+        self._inp.target_position = [float(x) for x in position]
+        self._inp.target_velocity = [0.0, 0.0, 0.0]
+        self._inp.target_acceleration = [0.0, 0.0, 0.0]
+
+    def position_reached(self, tolerance: float = 1e-4) -> bool:
+        """In position mode: the target is at rest within ``tolerance`` [m] of its goal."""
+        goal = np.asarray(self._inp.target_position)
+        return bool(np.linalg.norm(self.target - goal) <= tolerance
+                    and np.linalg.norm(self.target_velocity) <= 1e-3)
+
+    # --- one tick ---------------------------------------------------------------------------------
+    def _edge_limited(self, v: np.ndarray) -> np.ndarray:
+        p = self.target[:2]
+        room_lo = np.sqrt(2.0 * EDGE_BRAKE_ACCEL * np.maximum(p - self.lo, 0.0))
+        room_hi = np.sqrt(2.0 * EDGE_BRAKE_ACCEL * np.maximum(self.hi - p, 0.0))
+        out = v.copy()
+        out[:2] = np.clip(v[:2], -room_lo, room_hi)
+        return out
+
+    def _smooth(self) -> bool:
+        """Advance the ruckig target by one tick; returns whether it hit the rectangle edge."""
+        if not self.position_mode:
+            v = self._edge_limited(self._velocity_command)
+            self._inp.target_velocity = [float(x) for x in v]
+            self._inp.target_acceleration = [0.0, 0.0, 0.0]
+        result = self._otg.update(self._inp, self._out)
+        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+            self._hold_target(self.target)  # invalid input: hold still
+            return False
+        self._out.pass_to_input(self._inp)
+        p = np.array(self._out.new_position)
+        self.target_velocity = np.array(self._out.new_velocity)
+        clamped = np.clip(p[:2], self.lo, self.hi)
+        edge = bool(np.any(clamped != p[:2]))
+        if edge:
+            p[:2] = clamped
+            vel = np.array(self._out.new_velocity)
+            acc = np.array(self._out.new_acceleration)
+            hit = np.append(clamped != np.array(self._out.new_position)[:2], False)
+            vel[hit] = 0.0
+            acc[hit] = 0.0
+            self._inp.current_position = p.tolist()
+            self._inp.current_velocity = vel.tolist()
+            self._inp.current_acceleration = acc.tolist()
+            self.target_velocity = vel
+        self.target = p
+        return edge
+
+    def tick(self) -> TickReport:
+        """Smooth the target, solve one IK step and integrate ``q_cmd``."""
+        report = TickReport(edge_stop=self._smooth())
+        task = self.frame_task
+        task.set_target(mink.SE3(np.concatenate([self._quat, self.target])))
+        cfg = self.configuration
+        try:
+            v = mink.solve_ik(cfg, [task, self.posture_task], self.dt, "daqp",
+                              damping=IK_DAMPING, limits=self.limits)
+        except mink.NoSolutionFound:
+            report.no_solution = True
+            v = np.zeros(7)
+        self.qd_cmd = v
+        if not report.no_solution:
+            cfg.integrate_inplace(v, self.dt)
+            self.q_cmd = cfg.q.copy()
+        frame = cfg.data.site_xpos[self._site]
+        report.target_error = float(np.linalg.norm(frame - self.target))
+        if report.no_solution or report.target_error > IK_FAIL_DISTANCE:
+            report.ik_failed = True
+            self._hold_target(frame.copy())
+        return report

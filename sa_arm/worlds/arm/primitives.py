@@ -1,0 +1,147 @@
+"""The grasp and place primitives: traded control on the vertical axis.
+
+While the operator steers in the plane, the height is held at
+:data:`~sa_arm.worlds.arm.constants.HOVER_HEIGHT`. Pressing grasp hands control to a primitive
+(the world's phase is GRASP or PLACE and planar commands are ignored); when it finishes, planar
+control returns to the operator (CARRY) or the episode ends (SUCCESS).
+
+- Grasp: brake and centre over the block (at most its grasp radius away), open, descend to
+  :data:`~sa_arm.worlds.arm.constants.GRASP_HEIGHT`, close, verify the grasp (both paddles touch
+  the block and the gap equals its side), lift back to hover height and verify the block came
+  along. The grasp is physical: friction between the paddles and the block, squeezed with the
+  URDF's 20 N finger effort; no weld is used.
+- Place: descend until the block is 3 mm above the table, open, lift.
+
+Each primitive is a generator: one ``next()`` per control tick, so it runs across decision steps.
+Its result is in :attr:`PrimitiveContext.result`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sa_arm.worlds.arm.constants import (
+    BLOCK_HEIGHT,
+    GRASP_HEIGHT,
+    HOVER_HEIGHT,
+    TABLE_TOP_Z,
+)
+from sa_arm.worlds.arm.controller import TaskSpaceController
+from sa_arm.worlds.arm.gripper import Gripper
+
+ALIGN_SPEED = 0.15
+"""Speed limit of the centring move over the block [m/s]."""
+SETTLE_TIME = 0.03
+"""Wait after a move's target has arrived, for the arm to catch up [s]."""
+CLOSE_TIME = 0.15
+"""Minimum time given to the fingers to close or open [s]."""
+STAGE_TIMEOUT = 2.0
+"""Longest any stage may take [s]."""
+GAP_TOLERANCE = 0.004
+"""A grasp is verified when the paddle gap is within this of the block side [m]."""
+PLACE_CLEARANCE = 0.003
+"""Height of the block's bottom above the table when it is released [m]."""
+LIFTED_HEIGHT = 0.03
+"""A grasped block must be this much above its resting height after the lift [m]."""
+
+Primitive = Iterator[None]
+
+
+@dataclass
+class PrimitiveContext:
+    """What a primitive acts on.
+
+    Attributes:
+        controller: The task-space controller (its target is moved in position mode).
+        gripper: The fingers.
+        data: Physics data (block poses).
+        block_body: Physics body id of each block.
+        block_geom: Physics geom id of each block.
+        sides: Side of each block [m].
+        dt: Control period [s].
+        result: Filled by the primitive: ``grasped`` / ``placed`` and diagnostics.
+    """
+
+    controller: TaskSpaceController
+    gripper: Gripper
+    data: mujoco.MjData
+    block_body: np.ndarray
+    block_geom: np.ndarray
+    sides: np.ndarray
+    dt: float
+    result: dict[str, Any] = field(default_factory=dict)
+
+    def block_position(self, k: int) -> np.ndarray:
+        return self.data.xpos[self.block_body[k]].copy()
+
+
+def _wait(ctx: PrimitiveContext, done: Callable[[], bool], minimum: float = 0.0) -> Primitive:
+    """Yield ticks until ``done()`` (after at least ``minimum`` [s]) or the stage timeout."""
+    t = 0.0
+    while t < STAGE_TIMEOUT and not (t >= minimum and done()):
+        yield
+        t += ctx.dt
+
+
+def _move(ctx: PrimitiveContext, goal: np.ndarray, speed: float | None = None) -> Primitive:
+    ctx.controller.set_position(goal, speed)
+    yield from _wait(ctx, ctx.controller.position_reached)
+    yield from _settle(ctx)
+
+
+def _settle(ctx: PrimitiveContext) -> Primitive:
+    for _ in range(int(round(SETTLE_TIME / ctx.dt))):
+        yield
+
+
+def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
+    """Descend, close on block ``k``, lift (see module docstring)."""
+    c, g = ctx.controller, ctx.gripper
+    hover = TABLE_TOP_Z + HOVER_HEIGHT
+    low = TABLE_TOP_Z + GRASP_HEIGHT
+    xy = ctx.block_position(k)[:2]
+    yield from _move(ctx, np.array([xy[0], xy[1], hover]), ALIGN_SPEED)
+    g.open()
+    yield from _wait(ctx, g.at_command, CLOSE_TIME)
+    xy = ctx.block_position(k)[:2]
+    yield from _move(ctx, np.array([xy[0], xy[1], low]))
+    g.close()
+    yield from _wait(ctx, g.settled, CLOSE_TIME)
+    left, right = g.touching(int(ctx.block_geom[k]))
+    gap = g.gap()
+    closed_on_block = left and right and abs(gap - ctx.sides[k]) <= GAP_TOLERANCE
+    ctx.result.update(touching=(left, right), gap=gap, closed_on_block=closed_on_block)
+    if not closed_on_block:
+        g.open()
+        yield from _wait(ctx, g.at_command, CLOSE_TIME)
+    rest_z = ctx.block_position(k)[2]
+    target = c.target.copy()
+    target[2] = hover
+    yield from _move(ctx, target)
+    lifted = ctx.block_position(k)[2] - rest_z >= LIFTED_HEIGHT
+    ctx.result["grasped"] = bool(closed_on_block and lifted)
+    if closed_on_block and not lifted:
+        g.close()
+
+
+def place(ctx: PrimitiveContext, k: int) -> Primitive:
+    """Lower block ``k`` to just above the table, open, lift (see module docstring)."""
+    c, g = ctx.controller, ctx.gripper
+    bottom = ctx.block_position(k)[2] - BLOCK_HEIGHT / 2
+    drop = bottom - (TABLE_TOP_Z + PLACE_CLEARANCE)
+    target = c.target.copy()
+    target[2] -= max(drop, 0.0)
+    yield from _move(ctx, target)
+    g.open()
+    yield from _wait(ctx, g.at_command, CLOSE_TIME)
+    target = c.target.copy()
+    target[2] = TABLE_TOP_Z + HOVER_HEIGHT
+    yield from _move(ctx, target)
+    g.close()
+    ctx.result["placed"] = True
+    ctx.result["block_position"] = ctx.block_position(k)

@@ -1,0 +1,318 @@
+"""The arm world: Baxter's right arm in MuJoCo, presented in the plane.
+
+Implements the :class:`~sa_arm.worlds.base.World` protocol exactly like the planar world: one
+:meth:`ArmWorld.step` advances ``dt = sa_arm.constants.DT`` [s], the task rules are those of
+:mod:`sa_arm.worlds.task` (grasp flag acts on the position at the start of the step; WRONG_OBJECT
+and DROPPED end the episode at once; SUCCESS after the place; TIMEOUT after ``max_steps``).
+
+A step runs ``CONTROL_RATE * DT`` control ticks (:meth:`ArmWorld.tick`: ruckig + mink + joint
+targets + ``PHYSICS_SUBSTEPS`` MuJoCo steps). In REACH and CARRY the planar command (speed-clipped
+to ``MAX_SPEED``, flagged ``clipped``) is the end-effector velocity in the table plane at hover
+height; in GRASP and PLACE the primitives of :mod:`sa_arm.worlds.arm.primitives` run and the
+command is ignored. A grasp that fails verification reopens, lifts and returns to REACH
+(``info["grasp_failed"]``); a held block that slips out during the carry ends the episode DROPPED.
+
+The view is planar: the gripper frame and the blocks projected onto the table through the rigid
+map of :mod:`sa_arm.worlds.arm.table_frame`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sa_arm.constants import DT, MAX_SPEED, MAX_STEPS, WORKSPACE_SIZE
+from sa_arm.errors import SaArmError, check_finite_vector
+from sa_arm.scene import Scene
+from sa_arm.worlds.arm import primitives
+from sa_arm.worlds.arm.constants import (
+    ARM_JOINTS,
+    BLOCK_HEIGHT,
+    CONTROL_RATE,
+    EE_FRAME,
+    HOVER_HEIGHT,
+    JOINT_KP,
+    JOINT_KV,
+    PHYSICS_SUBSTEPS,
+    TABLE_TOP_Z,
+)
+from sa_arm.worlds.arm.controller import TaskSpaceController, TickReport
+from sa_arm.worlds.arm.gripper import Gripper
+from sa_arm.worlds.arm.ik import solve_pose
+from sa_arm.worlds.arm.primitives import Primitive, PrimitiveContext
+from sa_arm.worlds.arm.scene_mjcf import ik_mjcf, physics_mjcf
+from sa_arm.worlds.arm.table_frame import (
+    base_to_planar,
+    base_vector_to_planar,
+    planar_to_base,
+    planar_to_point,
+    planar_vector_to_base,
+)
+from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult
+from sa_arm.worlds.task import grasp_candidate, in_place_zone
+
+FEEDFORWARD = np.array(JOINT_KV) / np.array(JOINT_KP)
+"""Velocity lead [s] added to the position targets: ``ctrl = q_cmd + (kv/kp) qd_cmd`` makes the
+position actuator a PD on (q_cmd, qd_cmd)."""
+DROP_HEIGHT = 0.01
+"""A held block whose bottom is within this of the table during the carry has been dropped [m]."""
+
+
+class ArmWorldError(SaArmError, RuntimeError):
+    """The arm world was used out of order (e.g. ``step`` before ``reset``)."""
+
+
+class ArmWorld:
+    """One pick-and-place episode on the Baxter arm, seen in the plane.
+
+    Args:
+        control_rate: Control ticks per second [Hz].
+        substeps: Physics steps per control tick.
+        max_steps: Episode time limit [steps of ``dt``].
+        record: Keep per-tick tracking records in :attr:`records` (for the evaluation).
+    """
+
+    dt: float = DT
+
+    def __init__(
+        self,
+        control_rate: float = CONTROL_RATE,
+        substeps: int = PHYSICS_SUBSTEPS,
+        max_steps: int = MAX_STEPS,
+        record: bool = False,
+    ) -> None:
+        self.control_rate = float(control_rate)
+        self.substeps = int(substeps)
+        self.tick_dt = 1.0 / self.control_rate
+        self.ticks_per_step = int(round(DT * self.control_rate))
+        if abs(self.ticks_per_step * self.tick_dt - DT) > 1e-9:
+            raise ValueError(f"control_rate: {control_rate} Hz does not divide DT = {DT} s")
+        self.max_steps = int(max_steps)
+        self.record = record
+        self.records: list[np.ndarray] = []
+        self.scene: Scene | None = None
+
+    # --- reset ---------------------------------------------------------------------------------
+    def reset(self, scene: Scene) -> PlanarView:
+        """Build the scene's models, put the gripper at hover height over ``scene.start``."""
+        self.scene = scene
+        model = mujoco.MjModel.from_xml_string(physics_mjcf(scene))
+        model.opt.timestep = self.tick_dt / self.substeps
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.ik_model = mujoco.MjModel.from_xml_string(ik_mjcf(scene))
+        jids = [model.joint(n).id for n in ARM_JOINTS]
+        self._qadr = np.array([model.jnt_qposadr[j] for j in jids])
+        self._dadr = np.array([model.jnt_dofadr[j] for j in jids])
+        self._act = np.array([model.actuator(n).id for n in ARM_JOINTS])
+        self._site = model.site(EE_FRAME).id
+        self._block_body = np.array([model.body(f"block_{i}").id for i in range(4)])
+        self._block_geom = np.array([model.geom(f"block_{i}").id for i in range(4)])
+        self._arm_geom = np.array([model.geom_contype[i] == 4 for i in range(model.ngeom)])
+        self._env_geom = np.array([model.geom_contype[i] == 1 for i in range(model.ngeom)])
+        lo = planar_to_base(np.zeros(2))
+        hi = planar_to_base(np.array(WORKSPACE_SIZE))
+        self.controller = TaskSpaceController(
+            self.ik_model, self.tick_dt, (np.minimum(lo, hi), np.maximum(lo, hi))
+        )
+        start = solve_pose(self.ik_model, planar_to_point(scene.start, HOVER_HEIGHT))
+        self.data.qpos[self._qadr] = start.q
+        self.gripper = Gripper(model, self.data)
+        self.gripper.close()
+        self.data.qpos[self.gripper.qadr] = 0.0
+        self.data.ctrl[self._act] = start.q
+        mujoco.mj_forward(model, self.data)
+        self.controller.reset(start.q)
+        self._ctx = PrimitiveContext(
+            self.controller, self.gripper, self.data, self._block_body, self._block_geom,
+            scene.object_sides.copy(), self.tick_dt,
+        )
+        self._primitive: Primitive | None = None
+        self.phase = Phase.REACH
+        self.held = -1
+        self.outcome = Outcome.RUNNING
+        self.done = False
+        self.steps = 0
+        self.records = []
+        self._radii = scene.grasp_radii
+        return self.view()
+
+    # --- sensing ---------------------------------------------------------------------------------
+    def ee_position(self) -> np.ndarray:
+        """Gripper frame position in the base frame (3,) [m] (physics)."""
+        return self.data.site_xpos[self._site].copy()
+
+    def ee_velocity(self) -> np.ndarray:
+        """Gripper frame linear velocity in the base frame (3,) [m/s] (physics)."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
+                                 res, 0)
+        return res[3:]
+
+    def block_positions(self) -> np.ndarray:
+        """Block centres in the base frame (4, 3) [m]."""
+        return self.data.xpos[self._block_body].copy()
+
+    def arm_contacts(self) -> int:
+        """Penetrating contacts between the arm and the table or an obstacle (should be 0)."""
+        d = self.data
+        n = 0
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            arm_env = (self._arm_geom[g1] and self._env_geom[g2]) or (
+                self._arm_geom[g2] and self._env_geom[g1])
+            n += bool(arm_env and d.contact.dist[i] < 0.0)
+        return n
+
+    def view(self) -> PlanarView:
+        """The current planar view."""
+        assert self.scene is not None
+        s = self.scene
+        return PlanarView(
+            time=np.asarray(self.steps * DT),
+            position=base_to_planar(self.ee_position()[:2]),
+            velocity=base_vector_to_planar(self.ee_velocity()[:2]),
+            phase=np.asarray(int(self.phase)),
+            held=np.asarray(self.held),
+            objects=base_to_planar(self.block_positions()[:, :2]),
+            object_sides=s.object_sides.copy(),
+            place=s.place.copy(),
+            place_radius=np.asarray(s.place_radius),
+            obstacles=s.obstacle_array(),
+            start=s.start.copy(),
+        )
+
+    # --- one control tick ----------------------------------------------------------------------
+    def tick(self) -> TickReport:
+        """One control tick: ruckig + mink, joint targets, ``substeps`` physics steps."""
+        report = self.controller.tick()
+        c = self.controller
+        self.data.ctrl[self._act] = c.q_cmd + FEEDFORWARD * c.qd_cmd
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+        if self.record:
+            self._record(report)
+        return report
+
+    def _record(self, report: TickReport) -> None:
+        d = self.data
+        moving = self._primitive is None and self.phase in (Phase.REACH, Phase.CARRY)
+        self.records.append(np.concatenate([
+            [float(moving), float(self.phase), float(report.ik_failed), float(self.arm_contacts())],
+            d.site_xpos[self._site], self.controller.target,
+            d.qpos[self._qadr], d.qvel[self._dadr], self.controller.qd_cmd,
+        ]))
+
+    # --- decision step ---------------------------------------------------------------------------
+    def step(self, a_s: np.ndarray, grasp: bool) -> StepResult:
+        """Apply the planar command ``a_s`` (2,) [m/s] and the grasp flag for ``dt``.
+
+        Raises:
+            sa_arm.errors.InvalidCommandError: ``a_s`` is not a finite (2,) vector.
+            ArmWorldError: :meth:`reset` was not called.
+        """
+        if self.scene is None:
+            raise ArmWorldError("call reset(scene) before step()")
+        a = check_finite_vector(a_s, "a_s", (2,))
+        info: dict[str, Any] = {"clipped": False, "ik_failed": False, "no_solution": False,
+                                "edge_stop": False, "grasp_failed": False, "primitive_time": 0.0,
+                                "target_error_max": 0.0, "arm_contacts": 0}
+        if self.done:
+            return self._result(info)
+        speed = float(np.hypot(a[0], a[1]))
+        if speed > MAX_SPEED:
+            a = a * (MAX_SPEED / speed)
+            info["clipped"] = True
+        if grasp:
+            self._apply_grasp(info)
+        if not self.done:
+            v = np.append(planar_vector_to_base(a), 0.0)
+            if self._primitive is None:
+                self.controller.set_velocity(v)
+            for _ in range(self.ticks_per_step):
+                if self._primitive is not None:
+                    info["primitive_time"] += self.tick_dt
+                    self._advance_primitive(info)
+                    if self.done:
+                        break
+                report = self.tick()
+                info["ik_failed"] |= report.ik_failed
+                info["no_solution"] |= report.no_solution
+                info["edge_stop"] |= report.edge_stop
+                info["target_error_max"] = max(info["target_error_max"], report.target_error)
+            info["arm_contacts"] = self.arm_contacts()
+            self.steps += 1
+            self._check_drop()
+            if not self.done and self.steps >= self.max_steps:
+                self._finish(Outcome.TIMEOUT)
+        return self._result(info)
+
+    def _result(self, info: dict[str, Any]) -> StepResult:
+        info["q"] = self.data.qpos[self._qadr].copy()
+        info["qdot"] = self.data.qvel[self._dadr].copy()
+        info["ee_position"] = self.ee_position()
+        info["ee_target"] = self.controller.target.copy()
+        return StepResult(self.view(), self.done, self.outcome, info)
+
+    def _apply_grasp(self, info: dict[str, Any]) -> None:
+        assert self.scene is not None
+        position = base_to_planar(self.ee_position()[:2])
+        if self.phase == Phase.REACH:
+            objects = base_to_planar(self.block_positions()[:, :2])
+            k = int(grasp_candidate(position, objects, self._radii))
+            if k < 0:
+                return
+            self.held = k
+            if k != self.scene.target:
+                self._finish(Outcome.WRONG_OBJECT)
+                return
+            self.phase = Phase.GRASP
+            self._start(primitives.grasp(self._ctx, k))
+        elif self.phase == Phase.CARRY:
+            if in_place_zone(position, self.scene.place, self.scene.place_radius):
+                self.phase = Phase.PLACE
+                self._start(primitives.place(self._ctx, self.held))
+            else:
+                self._finish(Outcome.DROPPED)
+
+    def _start(self, primitive: Primitive) -> None:
+        self._ctx.result = {}
+        self._primitive = primitive
+
+    def _advance_primitive(self, info: dict[str, Any]) -> None:
+        assert self._primitive is not None
+        try:
+            next(self._primitive)
+            return
+        except StopIteration:
+            self._primitive = None
+        result = self._ctx.result
+        info["primitive_result"] = dict(result)
+        self.controller.set_velocity(np.zeros(3))
+        if self.phase == Phase.GRASP:
+            if result.get("grasped"):
+                self.phase = Phase.CARRY
+                self.controller.set_held(True)
+            else:
+                info["grasp_failed"] = True
+                self.phase = Phase.REACH
+                self.held = -1
+        elif self.phase == Phase.PLACE:
+            self.controller.set_held(False)
+            self.held = -1
+            self._finish(Outcome.SUCCESS)
+
+    def _check_drop(self) -> None:
+        if self.phase != Phase.CARRY or self.held < 0:
+            return
+        bottom = self.block_positions()[self.held, 2] - BLOCK_HEIGHT / 2
+        if bottom - TABLE_TOP_Z < DROP_HEIGHT:
+            self._finish(Outcome.DROPPED)
+
+    def _finish(self, outcome: Outcome) -> None:
+        self.outcome = outcome
+        self.phase = Phase.DONE
+        self.done = True
+        self._primitive = None
