@@ -24,6 +24,7 @@ from sa_arm.data.schema import (
     FORMAT_VERSION,
     JSON_ATTRS,
     MASK_GROUP,
+    REQUIRED_FIELDS,
     episode_index,
 )
 
@@ -137,6 +138,7 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
     if "num_samples" not in attrs:
         problems.append("missing attr 'num_samples'")
     steps: dict[str, np.ndarray] = {}
+    unreadable: set[str] = set()
     for k in group:
         try:
             obj = group.get(k)
@@ -146,8 +148,14 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
             steps[k] = obj[()]
         except (OSError, RuntimeError, KeyError, ValueError) as exc:
             problems.append(f"dataset {k!r} unreadable (corrupt?): {exc}")
+            unreadable.add(k)
     ep = Episode(steps, attrs)
-    problems += ep.problems()
+    missing = [n for n in REQUIRED_FIELDS if n not in steps and n not in unreadable]
+    for p in ep.problems():  # an unreadable dataset is not also reported as missing
+        if not p.startswith("missing required fields"):
+            problems.append(p)
+        elif missing:
+            problems.append(f"missing required fields {missing}")
     if problems:
         raise EpisodeError(problems, path=path, episode=name)
     ep.attrs.pop("num_samples", None)

@@ -1,0 +1,432 @@
+"""Episode files: schema, round trip, writer buffering and resume, reader validation."""
+
+from __future__ import annotations
+
+import json
+import re
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from _data_writer_proc import ENV_ARGS, make_episode
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import sa_arm.data.writer as writer_module
+from sa_arm import __version__
+from sa_arm.data import (
+    REQUIRED_FIELDS,
+    STEP_FIELDS,
+    DataFileError,
+    DuplicateEpisodeError,
+    EnvArgsMismatchError,
+    Episode,
+    EpisodeError,
+    EpisodeFile,
+    EpisodeWriter,
+    Problem,
+    WriterBusyError,
+    write_episodes,
+)
+from sa_arm.data.schema import describe
+from sa_arm.errors import UnknownNameError
+
+
+def _write(path: Path, n: int = 3, steps: int = 20) -> list[Episode]:
+    eps = [make_episode(i, steps + i) for i in range(n)]
+    write_episodes(path, eps, ENV_ARGS)
+    return eps
+
+
+# --- schema and Episode ---------------------------------------------------------------------
+def test_schema_documents_every_field() -> None:
+    text = describe()
+    for name, spec in STEP_FIELDS.items():
+        assert name in text and spec.doc and spec.dtype.kind in "bif"
+    assert {"time", "a_u", "a_r", "a_s", "alpha", "goal_index"} <= set(REQUIRED_FIELDS)
+    assert not STEP_FIELDS["intent_scores"].required and not STEP_FIELDS["joint_q"].required
+
+
+def test_from_steps_equals_from_arrays() -> None:
+    ep = make_episode(3, 7, arm=True)
+    rebuilt = Episode.from_steps([ep.step(i) for i in range(len(ep))], **ep.attrs)
+    assert rebuilt == ep
+    assert rebuilt.attrs["sa_arm_version"] == __version__
+
+
+def test_from_arrays_casts_losslessly() -> None:
+    ep = make_episode(0, 5)
+    arrays = {k: v for k, v in ep.steps.items()}
+    arrays["grasp"] = arrays["grasp"].astype(int)  # 0/1 ints are flags
+    arrays["alpha"] = arrays["alpha"].astype(np.float32)
+    out = Episode.from_arrays(arrays, **ep.attrs)
+    assert out.steps["grasp"].dtype == np.bool_ and out.steps["alpha"].dtype == np.float64
+
+
+def test_scene_object_becomes_its_dict() -> None:
+    class FakeScene:
+        def to_dict(self) -> dict:
+            return {"objects": (1, 2)}
+
+    ep = make_episode(0, 3)
+    out = Episode.from_arrays(ep.steps, **{**ep.attrs, "scene": FakeScene()})
+    assert out.attrs["scene"] == {"objects": [1, 2]}
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (lambda s, a: s.pop("a_u"), "missing required fields ['a_u']"),
+        (lambda s, a: s.__setitem__("alpha", s["alpha"][:-1]), "'alpha': 4 rows, expected 5"),
+        (lambda s, a: s.__setitem__("a_s", s["a_s"][:, :1]), "'a_s': per-step shape (1,)"),
+        (lambda s, a: s["position"].__setitem__((2, 0), np.nan), "'position': NaN or inf"),
+        (lambda s, a: s["alpha"].__setitem__(1, 1.5), "'alpha': values in"),
+        (lambda s, a: s["time"].__setitem__(3, 0.0), "'time': not strictly increasing"),
+        (lambda s, a: s.__setitem__("phase", s["phase"] + 0.5), "'phase': dtype float64"),
+        (lambda s, a: s.__setitem__("note", np.array(list("abcde"))), "extra field 'note'"),
+        (lambda s, a: a.pop("mode"), "missing attrs ['mode']"),
+        (lambda s, a: a.__setitem__("seed", "7"), "attr 'seed': expected int"),
+        (lambda s, a: a.__setitem__("tags", [1, 2]), "extra attr 'tags'"),
+    ],
+)
+def test_validate_names_the_problem(change, expected: str) -> None:  # type: ignore[no-untyped-def]
+    ep = make_episode(0, 5)
+    steps = {k: v.copy() for k, v in ep.steps.items()}
+    attrs = dict(ep.attrs)
+    change(steps, attrs)
+    bad = Episode(steps, attrs)
+    with pytest.raises(EpisodeError, match=None) as info:
+        bad.validate(name="demo_9")
+    assert any(expected in p for p in info.value.problems), info.value.problems
+    assert "demo_9" in str(info.value)
+
+
+def test_from_steps_rejects_steps_with_different_fields() -> None:
+    ep = make_episode(0, 3)
+    steps = [ep.step(i) for i in range(3)]
+    del steps[1]["alpha"]
+    with pytest.raises(EpisodeError, match="step 1: fields differ"):
+        Episode.from_steps(steps, **ep.attrs)
+
+
+# --- round trip -----------------------------------------------------------------------------
+def test_round_trip_is_exact(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = [make_episode(0, 30), make_episode(1, 12, arm=True), make_episode(2, 5, extra=True)]
+    names = write_episodes(path, eps, ENV_ARGS, masks={"train": ["demo_0", "demo_2"]})
+    assert names == ["demo_0", "demo_1", "demo_2"]
+    with EpisodeFile(path) as f:
+        assert len(f) == 3 and f.names == names and f.env_args == ENV_ARGS
+        assert f.total == 47 and f.format_version == 1 and f.sa_arm_version == __version__
+        assert f.masks == {"train": ["demo_0", "demo_2"]}
+        assert [f.load(i) for i in range(3)] == eps
+        assert f.load("demo_1").attrs == eps[1].attrs
+        assert f.load(1).steps["joint_q"].shape == (12, 7)
+        assert f.load(2).steps["heatmap"].dtype == np.float32  # extra field kept as-is
+        assert f.episode_attrs(0)["scene"] == eps[0].attrs["scene"]
+        assert f.validate() == []
+
+
+def test_on_disk_layout_is_robomimic_like(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = _write(path, n=2)
+    with h5py.File(path, "r") as f:
+        assert json.loads(f["data"].attrs["env_args"]) == ENV_ARGS
+        assert f["data"].attrs["total"] == sum(len(e) for e in eps)
+        g = f["data/demo_1"]
+        assert g.attrs["num_samples"] == len(eps[1])
+        assert json.loads(g.attrs["scene"]) == eps[1].attrs["scene"]
+        assert g["a_u"].shape == (len(eps[1]), 2)
+
+
+_extra_dtypes = st.sampled_from([np.float32, np.float64, np.int8, np.int64, np.uint16, np.bool_])
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    lengths=st.lists(st.integers(1, 40), min_size=1, max_size=5),
+    extra_shape=st.lists(st.integers(1, 4), max_size=3).map(tuple),
+    extra_dtype=_extra_dtypes,
+    arm=st.booleans(),
+    commit_every=st.integers(1, 4),
+)
+def test_round_trip_random_shapes(lengths, extra_shape, extra_dtype, arm, commit_every) -> None:  # type: ignore[no-untyped-def]
+    eps = []
+    for i, n in enumerate(lengths):
+        base = make_episode(i, n, arm=arm)
+        rng = np.random.default_rng(i)
+        extra = (rng.normal(size=(n, *extra_shape)) * 100).astype(extra_dtype)
+        eps.append(
+            Episode.from_arrays({**base.steps, "extra": extra}, **base.attrs, weight=0.5 * i)
+        )
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "e.hdf5"
+        with EpisodeWriter(path, ENV_ARGS, commit_every=commit_every) as w:
+            w.extend(eps)
+        with EpisodeFile(path) as f:
+            assert list(f) == eps
+            assert f.total == sum(lengths)
+
+
+# --- writer ---------------------------------------------------------------------------------
+def test_writer_buffers_until_commit_every(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with EpisodeWriter(path, ENV_ARGS, commit_every=3, commit_seconds=None) as w:
+        w.append(make_episode(0, 5))
+        w.append(make_episode(1, 5))
+        assert not path.exists() and w.num_pending == 2
+        w.append(make_episode(2, 5))
+        assert w.num_pending == 0 and len(EpisodeFile(path)) == 3
+        w.append(make_episode(3, 5))
+        assert len(EpisodeFile(path)) == 3
+        assert w.commit() == 1 and len(EpisodeFile(path)) == 4
+    assert not list(tmp_path.glob(".*"))  # no temp or lock file left
+
+
+def test_writer_commits_after_commit_seconds(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with EpisodeWriter(path, ENV_ARGS, commit_every=100, commit_seconds=0.0) as w:
+        w.append(make_episode(0, 5))
+        assert w.num_committed == 1
+
+
+def test_empty_writer_creates_a_valid_empty_file(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    EpisodeWriter(path, ENV_ARGS).close()
+    with EpisodeFile(path) as f:
+        assert len(f) == 0 and f.total == 0 and f.validate() == []
+        assert f.padded("alpha")[1].shape == (0,)
+
+
+def test_resume_neither_loses_nor_duplicates(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with EpisodeWriter(path, ENV_ARGS) as w:
+        w.extend(make_episode(i, 10) for i in range(3))
+    with EpisodeWriter(path, ENV_ARGS) as w:
+        assert w.num_committed == 3 and w.names == ["demo_0", "demo_1", "demo_2"]
+        assert w.existing_keys("seed") == {0, 1, 2}
+        assert ("learned@2", 1) in w.existing_keys("mode", "seed")
+        assert w.has("planar/learned@2/2") and not w.has("planar/learned@2/3")
+        with pytest.raises(DuplicateEpisodeError, match="planar/learned@2/1"):
+            w.append(make_episode(1, 10))
+        for i in range(5):
+            if not w.has(i, attr="seed"):
+                assert w.append(make_episode(i, 10)) == f"demo_{i}"
+    with EpisodeFile(path) as f:
+        assert [ep.attrs["seed"] for ep in f] == [0, 1, 2, 3, 4]
+        assert f.total == 50
+
+
+def test_env_args_mismatch_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    _write(path, n=1)
+    other = {**ENV_ARGS, "world": "arm"}
+    with pytest.raises(EnvArgsMismatchError) as info:
+        EpisodeWriter(path, other)
+    message = str(info.value)
+    assert str(path) in message and '"world": "planar"' in message and '"world": "arm"' in message
+    with EpisodeWriter(path, other, allow_env_args_mismatch=True) as w:
+        w.append(make_episode(5, 4))
+    assert EpisodeFile(path).env_args == ENV_ARGS  # the file keeps its own
+
+
+def test_second_writer_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with EpisodeWriter(path, ENV_ARGS), pytest.raises(WriterBusyError, match=re.escape("e.hdf5")):
+        EpisodeWriter(path, ENV_ARGS)
+    EpisodeWriter(path, ENV_ARGS).close()  # free again once the first is closed
+
+
+def test_failed_commit_leaves_the_file_and_buffer_intact(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "e.hdf5"
+    _write(path, n=2)
+    before = path.read_bytes()
+    w = EpisodeWriter(path, ENV_ARGS, commit_every=10)
+    w.append(make_episode(2, 5))
+
+    def boom(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise OSError("disk full")
+
+    monkeypatch.setattr(writer_module, "write_episode", boom)
+    with pytest.raises(OSError, match="disk full"):
+        w.commit()
+    assert path.read_bytes() == before and not list(tmp_path.glob(".*.tmp"))
+    monkeypatch.undo()
+    assert w.num_pending == 1 and w.commit() == 1
+    w.close()
+    assert len(EpisodeFile(path)) == 3
+
+
+def test_invalid_episode_is_refused_on_append(tmp_path: Path) -> None:
+    ep = make_episode(0, 5)
+    bad = Episode({k: v for k, v in ep.steps.items() if k != "alpha"}, ep.attrs)
+    with (
+        EpisodeWriter(tmp_path / "e.hdf5", ENV_ARGS) as w,
+        pytest.raises(EpisodeError, match="alpha"),
+    ):
+        w.append(bad)
+
+
+def test_masks_and_splits(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with EpisodeWriter(path, ENV_ARGS) as w:
+        w.extend(make_episode(i, 4 + i) for i in range(4))
+        w.set_mask("train", ["demo_0", "demo_1", "demo_2"])
+        w.set_mask("valid", ["demo_3"])
+        with pytest.raises(KeyError, match="demo_9"):
+            w.set_mask("test", ["demo_9"])
+    with EpisodeFile(path) as f:
+        assert f.masks == {"train": ["demo_0", "demo_1", "demo_2"], "valid": ["demo_3"]}
+        assert [e.attrs["seed"] for e in f.episodes(split="valid")] == [3]
+        with pytest.raises(UnknownNameError, match="valid splits: train, valid"):
+            list(f.episodes(split="test"))
+
+
+def test_field_access_for_training(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = _write(path, n=3, steps=4)  # lengths 4, 5, 6
+    with EpisodeFile(path) as f:
+        arrays = f.field("a_u")
+        assert [a.shape for a in arrays] == [(4, 2), (5, 2), (6, 2)]
+        values, offsets = f.concatenated("alpha")
+        assert offsets.tolist() == [0, 4, 9, 15]
+        np.testing.assert_array_equal(values[4:9], eps[1].steps["alpha"])
+        padded, lengths = f.padded("a_s", pad_value=np.nan)
+        assert padded.shape == (3, 6, 2) and lengths.tolist() == [4, 5, 6]
+        np.testing.assert_array_equal(padded[0, :4], eps[0].steps["a_s"])
+        assert np.isnan(padded[0, 4:]).all()
+        with pytest.raises(EpisodeError, match="no dataset 'joint_q'"):
+            f.field("joint_q")
+
+
+# --- reader: bad files ----------------------------------------------------------------------
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(DataFileError, match=re.escape("nope.hdf5: no such file")):
+        EpisodeFile(tmp_path / "nope.hdf5")
+
+
+def test_not_hdf5(tmp_path: Path) -> None:
+    path = tmp_path / "notes.hdf5"
+    path.write_text("hello")
+    with pytest.raises(DataFileError, match=re.escape("notes.hdf5: not a readable HDF5 file")):
+        EpisodeFile(path)
+
+
+@pytest.mark.parametrize("keep", [0.3, 0.7, 0.99])
+def test_truncated_file_names_the_file(tmp_path: Path, keep: float) -> None:
+    path = tmp_path / "cut.hdf5"
+    _write(path, n=4, steps=100)
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+    with pytest.raises(DataFileError, match=re.escape("cut.hdf5")):
+        EpisodeFile(path).check()
+
+
+def test_missing_data_group(tmp_path: Path) -> None:
+    path = tmp_path / "other.hdf5"
+    with h5py.File(path, "w") as f:
+        f.create_group("observations")
+    with pytest.raises(DataFileError, match=re.escape("other.hdf5: no /data group")):
+        EpisodeFile(path)
+
+
+@pytest.mark.parametrize(
+    ("attr", "value", "expected"),
+    [
+        ("env_args", "{not json", "env_args'] is not JSON"),
+        ("format_version", 99, "format_version 99"),
+    ],
+)
+def test_bad_file_attrs(tmp_path: Path, attr: str, value: object, expected: str) -> None:
+    path = tmp_path / "e.hdf5"
+    _write(path, n=1)
+    with h5py.File(path, "a") as f:
+        f["data"].attrs[attr] = value
+    with pytest.raises(DataFileError, match=expected):
+        EpisodeFile(path)
+
+
+def test_total_mismatch_is_a_problem(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    _write(path, n=2)
+    with h5py.File(path, "a") as f:
+        f["data"].attrs["total"] = 1
+    with EpisodeFile(path) as f:
+        assert len(list(f)) == 2  # episodes still load
+        assert "total'] = 1" in f.problems[0].reason
+        with pytest.raises(DataFileError, match=r"e\.hdf5: .*total"):
+            f.check()
+    with pytest.raises(DataFileError, match="total"):
+        EpisodeWriter(path, ENV_ARGS)
+
+
+def _damage(path: Path, how: str) -> None:
+    with h5py.File(path, "a") as f:
+        g = f["data/demo_1"]
+        if how == "short":
+            del g["alpha"]
+            g["alpha"] = np.zeros(3)
+        elif how == "missing":
+            del g["a_r"]
+        elif how == "json":
+            g.attrs["operator"] = "{oops"
+        elif how == "nan":
+            a = g["velocity"][()]
+            a[0, 0] = np.inf
+            g["velocity"][...] = a
+        elif how == "num_samples":
+            g.attrs["num_samples"] = 7
+
+
+@pytest.mark.parametrize(
+    ("how", "expected"),
+    [
+        ("short", "'alpha': 3 rows"),
+        ("missing", "missing required fields ['a_r']"),
+        ("json", "attr 'operator': not JSON"),
+        ("nan", "'velocity': NaN or inf"),
+        ("num_samples", "'num_samples': 7"),
+    ],
+)
+def test_bad_episode_is_named_and_others_still_load(
+    tmp_path: Path, how: str, expected: str
+) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = _write(path, n=3)
+    _damage(path, how)
+    with EpisodeFile(path) as f:
+        assert f.load(0) == eps[0] and f.load(2) == eps[2]
+        with pytest.raises(EpisodeError, match=re.escape(expected)) as info:
+            f.load("demo_1")
+        assert info.value.episode == "demo_1" and "e.hdf5" in str(info.value)
+        with pytest.raises(EpisodeError, match="demo_1"):
+            list(f)
+        good = list(f.episodes(skip_bad=True))
+        assert good == [eps[0], eps[2]]
+        assert {p.episode for p in f.problems} <= {"demo_1", None}  # None: file level (total)
+        assert any(expected in p.reason for p in f.problems)
+        assert any(p.episode == "demo_1" for p in f.validate())
+
+
+def test_corrupted_bytes_in_a_dataset_are_caught_by_the_checksum(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = _write(path, n=3, steps=50)
+    with h5py.File(path, "r") as f:
+        offset = f["data/demo_1/a_u"].id.get_chunk_info(0).byte_offset
+    with path.open("r+b") as fh:  # flip bytes in the raw data: still finite floats, but wrong
+        fh.seek(offset + 16)
+        fh.write(bytes([0x3F] * 8))
+    with EpisodeFile(path) as f:
+        with pytest.raises(EpisodeError, match=r"demo_1.*'a_u' unreadable"):
+            f.load(1)
+        assert list(f.episodes(skip_bad=True)) == [eps[0], eps[2]]
+        assert [p.episode for p in f.problems] == ["demo_1"]
+        with pytest.raises(EpisodeError, match="demo_1"):
+            f.field("a_u")
+        assert len(f.field("a_u", skip_bad=True)) == 2
+
+
+def test_problem_prints_episode_and_reason() -> None:
+    assert str(Problem("demo_3", "bad")) == "demo_3: bad" and str(Problem(None, "x")) == "x"
