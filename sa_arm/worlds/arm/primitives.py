@@ -95,7 +95,7 @@ def _move(ctx: PrimitiveContext, goal: np.ndarray, speed: float | None = None) -
 
 
 def _settle(ctx: PrimitiveContext) -> Primitive:
-    for _ in range(int(round(SETTLE_TIME / ctx.dt))):
+    for _ in range(round(SETTLE_TIME / ctx.dt)):
         yield
 
 

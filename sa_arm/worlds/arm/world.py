@@ -86,7 +86,7 @@ class ArmWorld:
         self.control_rate = float(control_rate)
         self.substeps = int(substeps)
         self.tick_dt = 1.0 / self.control_rate
-        self.ticks_per_step = int(round(DT * self.control_rate))
+        self.ticks_per_step = round(DT * self.control_rate)
         if abs(self.ticks_per_step * self.tick_dt - DT) > 1e-9:
             raise ValueError(f"control_rate: {control_rate} Hz does not divide DT = {DT} s")
         self.max_steps = int(max_steps)

@@ -1,0 +1,136 @@
+"""``sa-arm bench``: speed figures, each measured in the same run as its baseline.
+
+Every figure is ``{"median", "p99", "unit"}``; timings use ``time.perf_counter_ns`` after a
+warm-up. A machine baseline (a fixed numpy workload, ``baseline.numpy_us``) is measured in the
+same run, so figures from noisy machines can be compared as ratios to it. Subsystems add
+figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
+whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from sa_arm import __version__
+
+Figure = dict[str, Any]
+
+
+def timed(fn: Callable[[], Any], repeats: int, warmup: int = 10) -> np.ndarray:
+    """Wall-clock time of each of ``repeats`` calls of ``fn`` [us]."""
+    for _ in range(warmup):
+        fn()
+    out = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter_ns()
+        fn()
+        out[i] = (time.perf_counter_ns() - t0) / 1e3
+    return out
+
+
+def figure(samples: np.ndarray, unit: str, **extra: Any) -> Figure:
+    return {"median": float(np.median(samples)), "p99": float(np.percentile(samples, 99)), "unit": unit, **extra}
+
+
+def rate_figure(per_call_us: np.ndarray, items: int, unit: str) -> Figure:
+    """Items per second from per-call times; p99 is the rate at the 99th-percentile time."""
+    return {
+        "median": items / (np.median(per_call_us) * 1e-6),
+        "p99": items / (np.percentile(per_call_us, 99) * 1e-6),
+        "unit": unit,
+        "n": items,
+    }
+
+
+def baseline_figures() -> dict[str, Figure]:
+    x = np.random.default_rng(0).standard_normal((1024, 2))
+
+    def work() -> None:
+        for _ in range(50):
+            np.sqrt(x[:, 0] ** 2 + x[:, 1] ** 2)
+
+    return {"baseline.numpy_us": figure(timed(work, 200), "us", doc="50 hypot over 1024 rows")}
+
+
+def planar_figures(n: int = 1024, steps: int = 80, repeats: int = 5) -> dict[str, Figure]:
+    """Batched operators + world with obstacles on, and one unbatched step."""
+    from sa_arm.operators.participant import SimulatedParticipants
+    from sa_arm.operators.population import participants
+    from sa_arm.scene import sample_scenes
+    from sa_arm.worlds.planar import PlanarWorldBatch
+
+    scenes = sample_scenes("obstacles", n, 123)
+    people = participants("train")
+    params = [people[i % len(people)] for i in range(n)]
+    per_step = []
+    for r in range(repeats):
+        world = PlanarWorldBatch(scenes)
+        ops = SimulatedParticipants(params)
+        ops.reset(scenes, [r * n + i for i in range(n)])
+        view = world.view()
+        for _ in range(steps):  # episodes last ~100 steps: all rows are running throughout
+            t0 = time.perf_counter_ns()
+            a_u, press = ops.act(view)
+            view, _, _ = world.step(a_u, press)
+            per_step.append((time.perf_counter_ns() - t0) / 1e3)
+    batch = np.array(per_step[10:])
+    single_world = PlanarWorldBatch(scenes[:1])
+    single_ops = SimulatedParticipants(params[:1])
+    single_ops.reset(scenes[:1], [0])
+    state = {"view": single_world.view()}
+
+    def one() -> None:
+        a_u, press = single_ops.act(state["view"])
+        state["view"], done, _ = single_world.step(a_u, press)
+        if done[0]:
+            single_world.reset()
+            single_ops.reset(scenes[:1], [0])
+            state["view"] = single_world.view()
+
+    return {
+        "planar.batch_steps_per_s": rate_figure(batch, n, "operator+world steps/s"),
+        "planar.batch_step_us": figure(batch, "us", n=n),
+        "planar.step_us": figure(timed(one, 2000), "us"),
+    }
+
+
+PROVIDERS: tuple[str, ...] = (
+    "sa_arm.bench:baseline_figures",
+    "sa_arm.bench:planar_figures",
+    "sa_arm.expert.bench:bench_optimizer",
+    "sa_arm.expert.bench:bench_motion",
+    "sa_arm.policy.bench:bench_policy",
+    "sa_arm.worlds.arm.bench:bench_figures",
+)
+
+
+def run_bench(only: str | None = None) -> dict[str, Any]:
+    """Run every provider (or those whose path contains ``only``); returns the bench payload."""
+    figures: dict[str, Figure] = {}
+    skipped: dict[str, str] = {}
+    for spec in PROVIDERS:
+        if only and only not in spec:
+            continue
+        module, _, attr = spec.partition(":")
+        try:
+            fn = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            skipped[spec] = f"not available: {exc}"
+            continue
+        figures.update(fn())
+    machine = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "numpy": np.__version__,
+        "sa_arm": __version__,
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    return {"figures": figures, "machine": machine, "skipped": skipped}

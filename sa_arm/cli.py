@@ -1,0 +1,137 @@
+"""The ``sa-arm`` command. Each subcommand's flags are generated from its config dataclass."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from sa_arm.errors import SaArmError
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """``sa-arm bench``: speed figures (see sa_arm.bench).
+
+    Attributes:
+        json: Output path.
+        only: Run only the providers whose module path contains this.
+    """
+
+    json: str = "results/bench.json"
+    only: str | None = None
+
+
+@dataclass(frozen=True)
+class CheckKinematicsConfig:
+    """``sa-arm check-kinematics``: MuJoCo Baxter model against Pinocchio on the same URDF.
+
+    Attributes:
+        json: Output path.
+        configurations: Random joint configurations within limits.
+        seed: Sampling seed.
+    """
+
+    json: str = "results/check_kinematics.json"
+    configurations: int = 1000
+    seed: int = 0
+
+
+def _write(path: str, payload: dict[str, Any]) -> None:
+    from sa_arm.evaluation import write_json
+
+    write_json(path, payload)
+    print(f"wrote {path}", file=sys.stderr)
+
+
+def cmd_collect(cfg: Any) -> None:
+    from sa_arm.study import collect
+
+    summary = collect(cfg)
+    print(json.dumps(summary, indent=2, default=str))
+
+
+def cmd_evaluate(cfg: Any) -> None:
+    from sa_arm.evaluation import markdown_table
+    from sa_arm.study import evaluate
+
+    payload = evaluate(cfg)
+    _write(cfg.json, payload)
+    table = markdown_table(payload["results"])
+    if cfg.markdown:
+        from pathlib import Path
+
+        Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(cfg.markdown).write_text(table)
+    print(table)
+
+
+def cmd_bench(cfg: BenchConfig) -> None:
+    from sa_arm.bench import run_bench
+
+    payload = run_bench(cfg.only)
+    _write(cfg.json, payload)
+    for name, fig in payload["figures"].items():
+        print(f"{name:32s} median {fig['median']:>14.6g}  p99 {fig['p99']:>14.6g}  {fig['unit']}")
+    for name, why in payload["skipped"].items():
+        print(f"skipped {name}: {why}", file=sys.stderr)
+
+
+def cmd_fitts(cfg: Any) -> None:
+    from sa_arm.fitts import fitts_study
+
+    payload = fitts_study(cfg)
+    _write(cfg.json, payload)
+    print(
+        f"Fitts' law: MT = {payload['a_s']:.3f} s + {payload['b_s_per_bit']:.3f} s/bit x ID, "
+        f"R^2 = {payload['r2']:.3f}"
+    )
+
+
+def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
+    from sa_arm.worlds.arm.kinematics_check import check_kinematics
+
+    payload = check_kinematics(cfg.configurations, cfg.seed)
+    _write(cfg.json, payload)
+    print(json.dumps(payload, indent=2))
+
+
+def _commands() -> dict[str, tuple[type, Callable[[Any], None]]]:
+    from sa_arm.fitts import FittsConfig
+    from sa_arm.study import CollectConfig, EvaluateConfig
+
+    return {
+        "collect": (CollectConfig, cmd_collect),
+        "evaluate": (EvaluateConfig, cmd_evaluate),
+        "bench": (BenchConfig, cmd_bench),
+        "fitts": (FittsConfig, cmd_fitts),
+        "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``sa-arm``; returns the exit code."""
+    import tyro
+
+    commands = _commands()
+    configs = {name: cls for name, (cls, _) in commands.items()}
+    args = sys.argv[1:] if argv is None else argv
+    cfg = tyro.extras.subcommand_cli_from_dict(
+        configs,
+        args=args,
+        prog="sa-arm",
+        description="sa_arm: shared autonomy for robot teleoperation.",
+    )
+    name = next(n for n, c in configs.items() if isinstance(cfg, c))
+    try:
+        commands[name][1](cfg)
+    except (SaArmError, ValueError, FileNotFoundError) as exc:
+        print(f"sa-arm {name}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,128 @@
+"""Metrics of evaluated episodes: success, completion time with a 95 % CI, path length,
+disagreement angle and mean alpha; JSON summaries and markdown tables.
+
+Definitions (per mode, over its episodes):
+
+- ``success_rate``: fraction of episodes that ended in :attr:`Outcome.SUCCESS`.
+- ``completion_time_mean`` [s]: mean time from start to the end of the place phase over the
+  *successful* episodes; ``completion_time_ci95`` is the half-width of its Student-t 95 %
+  confidence interval. (Failures are counted by the success rate, not folded into the time.)
+- ``path_length_mean`` [m]: mean distance travelled by the gripper (successful episodes).
+- ``disagreement_deg_mean`` [deg]: mean over episodes of the mean angle between ``a_u`` and
+  ``a_s`` over the steps where both are non-zero.
+- ``alpha_mean``: mean over episodes of the mean arbitration value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+RESULT_FIELDS = (
+    "world",
+    "scenes",
+    "mode",
+    "episodes",
+    "success_rate",
+    "completion_time_mean",
+    "completion_time_ci95",
+    "path_length_mean",
+    "disagreement_deg_mean",
+    "alpha_mean",
+)
+
+
+def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and half-width of the Student-t 95 % confidence interval (nan for no data)."""
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        return math.nan, math.nan
+    if x.size == 1:
+        return float(x[0]), math.nan
+    half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+    return float(x.mean()), float(half)
+
+
+def summarize(attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: str) -> dict[str, Any]:
+    """One results row of the ``sa-arm evaluate`` JSON contract from episode attributes."""
+    success = np.array([bool(a["success"]) for a in attrs])
+    ok = [a for a, s in zip(attrs, success) if s]
+    ct_mean, ct_ci = mean_ci95([a["completion_time"] for a in ok])
+    outcomes: dict[str, int] = {}
+    for a in attrs:
+        outcomes[a["outcome"]] = outcomes.get(a["outcome"], 0) + 1
+    return {
+        "world": world,
+        "scenes": scenes,
+        "mode": mode,
+        "episodes": len(attrs),
+        "success_rate": float(success.mean()) if len(attrs) else math.nan,
+        "completion_time_mean": ct_mean,
+        "completion_time_ci95": ct_ci,
+        "completion_time_median": float(np.median([a["completion_time"] for a in ok])) if ok else math.nan,
+        "completion_time_p90": float(np.percentile([a["completion_time"] for a in ok], 90)) if ok else math.nan,
+        "path_length_mean": float(np.mean([a["path_length"] for a in ok])) if ok else math.nan,
+        "disagreement_deg_mean": float(np.mean([a["disagreement_deg_mean"] for a in attrs])),
+        "alpha_mean": float(np.mean([a["alpha_mean"] for a in attrs])),
+        "outcomes": outcomes,
+        "fallback_episodes": int(sum(bool(a.get("fallback")) for a in attrs)),
+    }
+
+
+def paired_comparison(
+    a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]
+) -> dict[str, float]:
+    """Paired completion-time difference ``a - b`` [s] on episodes both modes completed.
+
+    Episodes are paired by their ``index`` attribute (same scene, participant and seed).
+    Returns the mean difference, its 95 % CI half-width, the number of pairs and the Wilcoxon
+    signed-rank p-value.
+    """
+    ta = {x["index"]: x["completion_time"] for x in a if x["success"]}
+    tb = {x["index"]: x["completion_time"] for x in b if x["success"]}
+    common = sorted(set(ta) & set(tb))
+    d = np.array([ta[i] - tb[i] for i in common])
+    mean, ci = mean_ci95(d)
+    p = float(stats.wilcoxon(d).pvalue) if d.size > 1 and np.any(d != 0) else math.nan
+    return {"pairs": int(d.size), "difference_mean": mean, "difference_ci95": ci, "wilcoxon_p": p}
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+def write_json(path: str | os.PathLike[str], payload: dict[str, Any]) -> None:
+    """Write JSON atomically (NaN and inf become null, so any JSON reader accepts it)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(_finite(payload), indent=2))
+    os.replace(tmp, path)
+
+
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A markdown table of results rows."""
+    head = "| world | scenes | mode | episodes | success | time [s] (95% CI) | path [m] | disagreement [deg] | alpha |"
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        ci = r["completion_time_ci95"]
+        ci_s = f" ± {ci:.2f}" if ci is not None and math.isfinite(ci) else ""
+        lines.append(
+            f"| {r['world']} | {r['scenes']} | {r['mode']} | {r['episodes']} | "
+            f"{100 * r['success_rate']:.1f} % | {r['completion_time_mean']:.2f}{ci_s} | "
+            f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | {r['alpha_mean']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,219 @@
+"""Studies: which episodes a run is made of, collecting them to disk, and evaluating modes.
+
+Episode ``i`` of a run with seed ``S`` uses scene ``i mod len(scene_set)``, participant
+``i mod len(split)`` and seed :func:`sa_arm.rollout.episode_seed` ``(S, i)``. Every mode of an
+evaluation runs on exactly the same episodes, so they can be compared pair by pair.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sa_arm import __version__
+from sa_arm.constants import DT, MAX_STEPS
+from sa_arm.data import Episode, EpisodeWriter
+from sa_arm.evaluation import paired_comparison, summarize
+from sa_arm.modes import ModeConfig, check_mode
+from sa_arm.operators.population import participants
+from sa_arm.rollout import (
+    EpisodeResult,
+    EpisodeSpec,
+    OperatorSpec,
+    episode_seed,
+    iter_rollouts,
+    make_jobs,
+)
+from sa_arm.scene import Scene, check_family, eval_scene_set, sample_scenes
+
+COLLECT_SCENE_SEED = 1
+"""Seed of the scenes of collected (training) data; disjoint from the evaluation sets."""
+
+
+def episode_specs(
+    scenes: Sequence[Scene], n: int, seed: int, split: str = "heldout"
+) -> list[EpisodeSpec]:
+    """The ``n`` episodes of a run (see the module docstring)."""
+    people = participants(split)
+    return [
+        EpisodeSpec(
+            index=i,
+            scene_json=scenes[i % len(scenes)].to_json(),
+            participant=people[i % len(people)].name,
+            seed=episode_seed(seed, i),
+        )
+        for i in range(n)
+    ]
+
+
+def to_episode(result: EpisodeResult) -> Episode:
+    """An :class:`sa_arm.data.Episode` of a rollout result, ready to write."""
+    attrs = dict(result.attrs)
+    attrs["scene"] = json.loads(attrs["scene"])
+    attrs.pop("num_samples", None)
+    attrs["key"] = f"{attrs['mode']}/{attrs['index']}/{attrs['seed']}"
+    steps = dict(result.steps)
+    steps["a_r"] = np.nan_to_num(steps["a_r"], nan=0.0)
+    return Episode.from_arrays(steps, **attrs)
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """``sa-arm collect``: record episodes of one mode to an HDF5 file.
+
+    Attributes:
+        out: Episode file to write (appended to if it exists: a killed run resumes).
+        world: ``planar`` or ``arm``.
+        mode: Shared-control mode.
+        scenes: Scene family (``open`` or ``obstacles``); scenes are freshly sampled with
+            :data:`COLLECT_SCENE_SEED`, never the evaluation sets.
+        participants: Participant split.
+        episodes: Number of episodes.
+        seed: Run seed.
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes (default: all CPUs).
+        operator: ``module:factory`` of your own operator model, instead of the participants.
+        corruption: ``laggy:P`` or ``noisy:EPS`` applied to every operator.
+    """
+
+    out: str = "data/direct_open.h5"
+    world: str = "planar"
+    mode: str = "direct"
+    scenes: str = "open"
+    participants: str = "train"
+    episodes: int = 1400
+    seed: int = 0
+    backend: str = "process"
+    workers: int | None = None
+    operator: str | None = None
+    corruption: str | None = None
+
+
+def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
+    """Run and record ``cfg.episodes`` episodes; returns a summary."""
+    check_family(cfg.scenes)
+    check_mode(cfg.mode)
+    scenes = sample_scenes(cfg.scenes, min(cfg.episodes, 5000), COLLECT_SCENE_SEED + cfg.seed)
+    specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
+    env_args = {
+        "world": cfg.world,
+        "scenes": cfg.scenes,
+        "dt": DT,
+        "max_steps": MAX_STEPS,
+        "participants": cfg.participants,
+        "operator": cfg.operator,
+        "corruption": cfg.corruption,
+    }
+    os.makedirs(os.path.dirname(os.path.abspath(cfg.out)), exist_ok=True)
+    t0 = time.perf_counter()
+    with EpisodeWriter(cfg.out, env_args) as writer:
+        done = writer.existing_keys("key")
+        todo = [s for s in specs if f"{cfg.mode}/{s.index}/{s.seed}" not in done]
+        jobs = make_jobs(
+            cfg.world,
+            cfg.mode,
+            todo,
+            OperatorSpec(cfg.operator, cfg.corruption),
+            ModeConfig(scenes=cfg.scenes),
+        )
+        attrs = []
+        for result in iter_rollouts(jobs, cfg.backend, cfg.workers, "collect", progress):
+            writer.append(to_episode(result))
+            attrs.append(result.attrs)
+        total = len(writer)
+    elapsed = time.perf_counter() - t0
+    summary = summarize(attrs, cfg.world, cfg.scenes, cfg.mode) if attrs else {}
+    return {
+        "out": cfg.out,
+        "episodes_written": len(attrs),
+        "episodes_in_file": total,
+        "skipped_existing": len(specs) - len(todo),
+        "seconds": elapsed,
+        "summary": summary,
+    }
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """``sa-arm evaluate``: compare shared-control modes on the same episodes.
+
+    Attributes:
+        json: Where to write the results (the JSON contract of ARCHITECTURE.md).
+        world: ``planar`` or ``arm``.
+        scenes: Scene family; the shipped evaluation set of that family is used.
+        modes: Comma-separated mode names.
+        episodes: Episodes per mode.
+        seed: Run seed.
+        participants: Participant split (``heldout`` for every reported figure).
+        operator: ``module:factory`` of your own operator model (``factory(seed)``).
+        corruption: ``laggy:P`` or ``noisy:EPS``.
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes.
+        markdown: Optional markdown table output.
+        intent: Intent checkpoint override.
+        motion: Motion checkpoint override.
+        arbitration: Arbitration checkpoint override.
+    """
+
+    json: str = "results/evaluate.json"
+    world: str = "planar"
+    scenes: str = "open"
+    modes: str = "direct"
+    episodes: int = 200
+    seed: int = 0
+    participants: str = "heldout"
+    operator: str | None = None
+    corruption: str | None = None
+    backend: str = "process"
+    workers: int | None = None
+    markdown: str | None = None
+    intent: str | None = None
+    motion: str | None = None
+    arbitration: str | None = None
+
+
+def mode_config(cfg: EvaluateConfig) -> ModeConfig:
+    overrides = {
+        k: v
+        for k, v in (("intent", cfg.intent), ("motion", cfg.motion), ("arbitration", cfg.arbitration))
+        if v
+    }
+    return ModeConfig(scenes=cfg.scenes, checkpoints=overrides)
+
+
+def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
+    """Run every mode on the same episodes; returns the results payload."""
+    check_family(cfg.scenes)
+    modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
+    if not modes:
+        raise ValueError("--modes: give at least one mode")
+    participants(cfg.participants)  # validates the split name
+    scenes = eval_scene_set(cfg.scenes)
+    specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
+    per_mode: dict[str, list[dict[str, Any]]] = {}
+    rows = []
+    for mode in modes:
+        jobs = make_jobs(
+            cfg.world,
+            mode,
+            specs,
+            OperatorSpec(cfg.operator, cfg.corruption),
+            mode_config(cfg),
+            record=False,
+        )
+        attrs = [r.attrs for r in iter_rollouts(jobs, cfg.backend, cfg.workers, mode, progress)]
+        per_mode[mode] = attrs
+        rows.append(summarize(attrs, cfg.world, cfg.scenes, mode))
+    paired = {}
+    if "learned" in per_mode:
+        for mode in modes:
+            if mode != "learned":
+                paired[f"learned-vs-{mode}"] = paired_comparison(per_mode["learned"], per_mode[mode])
+    config = {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__, "scene_set": cfg.scenes}
+    return {"results": rows, "paired": paired, "config": config}
