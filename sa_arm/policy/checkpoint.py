@@ -1,0 +1,175 @@
+"""Checkpoints of sa_arm's networks: one small, generic, safe file format.
+
+A checkpoint is a ``torch.save`` of plain containers and tensors only, so it is read with
+``torch.load(..., weights_only=True)`` and never unpickles code:
+
+.. code-block:: text
+
+    {"format": "sa_arm.checkpoint", "format_version": 1, "kind": "motion",
+     "package_version": "0.1.0", "config": "<JSON>", "data_hash": "<sha256>",
+     "state_dict": {name: tensor}, "extras": {name: tensor}}
+
+``kind`` names the network (``motion``, ``intent``, ``arbitration``...), ``config`` is the JSON of
+the configuration that rebuilds it. Loading checks each field and raises
+:class:`sa_arm.errors.CheckpointError` naming the one that does not match.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from sa_arm import __version__
+from sa_arm.errors import CheckpointError
+
+FORMAT = "sa_arm.checkpoint"
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A loaded checkpoint.
+
+    Attributes:
+        kind: Which network (e.g. ``motion``).
+        config: The configuration it was built with.
+        state_dict: Its parameters and buffers.
+        extras: Further tensors (e.g. input normalisation).
+        data_hash: Hash of the training data.
+        package_version: The sa_arm version that wrote it.
+    """
+
+    kind: str
+    config: dict[str, Any]
+    state_dict: dict[str, torch.Tensor]
+    extras: dict[str, torch.Tensor]
+    data_hash: str
+    package_version: str
+
+
+def compatible_version(a: str, b: str) -> bool:
+    """Whether two package versions share major and minor (checkpoints survive patch releases)."""
+    return a.split(".")[:2] == b.split(".")[:2]
+
+
+def file_hash(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def save_checkpoint(
+    path: str | os.PathLike[str],
+    kind: str,
+    config: Mapping[str, Any],
+    state_dict: Mapping[str, torch.Tensor],
+    extras: Mapping[str, torch.Tensor] | None = None,
+    data_hash: str = "",
+) -> None:
+    """Write a checkpoint atomically (temporary file in the same directory, then rename).
+
+    Args:
+        path: Output file.
+        kind: Network name, checked on load.
+        config: JSON-serialisable configuration that rebuilds the network.
+        state_dict: Parameters and buffers.
+        extras: Further tensors to keep with it.
+        data_hash: Hash of the training data (see :func:`file_hash`).
+    """
+    path = Path(path)
+    payload = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "kind": str(kind),
+        "package_version": __version__,
+        "config": json.dumps(dict(config), sort_keys=True),
+        "data_hash": str(data_hash),
+        "state_dict": {k: v.detach().cpu().clone() for k, v in state_dict.items()},
+        "extras": {k: v.detach().cpu().clone() for k, v in (extras or {}).items()},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(
+    path: str | os.PathLike[str],
+    kind: str,
+    expected_config: Mapping[str, Any] | None = None,
+    config_keys: Iterable[str] | None = None,
+) -> Checkpoint:
+    """Read and validate a checkpoint (``torch.load(..., weights_only=True)`` only).
+
+    Args:
+        path: Checkpoint file.
+        kind: The network it must hold.
+        expected_config: If given, values the stored configuration must have.
+        config_keys: Keys of ``expected_config`` to compare (default: all of them).
+
+    Raises:
+        CheckpointError: missing or unreadable file, not a sa_arm checkpoint, another format
+            version, another kind, an incompatible package version, or a configuration value
+            that differs; the message names which and what was expected.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(
+            f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a sa_arm checkpoint (format field missing or wrong)")
+    if payload.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(
+            f"{path}: checkpoint format version {payload.get('format_version')!r}, this package "
+            f"reads {FORMAT_VERSION}"
+        )
+    if payload.get("kind") != kind:
+        raise CheckpointError(f"{path}: holds a {payload.get('kind')!r} network, expected {kind!r}")
+    version = str(payload.get("package_version"))
+    if not compatible_version(version, __version__):
+        raise CheckpointError(
+            f"{path}: written by sa_arm {version}, incompatible with this sa_arm {__version__} "
+            f"(major.minor must match); retrain or install sa_arm {version}"
+        )
+    try:
+        config = json.loads(payload["config"])
+        state_dict = dict(payload["state_dict"])
+        extras = dict(payload["extras"])
+    except (KeyError, TypeError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"{path}: malformed checkpoint ({exc!r})") from None
+    if expected_config is not None:
+        keys = list(config_keys) if config_keys is not None else list(expected_config)
+        for key in keys:
+            want = expected_config[key]
+            have = config.get(key)
+            if _normalise(have) != _normalise(want):
+                raise CheckpointError(
+                    f"{path}: config {key!r} is {have!r} in the checkpoint, expected {want!r}"
+                )
+    return Checkpoint(
+        kind=kind,
+        config=config,
+        state_dict=state_dict,
+        extras=extras,
+        data_hash=str(payload.get("data_hash", "")),
+        package_version=version,
+    )
+
+
+def _normalise(value: Any) -> Any:
+    return json.loads(json.dumps(value))

@@ -1,0 +1,221 @@
+"""Motion generation pi_r(state, goal) -> a_r: an MLP that imitates the trajectory optimizer.
+
+The paper (Sec. "Motion generation") regresses a multi-layer perceptron over the whole state
+space to mimic a Gauss-Newton trajectory optimizer, and uses it twice: with the predicted goal
+``g*`` for the robot's action ``a_r``, and with the true goal for the hindsight action ``a_h``.
+
+Inputs are the gripper position [m] and velocity [m/s], the goal position [m], and obstacles in
+the fixed (3, 6) encoding of :mod:`sa_arm.geometry`; the output is the velocity command [m/s]
+that the optimizer would send to the planar world from that state. Features are expressed
+relative to the gripper (goal and obstacle centres minus position) and normalised with
+statistics of the training data kept in the module's buffers.
+
+:class:`MotionNet` is a ``torch.nn.Module`` that broadcasts over any leading dimensions (time,
+batch), for use inside the differentiable shared-control graph. :class:`MotionPolicy` is the
+fast numpy inference wrapper (a pure-numpy forward pass from the same weights).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from sa_arm.constants import MAX_OBSTACLES
+from sa_arm.errors import InvalidCommandError
+from sa_arm.geometry import OBSTACLE_FEATURES
+from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+
+KIND = "motion"
+N_FEATURES = 6 + MAX_OBSTACLES * OBSTACLE_FEATURES
+"""Input features: velocity, goal - position, position, 3 x [present, is_box, c - p, sx, sy]."""
+
+
+@dataclass(frozen=True)
+class MotionNetConfig:
+    """Architecture of :class:`MotionNet`.
+
+    Attributes:
+        hidden: Widths of the hidden layers [-].
+        activation: ``silu`` or ``relu``.
+    """
+
+    hidden: tuple[int, ...] = (128, 128, 128)
+    activation: str = "silu"
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> MotionNetConfig:
+        return cls(hidden=tuple(int(h) for h in d["hidden"]), activation=str(d["activation"]))
+
+
+def check_obstacles(obstacles: Any) -> None:
+    """Refuse an obstacle encoding that is not (..., 3, 6): never truncate extra obstacles."""
+    shape = tuple(obstacles.shape)
+    if len(shape) < 2 or shape[-1] != OBSTACLE_FEATURES or shape[-2] != MAX_OBSTACLES:
+        raise InvalidCommandError(
+            f"obstacles: expected shape (..., {MAX_OBSTACLES}, {OBSTACLE_FEATURES}) (at most "
+            f"{MAX_OBSTACLES} obstacles, empty slots zero), got {shape}"
+        )
+
+
+def motion_features(
+    position: torch.Tensor, velocity: torch.Tensor, goal: torch.Tensor, obstacles: torch.Tensor
+) -> torch.Tensor:
+    """Raw input features (..., N_FEATURES) of the motion network (differentiable)."""
+    check_obstacles(obstacles)
+    present = obstacles[..., 0:1]
+    rel = (obstacles[..., 2:4] - position[..., None, :]) * present
+    kind = obstacles[..., 1:2] * present
+    obs = torch.cat([present, kind, rel, obstacles[..., 4:6] * present], -1)
+    return torch.cat([velocity, goal - position, position, obs.flatten(-2)], dim=-1)
+
+
+class MotionNet(nn.Module):
+    """MLP pi_r: (position, velocity, goal, obstacles) -> velocity command [m/s].
+
+    Args:
+        cfg: Architecture.
+    """
+
+    def __init__(self, cfg: MotionNetConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg or MotionNetConfig()
+        act = {"silu": nn.SiLU, "relu": nn.ReLU}[self.cfg.activation]
+        layers: list[nn.Module] = []
+        width = N_FEATURES
+        for h in self.cfg.hidden:
+            layers += [nn.Linear(width, h), act()]
+            width = h
+        layers.append(nn.Linear(width, 2))
+        self.mlp = nn.Sequential(*layers)
+        self.register_buffer("in_mean", torch.zeros(N_FEATURES))
+        self.register_buffer("in_std", torch.ones(N_FEATURES))
+        self.register_buffer("out_std", torch.ones(2))
+
+    def set_normalisation(self, features: torch.Tensor, targets: torch.Tensor) -> None:
+        """Set input mean / std and output scale from training features and targets."""
+        self.in_mean.copy_(features.mean(0))
+        self.in_std.copy_(features.std(0).clamp_min(1e-3))
+        self.out_std.copy_(targets.std(0).clamp_min(1e-3))
+
+    def forward_features(self, features: torch.Tensor) -> torch.Tensor:
+        return self.mlp((features - self.in_mean) / self.in_std) * self.out_std
+
+    def forward(
+        self,
+        position: torch.Tensor,
+        velocity: torch.Tensor,
+        goal: torch.Tensor,
+        obstacles: torch.Tensor,
+    ) -> torch.Tensor:
+        """Velocity command (..., 2) [m/s]; inputs (..., 2) [m], [m/s], [m] and (..., 3, 6)."""
+        return self.forward_features(motion_features(position, velocity, goal, obstacles))
+
+    # --- checkpoints --------------------------------------------------------------------
+    def save(
+        self, path: str | os.PathLike[str], train_config: dict[str, Any], data_hash: str
+    ) -> None:
+        """Write this network as a ``motion`` checkpoint."""
+        config = {"net": self.cfg.to_dict(), "train": train_config}
+        save_checkpoint(path, KIND, config, self.state_dict(), {}, data_hash)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], cfg: MotionNetConfig | None = None) -> MotionNet:
+        """Load a ``motion`` checkpoint; with ``cfg``, refuse one of another architecture.
+
+        Raises:
+            sa_arm.errors.CheckpointError: not a motion checkpoint, another package version, or
+                another architecture.
+        """
+        expected = {"net": cfg.to_dict()} if cfg is not None else None
+        ckpt = load_checkpoint(path, KIND, expected)
+        from sa_arm.errors import CheckpointError
+
+        try:
+            net = cls(MotionNetConfig.from_dict(ckpt.config["net"]))
+            net.load_state_dict(ckpt.state_dict)
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise CheckpointError(
+                f"{path}: weights do not fit the stored architecture ({exc})"
+            ) from None
+        net.eval()
+        return net
+
+
+class MotionPolicy:
+    """Fast numpy inference of a :class:`MotionNet` (no autograd, no torch call per step).
+
+    ``act`` accepts any leading batch dimensions; one state takes a few microseconds.
+    """
+
+    def __init__(self, net: MotionNet) -> None:
+        self.net = net
+        lin = [m for m in net.mlp if isinstance(m, nn.Linear)]
+        self._w = [m.weight.detach().double().numpy().T.copy() for m in lin]
+        self._b = [m.bias.detach().double().numpy().copy() for m in lin]
+        self._mean = net.in_mean.double().numpy()
+        self._inv_std = 1.0 / net.in_std.double().numpy()
+        self._out = net.out_std.double().numpy()
+        # Fold the input normalisation into the first layer, the output scale into the last.
+        self._w[0] = self._w[0] * self._inv_std[:, None]
+        self._b[0] = self._b[0] - self._mean @ self._w[0]
+        self._w[-1] = self._w[-1] * self._out[None, :]
+        self._b[-1] = self._b[-1] * self._out
+        self._silu = net.cfg.activation == "silu"
+
+    @classmethod
+    def from_checkpoint(cls, path: str | os.PathLike[str]) -> MotionPolicy:
+        return cls(MotionNet.load(path))
+
+    @staticmethod
+    def features(
+        position: np.ndarray, velocity: np.ndarray, goal: np.ndarray, obstacles: np.ndarray
+    ) -> np.ndarray:
+        """Raw features (..., N_FEATURES) in numpy; mirrors :func:`motion_features`."""
+        check_obstacles(obstacles)
+        present = obstacles[..., 0:1]
+        rel = (obstacles[..., 2:4] - position[..., None, :]) * present
+        obs = np.concatenate(
+            [present, obstacles[..., 1:2] * present, rel, obstacles[..., 4:6] * present], -1
+        )
+        shape = (*obs.shape[:-2], MAX_OBSTACLES * OBSTACLE_FEATURES)
+        return np.concatenate([velocity, goal - position, position, obs.reshape(shape)], axis=-1)
+
+    def act(
+        self, position: Any, velocity: Any, goal: Any, obstacles: Any, check: bool = True
+    ) -> np.ndarray:
+        """Velocity command a_r (..., 2) [m/s] for states (..., 2) and obstacles (..., 3, 6).
+
+        Raises:
+            InvalidCommandError: NaN / inf input, or an obstacle encoding that is not (..., 3, 6).
+        """
+        p = np.asarray(position, dtype=float)
+        v = np.asarray(velocity, dtype=float)
+        g = np.asarray(goal, dtype=float)
+        o = np.asarray(obstacles, dtype=float)
+        if check:
+            for name, arr in (("position", p), ("velocity", v), ("goal", g), ("obstacles", o)):
+                if not np.isfinite(arr).all():
+                    raise InvalidCommandError(f"{name}: contains NaN or inf")
+        lead = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], g.shape[:-1], o.shape[:-2])
+        x = self.features(
+            np.broadcast_to(p, (*lead, 2)),
+            np.broadcast_to(v, (*lead, 2)),
+            np.broadcast_to(g, (*lead, 2)),
+            np.broadcast_to(o, (*lead, MAX_OBSTACLES, OBSTACLE_FEATURES)),
+        )
+        n = len(self._w)
+        for i in range(n):
+            x = x @ self._w[i] + self._b[i]
+            if i < n - 1:
+                x = x / (1.0 + np.exp(-x)) if self._silu else np.maximum(x, 0.0)
+        return x
