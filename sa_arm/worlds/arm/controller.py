@@ -50,6 +50,7 @@ from sa_arm.worlds.arm.constants import (
     VERTICAL_ACCEL,
     VERTICAL_SPEED,
     arm_limits,
+    finger_limits,
 )
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
@@ -121,6 +122,16 @@ class TaskSpaceController:
         ]
         self._proxy = ik_model.geom(HELD_PROXY).id
         self._site = ik_model.site(EE_FRAME).id
+        # Finger paddles: the IK model welds them fully open; keep their closed positions and
+        # the finger axis (site y, in the fused wrist body) to follow the physical opening.
+        self._pads = np.array([ik_model.geom(n).id for n in GRIPPER_GEOMS[:2]])
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, ik_model.site_quat[self._site])
+        self._finger_axis = R.reshape(3, 3)[:, 1]
+        stroke = float(finger_limits().upper[0])
+        self._pad_closed = ik_model.geom_pos[self._pads].copy()
+        self._pad_closed[0] -= self._finger_axis * stroke
+        self._pad_closed[1] += self._finger_axis * stroke
         self._quat = matrix_to_quaternion(np.asarray(EE_ROTATION))
         self._otg = ruckig.Ruckig(3, self.dt)
         self._inp = ruckig.InputParameter(3)
@@ -151,6 +162,11 @@ class TaskSpaceController:
     def set_held(self, held: bool) -> None:
         """Switch the held-block proxy in (at the gripper frame) or out (parked far away)."""
         self.model.geom_pos[self._proxy] = (0.0, 0.0, 0.0) if held else PROXY_PARKED_POS
+
+    def set_finger_opening(self, q: float) -> None:
+        """Place the IK model's finger paddles at opening ``q`` [m] (0 closed) of each finger."""
+        self.model.geom_pos[self._pads[0]] = self._pad_closed[0] + self._finger_axis * q
+        self.model.geom_pos[self._pads[1]] = self._pad_closed[1] - self._finger_axis * q
 
     def _hold_target(self, position: np.ndarray) -> None:
         self._inp.current_position = [float(x) for x in position]

@@ -187,8 +187,9 @@ class ArmWorld:
     # --- one control tick ----------------------------------------------------------------------
     def tick(self) -> TickReport:
         """One control tick: ruckig + mink, joint targets, ``substeps`` physics steps."""
-        report = self.controller.tick()
         c = self.controller
+        c.set_finger_opening(self.data.qpos[self.gripper.qadr[0]])
+        report = c.tick()
         self.data.ctrl[self._act] = c.q_cmd + FEEDFORWARD * c.qd_cmd
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
