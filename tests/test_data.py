@@ -170,6 +170,25 @@ def test_round_trip_random_shapes(lengths, extra_shape, extra_dtype, arm, commit
             assert f.total == sum(lengths)
 
 
+_attr_values = st.one_of(
+    st.text(max_size=30),
+    st.integers(-(2**63), 2**63 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(extra=st.dictionaries(st.from_regex(r"[a-z][a-z0-9_]{0,10}", fullmatch=True), _attr_values))
+def test_round_trip_random_extra_attrs(extra: dict) -> None:
+    extra = {k: v for k, v in extra.items() if k not in make_episode(0, 2).attrs}
+    ep = Episode.from_arrays(make_episode(0, 2).steps, **{**make_episode(0, 2).attrs, **extra})
+    with tempfile.TemporaryDirectory() as d:
+        write_episodes(Path(d) / "e.hdf5", [ep], ENV_ARGS, fsync=False)
+        with EpisodeFile(Path(d) / "e.hdf5") as f:
+            assert f.load(0) == ep
+
+
 # --- writer ---------------------------------------------------------------------------------
 def test_writer_buffers_until_commit_every(tmp_path: Path) -> None:
     path = tmp_path / "e.hdf5"
@@ -190,6 +209,23 @@ def test_writer_commits_after_commit_seconds(tmp_path: Path) -> None:
     with EpisodeWriter(path, ENV_ARGS, commit_every=100, commit_seconds=0.0) as w:
         w.append(make_episode(0, 5))
         assert w.num_committed == 1
+
+
+def test_writer_commits_buffered_episodes_when_the_caller_fails(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with pytest.raises(RuntimeError), EpisodeWriter(path, ENV_ARGS) as w:
+        w.append(make_episode(0, 5))
+        raise RuntimeError("rollout crashed")
+    assert len(EpisodeFile(path)) == 1
+
+
+def test_open_reader_keeps_its_snapshot_while_a_writer_commits(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = _write(path, n=2)
+    with EpisodeFile(path) as old, EpisodeWriter(path, ENV_ARGS, commit_every=1) as w:
+        w.append(make_episode(2, 5))
+        assert len(old) == 2 and list(old) == eps
+        assert len(EpisodeFile(path)) == 3
 
 
 def test_empty_writer_creates_a_valid_empty_file(tmp_path: Path) -> None:

@@ -1,7 +1,17 @@
 """Episodes on disk: the schema, the in-memory :class:`Episode`, an append-safe HDF5 writer
 and a validating reader.
 
-Layout (robomimic-like) and per-step fields: :mod:`sa_arm.data.schema`.
+Layout (robomimic-like) and per-step fields: :mod:`sa_arm.data.schema`. Usage::
+
+    ep = Episode.from_steps(step_dicts, scene=scene, operator=params, mode="learned",
+                            seed=seed, world="planar", participant="p03", outcome="SUCCESS",
+                            success=True, completion_time=12.3, key=f"learned/{seed}")
+    with EpisodeWriter("runs/eval.hdf5", env_args) as w:   # appends; crash-safe commits
+        if not w.has(ep.attrs["key"]):
+            w.append(ep)
+    with EpisodeFile("runs/eval.hdf5") as f:
+        good = list(f.episodes(skip_bad=True))             # f.problems names the bad ones
+        a_u, lengths = f.padded("a_u")                     # (episodes, T_max, 2), (episodes,)
 """
 
 from sa_arm.data.episode import Episode

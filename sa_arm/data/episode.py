@@ -180,6 +180,8 @@ def _json_default(obj: Any) -> Any:
 def _normalise_attrs(attrs: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {"sa_arm_version": __version__}
     for k, v in attrs.items():
+        if k == "num_samples":
+            continue  # derived from the data
         if k in JSON_ATTRS:
             v = _jsonable(v)
         elif isinstance(v, np.generic):

@@ -73,7 +73,7 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
         g = f.get(DATA_GROUP)
         if not isinstance(g, h5py.Group):
             raise file_error(path, f"no /{DATA_GROUP} group (not an sa_arm episode file)")
-        raw = {k: _py(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs}
+        raw = {k: py_attr(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs}
     except (OSError, KeyError, RuntimeError) as exc:
         raise file_error(path, f"/{DATA_GROUP} unreadable: {exc}") from None
     missing = [k for k in FILE_ATTRS if k not in raw]
@@ -113,7 +113,7 @@ def write_episode(data: h5py.Group, name: str, ep: Episode) -> None:
 
 def read_episode_attrs(group: h5py.Group) -> dict[str, Any]:
     """Raw episode attributes as Python values (JSON attrs still strings)."""
-    return {k: _py(group.attrs[k]) for k in group.attrs}
+    return {k: py_attr(group.attrs[k]) for k in group.attrs}
 
 
 def read_episode(group: h5py.Group, path: PathLike) -> Episode:
@@ -174,14 +174,14 @@ def _h5_attr(key: str, v: Any) -> Any:
     return v
 
 
-def _py(v: Any) -> Any:
+def py_attr(v: Any) -> Any:
     """An attribute value read by h5py as a plain Python value."""
     if isinstance(v, bytes):
         return v.decode("utf-8", errors="replace")
     if isinstance(v, np.generic):
         return v.item()
     if isinstance(v, np.ndarray) and v.shape == ():
-        return _py(v[()])
+        return py_attr(v[()])
     return v
 
 
@@ -203,7 +203,7 @@ def read_masks(f: h5py.File, path: PathLike) -> dict[str, list[str]]:
     out: dict[str, list[str]] = {}
     try:
         for split in g:
-            out[split] = [_py(n) for n in np.atleast_1d(g[split][()])]
+            out[split] = [py_attr(n) for n in np.atleast_1d(g[split][()])]
     except (OSError, RuntimeError, TypeError) as exc:
         raise file_error(path, f"/{MASK_GROUP} unreadable: {exc}") from None
     return out

@@ -36,7 +36,7 @@ from sa_arm.data.layout import (
     episode_names,
     init_data_group,
     open_h5,
-    read_episode_attrs,
+    py_attr,
     read_file_attrs,
     write_episode,
     write_masks,
@@ -92,7 +92,10 @@ class EpisodeWriter:
         self.fsync = fsync
         self._pending: list[tuple[str, Episode]] = []
         self._masks: dict[str, list[str]] = {}
-        self._attrs: dict[str, dict[str, Any]] = {}
+        self._attrs: dict[str, dict[str, Any]] = {}  # appended by this writer
+        self._on_disk: list[str] = []  # episodes in the file when it was opened
+        self._disk_values: dict[str, dict[str, Any]] = {}  # attr -> name -> value, lazily
+        self._index: dict[str, set[Any]] = {}  # attr -> values over disk and buffer, lazily
         self._committed = 0
         self._total = 0
         self._next = 0
@@ -118,23 +121,43 @@ class EpisodeWriter:
                     f"{env_args_json(self.env_args)} (pass allow_env_args_mismatch=True to "
                     "append anyway, or write to another file)"
                 )
-            data = f[DATA_GROUP]
-            for name in episode_names(data):
-                try:
-                    attrs = read_episode_attrs(data[name])
-                except (OSError, RuntimeError, KeyError) as exc:
-                    reason = f"episode {name}: attrs unreadable: {exc}"
-                    raise file_error(self.path, reason) from None
-                self._attrs[name] = attrs
-                self._total += int(attrs.get("num_samples", 0))
-                self._next = max(self._next, int(episode_index(name) or 0) + 1)
-        if self._total != file_attrs["total"]:
+            self._on_disk = episode_names(f[DATA_GROUP])
+        counts = self._read_disk_values("num_samples")
+        self._total = sum(int(v) for v in counts.values())
+        if self._total != file_attrs["total"] or len(counts) != len(self._on_disk):
             raise file_error(
                 self.path,
                 f"/data.attrs['total'] = {file_attrs['total']} but the episodes hold "
-                f"{self._total} steps; the file was modified by something else",
+                f"{self._total} steps (or lack num_samples); the file was modified by "
+                "something else",
             )
-        self._committed = len(self._attrs)
+        self._next = max((int(episode_index(n) or 0) + 1 for n in self._on_disk), default=0)
+        self._committed = len(self._on_disk)
+
+    def _read_disk_values(self, attr: str) -> dict[str, Any]:
+        """``attr`` of every episode that was in the file at opening (cached; read on demand)."""
+        if attr not in self._disk_values:
+            values: dict[str, Any] = {}
+            if self._on_disk:
+                with open_h5(self.path) as f:
+                    data = f[DATA_GROUP]
+                    for name in self._on_disk:
+                        try:
+                            a = data[name].attrs
+                            if attr in a:
+                                values[name] = py_attr(a[attr])
+                        except (OSError, RuntimeError, KeyError) as exc:
+                            reason = f"episode {name}: attrs unreadable: {exc}"
+                            raise file_error(self.path, reason) from None
+            self._disk_values[attr] = values
+        return self._disk_values[attr]
+
+    def _values(self, attr: str) -> set[Any]:
+        """``attr`` of every episode in the file or the buffer that has it (kept up to date)."""
+        if attr not in self._index:
+            values = set(self._read_disk_values(attr).values())
+            self._index[attr] = values | {a[attr] for a in self._attrs.values() if attr in a}
+        return self._index[attr]
 
     # --- appending ----------------------------------------------------------------------------
     def append(self, episode: Episode) -> str:
@@ -156,6 +179,9 @@ class EpisodeWriter:
         self._next += 1
         self._pending.append((name, episode))
         self._attrs[name] = {**episode.attrs, "num_samples": episode.num_samples}
+        for attr, values in self._index.items():
+            if attr in self._attrs[name]:
+                values.add(self._attrs[name][attr])
         due = self.commit_seconds is not None and (
             time.monotonic() - self._last_commit >= self.commit_seconds
         )
@@ -173,7 +199,8 @@ class EpisodeWriter:
         Raises:
             KeyError: a name that is not an episode of the file or the buffer.
         """
-        unknown = [n for n in names if n not in self._attrs]
+        known = set(self.names)
+        unknown = [n for n in names if n not in known]
         if unknown:
             raise KeyError(f"mask {split!r}: unknown episodes {unknown[:5]}")
         self._masks[split] = list(names)
@@ -234,7 +261,7 @@ class EpisodeWriter:
     @property
     def names(self) -> list[str]:
         """Episode names in the file and the buffer, in order."""
-        return list(self._attrs)
+        return self._on_disk + list(self._attrs)
 
     @property
     def num_committed(self) -> int:
@@ -247,7 +274,7 @@ class EpisodeWriter:
         return len(self._pending)
 
     def __len__(self) -> int:
-        return len(self._attrs)
+        return len(self._on_disk) + len(self._attrs)
 
     def existing_keys(self, *attrs: str) -> set[Any]:
         """Values of attribute(s) over the episodes in the file and the buffer.
@@ -259,15 +286,18 @@ class EpisodeWriter:
         Example: ``w.existing_keys("seed", "mode")`` -> ``{(0, "direct"), (1, "direct")}``.
         """
         attrs = attrs or (KEY_ATTR,)
-        out: set[Any] = set()
+        if len(attrs) == 1:
+            return set(self._values(attrs[0]))  # a copy
+        disk = [self._read_disk_values(k) for k in attrs]
+        out = {tuple(d[n] for d in disk) for n in self._on_disk if all(n in d for d in disk)}
         for a in self._attrs.values():
             if all(k in a for k in attrs):
-                out.add(a[attrs[0]] if len(attrs) == 1 else tuple(a[k] for k in attrs))
+                out.add(tuple(a[k] for k in attrs))
         return out
 
     def has(self, key: Any, attr: str = KEY_ATTR) -> bool:
         """Whether an episode with ``attrs[attr] == key`` is in the file or the buffer."""
-        return any(a.get(attr) == key for a in self._attrs.values())
+        return key in self._values(attr)
 
 
 def write_episodes(
