@@ -36,7 +36,12 @@ def timed(fn: Callable[[], Any], repeats: int, warmup: int = 10) -> np.ndarray:
 
 
 def figure(samples: np.ndarray, unit: str, **extra: Any) -> Figure:
-    return {"median": float(np.median(samples)), "p99": float(np.percentile(samples, 99)), "unit": unit, **extra}
+    return {
+        "median": float(np.median(samples)),
+        "p99": float(np.percentile(samples, 99)),
+        "unit": unit,
+        **extra,
+    }
 
 
 def rate_figure(per_call_us: np.ndarray, items: int, unit: str) -> Figure:

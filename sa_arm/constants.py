@@ -55,7 +55,7 @@ GRASP_DURATION: float = 0.2
 TIMEOUT: float = 30.0
 """Episode time limit [s]."""
 
-MAX_STEPS: int = int(round(TIMEOUT / DT))
+MAX_STEPS: int = round(TIMEOUT / DT)
 """Episode step limit [steps]."""
 
 CONTACT_SKIN: float = 1e-6

@@ -50,7 +50,9 @@ def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
     return float(x.mean()), float(half)
 
 
-def summarize(attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: str) -> dict[str, Any]:
+def summarize(
+    attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: str
+) -> dict[str, Any]:
     """One results row of the ``sa-arm evaluate`` JSON contract from episode attributes."""
     success = np.array([bool(a["success"]) for a in attrs])
     ok = [a for a, s in zip(attrs, success) if s]
@@ -66,8 +68,12 @@ def summarize(attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: st
         "success_rate": float(success.mean()) if len(attrs) else math.nan,
         "completion_time_mean": ct_mean,
         "completion_time_ci95": ct_ci,
-        "completion_time_median": float(np.median([a["completion_time"] for a in ok])) if ok else math.nan,
-        "completion_time_p90": float(np.percentile([a["completion_time"] for a in ok], 90)) if ok else math.nan,
+        "completion_time_median": float(np.median([a["completion_time"] for a in ok]))
+        if ok
+        else math.nan,
+        "completion_time_p90": float(np.percentile([a["completion_time"] for a in ok], 90))
+        if ok
+        else math.nan,
         "path_length_mean": float(np.mean([a["path_length"] for a in ok])) if ok else math.nan,
         "disagreement_deg_mean": float(np.mean([a["disagreement_deg_mean"] for a in attrs])),
         "alpha_mean": float(np.mean([a["alpha_mean"] for a in attrs])),
@@ -76,9 +82,7 @@ def summarize(attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: st
     }
 
 
-def paired_comparison(
-    a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]
-) -> dict[str, float]:
+def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> dict[str, float]:
     """Paired completion-time difference ``a - b`` [s] on episodes both modes completed.
 
     Episodes are paired by their ``index`` attribute (same scene, participant and seed).

@@ -99,8 +99,13 @@ def sdf_gradient(p: np.ndarray, obstacles: np.ndarray, eps: float = 1e-6) -> np.
 
 
 def toi_disc(
-    px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-    cx: np.ndarray, cy: np.ndarray, r: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    r: np.ndarray,
 ) -> np.ndarray:
     """First contact of segments ``p -> p + d`` with discs (flat arrays) [fraction or inf].
 
@@ -120,8 +125,14 @@ def toi_disc(
 
 
 def toi_box(
-    px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-    cx: np.ndarray, cy: np.ndarray, hx: np.ndarray, hy: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    hx: np.ndarray,
+    hy: np.ndarray,
 ) -> np.ndarray:
     """First contact of segments ``p -> p + d`` with axis-aligned boxes (flat arrays).
 

@@ -106,7 +106,9 @@ def _ray_map(fn: Callable[[T], R], jobs: Sequence[T], workers: int, bar: Any) ->
     try:
         import ray
     except ImportError:
-        raise ImportError("the ray backend needs the [ray] extra: pip install 'sa-arm[ray]'") from None
+        raise ImportError(
+            "the ray backend needs the [ray] extra: pip install 'sa-arm[ray]'"
+        ) from None
     started_here = False
     if not ray.is_initialized():
         address = os.environ.get("RAY_ADDRESS")

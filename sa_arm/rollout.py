@@ -105,13 +105,13 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     return obj
 
 
-def build_operators(specs: Sequence[EpisodeSpec], scenes: Sequence[Scene], op: OperatorSpec) -> OperatorBatch:
+def build_operators(
+    specs: Sequence[EpisodeSpec], scenes: Sequence[Scene], op: OperatorSpec
+) -> OperatorBatch:
     """The batched operator of a chunk, reset for its episodes."""
     seeds = [s.seed for s in specs]
     if op.factory is None:
-        batch: OperatorBatch = SimulatedParticipants(
-            [participant(s.participant) for s in specs]
-        )
+        batch: OperatorBatch = SimulatedParticipants([participant(s.participant) for s in specs])
     else:
         factory = load_factory(op.factory)
         batch = BatchOfOperators([factory(seed) for seed in seeds])
@@ -162,7 +162,9 @@ def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.n
     if a_u.shape != (n, 2):
         raise InvalidCommandError(f"a_u: operator returned shape {a_u.shape}, expected ({n}, 2)")
     if np.asarray(press).shape != (n,):
-        raise InvalidCommandError(f"grasp: operator returned shape {np.shape(press)}, expected ({n},)")
+        raise InvalidCommandError(
+            f"grasp: operator returned shape {np.shape(press)}, expected ({n},)"
+        )
     if not np.isfinite(a_u).all():
         rows = np.flatnonzero(~np.isfinite(a_u).all(axis=1))[:5].tolist()
         raise InvalidCommandError(f"a_u: operator returned NaN or inf in rows {rows}")
@@ -327,7 +329,9 @@ def make_jobs(
     if world not in WORLDS:
         raise UnknownNameError("world", world, WORLDS)
     return [
-        RolloutJob(world, mode, tuple(specs[i : i + chunk_size]), operator, mode_config, max_steps, record)
+        RolloutJob(
+            world, mode, tuple(specs[i : i + chunk_size]), operator, mode_config, max_steps, record
+        )
         for i in range(0, len(specs), chunk_size)
     ]
 
@@ -340,7 +344,9 @@ def iter_rollouts(
     progress: bool = True,
 ) -> Iterator[EpisodeResult]:
     """Yield every episode of ``jobs`` in order, running the jobs on ``backend``."""
-    for results in imap_jobs(run_job, jobs, backend=backend, workers=workers, desc=desc, progress=progress):
+    for results in imap_jobs(
+        run_job, jobs, backend=backend, workers=workers, desc=desc, progress=progress
+    ):
         yield from results
 
 

@@ -274,15 +274,15 @@ def reachable(
     Breadth-first search over a grid of ``resolution`` [m] on the cells whose signed distance
     to every obstacle is at least ``clearance`` [m].
     """
-    nx = int(round(WORKSPACE_SIZE[0] / resolution)) + 1
-    ny = int(round(WORKSPACE_SIZE[1] / resolution)) + 1
+    nx = round(WORKSPACE_SIZE[0] / resolution) + 1
+    ny = round(WORKSPACE_SIZE[1] / resolution) + 1
     xs = np.linspace(0.0, WORKSPACE_SIZE[0], nx)
     ys = np.linspace(0.0, WORKSPACE_SIZE[1], ny)
     grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
     free = scene_sdf(grid, obstacles) >= clearance
 
     def cell(p: np.ndarray) -> tuple[int, int]:
-        return (int(round(p[0] / resolution)), int(round(p[1] / resolution)))
+        return (round(p[0] / resolution), round(p[1] / resolution))
 
     s = cell(start)
     seen = np.zeros_like(free)

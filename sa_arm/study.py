@@ -181,7 +181,11 @@ class EvaluateConfig:
 def mode_config(cfg: EvaluateConfig) -> ModeConfig:
     overrides = {
         k: v
-        for k, v in (("intent", cfg.intent), ("motion", cfg.motion), ("arbitration", cfg.arbitration))
+        for k, v in (
+            ("intent", cfg.intent),
+            ("motion", cfg.motion),
+            ("arbitration", cfg.arbitration),
+        )
         if v
     }
     return ModeConfig(scenes=cfg.scenes, checkpoints=overrides)
@@ -214,6 +218,13 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     if "learned" in per_mode:
         for mode in modes:
             if mode != "learned":
-                paired[f"learned-vs-{mode}"] = paired_comparison(per_mode["learned"], per_mode[mode])
-    config = {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__, "scene_set": cfg.scenes}
+                paired[f"learned-vs-{mode}"] = paired_comparison(
+                    per_mode["learned"], per_mode[mode]
+                )
+    config = {
+        **cfg.__dict__,
+        "modes": modes,
+        "sa_arm_version": __version__,
+        "scene_set": cfg.scenes,
+    }
     return {"results": rows, "paired": paired, "config": config}

@@ -1,6 +1,6 @@
 """Build the fixed evaluation scene sets shipped in assets/scenes/ (reproducible).
 
-    python tools/build_scene_sets.py
+python tools/build_scene_sets.py
 """
 
 from __future__ import annotations

@@ -32,7 +32,9 @@ class _Corrupted:
 
     kind = ""
 
-    def __init__(self, inner: OperatorBatch, probability: float, max_steps: int = MAX_STEPS) -> None:
+    def __init__(
+        self, inner: OperatorBatch, probability: float, max_steps: int = MAX_STEPS
+    ) -> None:
         if not 0.0 <= probability <= 1.0:
             raise ValueError(f"{self.kind}: probability must be in [0, 1], got {probability}")
         self.inner = inner

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm.constants import DT, MAX_SPEED, MAX_STEPS, N_OBJECTS
+from sa_arm.geometry import scene_sdf, sdf_gradient
 from sa_arm.operators.params import (
     DURATION_BOUNDS,
     HEADING_CORRELATION_TIME,
@@ -49,7 +50,6 @@ from sa_arm.operators.params import (
     REFERENCE_AMPLITUDE,
     ParticipantParams,
 )
-from sa_arm.geometry import scene_sdf, sdf_gradient
 from sa_arm.operators.paths import (
     bezier,
     bezier_length,
@@ -86,8 +86,11 @@ class SimulatedParticipants:
         self.params = list(params)
         self.n = len(self.params)
         self.max_steps = max_steps
-        p = {k: np.array([getattr(q, k) for q in self.params], dtype=float)
-             for k in ParticipantParams.__dataclass_fields__ if k != "name"}
+        p = {
+            k: np.array([getattr(q, k) for q in self.params], dtype=float)
+            for k in ParticipantParams.__dataclass_fields__
+            if k != "name"
+        }
         self._p = p
         self.delay = np.maximum(_steps(p["feedback_delay"]), 1)
         self.history = int(self.delay.max()) + 2
@@ -180,16 +183,23 @@ class SimulatedParticipants:
         vel = np.zeros((self.n, 2))
         if moving.any():
             vel = self._submovement_velocity(t, seen_pos) * moving[:, None]
-        self.heading = _OU_DECAY * self.heading + _OU_INNOVATION * self.heading_innov[:, min(t, self.max_steps)]
+        self.heading = (
+            _OU_DECAY * self.heading
+            + _OU_INNOVATION * self.heading_innov[:, min(t, self.max_steps)]
+        )
         angle = self.heading * self._p["heading_noise"]
         cos, sin = np.cos(angle), np.sin(angle)
-        vel = np.stack([cos * vel[:, 0] - sin * vel[:, 1], sin * vel[:, 0] + cos * vel[:, 1]], axis=-1)
+        vel = np.stack(
+            [cos * vel[:, 0] - sin * vel[:, 1], sin * vel[:, 0] + cos * vel[:, 1]], axis=-1
+        )
         speed = np.sqrt(vel[:, 0] ** 2 + vel[:, 1] ** 2)
         vel *= np.minimum(1.0, MAX_SPEED / np.maximum(speed, 1e-12))[:, None]
         self.t = t + 1
         return vel, grasp
 
-    def _goal(self, rows: np.ndarray, view: PlanarView) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _goal(
+        self, rows: np.ndarray, view: PlanarView
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Goal position, tolerance [m] and whether it is a decoy, for ``rows``."""
         carry = view.phase[rows] == _CARRY
         decoy = ~carry & self.decoy[rows] & (self.n_sub[rows] == 0)
@@ -247,13 +257,16 @@ class SimulatedParticipants:
         if failed.size:
             # No single curve clears: head for a via point beside an obstacle first.
             goal = goal.copy()
-            goal[failed] = plan_via_point(start[failed], goal[failed], obstacles[failed], margin[failed])
+            goal[failed] = plan_via_point(
+                start[failed], goal[failed], obstacles[failed], margin[failed]
+            )
             c[failed] = 0.5 * (start[failed] + goal[failed])
             intermediate[failed] = True
         length = bezier_length(start, c, goal)
-        duration = p["duration_ref"][rows] * (np.maximum(length, 1e-4) / REFERENCE_AMPLITUDE) ** p[
-            "duration_exponent"
-        ][rows]
+        duration = (
+            p["duration_ref"][rows]
+            * (np.maximum(length, 1e-4) / REFERENCE_AMPLITUDE) ** p["duration_exponent"][rows]
+        )
         duration = np.maximum(duration, MIN_JERK_PEAK * length / self.peak[rows])
         duration = np.clip(duration, *DURATION_BOUNDS)
         # Signal-dependent endpoint noise, elongated along the final approach direction.

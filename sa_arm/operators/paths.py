@@ -92,7 +92,11 @@ def plan_control_point(
     ends = np.stack([p0, p2], axis=1)
     need = np.minimum(clearance, 0.8 * _min_clearance(ends[:, :, None, :], obstacles).min(-1))
     need = np.maximum(need, 0.0)
-    pts = _B0[None, :, None] * p0[:, None] + _B1[None, :, None] * c[:, None] + _B2[None, :, None] * p2[:, None]
+    pts = (
+        _B0[None, :, None] * p0[:, None]
+        + _B1[None, :, None] * c[:, None]
+        + _B2[None, :, None] * p2[:, None]
+    )
     blocked = np.flatnonzero(_min_clearance(pts, obstacles) < need)
     if blocked.size == 0:
         return c, none
@@ -140,7 +144,9 @@ def plan_via_point(
     """
     centre = obstacles[:, :, 2:4]
     bound = np.where(
-        obstacles[:, :, 1] > 0.5, np.hypot(obstacles[:, :, 4], obstacles[:, :, 5]), obstacles[:, :, 4]
+        obstacles[:, :, 1] > 0.5,
+        np.hypot(obstacles[:, :, 4], obstacles[:, :, 5]),
+        obstacles[:, :, 4],
     )
     radius = bound + 1.5 * clearance[:, None]
     ring = np.stack([np.cos(VIA_ANGLES), np.sin(VIA_ANGLES)], axis=-1)

@@ -40,7 +40,7 @@ from sa_arm.scene import Scene
 from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
 
-GRASP_STEPS = int(round(GRASP_DURATION / DT))
+GRASP_STEPS = round(GRASP_DURATION / DT)
 """Steps of the grasp and place phases."""
 RESPONSE_GAIN = 1.0 - float(np.exp(-DT / VELOCITY_TIME_CONSTANT))
 """Fraction of the velocity error closed per step by the first-order response."""
@@ -119,9 +119,7 @@ class PlanarWorldBatch:
         )
 
     # --- step -------------------------------------------------------------------------------
-    def step(
-        self, a_s: np.ndarray, grasp: np.ndarray
-    ) -> tuple[PlanarView, np.ndarray, np.ndarray]:
+    def step(self, a_s: np.ndarray, grasp: np.ndarray) -> tuple[PlanarView, np.ndarray, np.ndarray]:
         """Advance every running episode by ``DT``.
 
         Args:
@@ -201,8 +199,12 @@ class PlanarWorldBatch:
         if rows.size == 0:
             return None
         args = (
-            pos[rows, 0], pos[rows, 1], delta[rows, 0], delta[rows, 1],
-            self._cx[rows, slots], self._cy[rows, slots],
+            pos[rows, 0],
+            pos[rows, 1],
+            delta[rows, 0],
+            delta[rows, 1],
+            self._cx[rows, slots],
+            self._cy[rows, slots],
         )
         sx = self._sx[rows, slots]
         t = np.where(

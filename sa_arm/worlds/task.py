@@ -35,6 +35,8 @@ def grasp_candidate(position: np.ndarray, objects: np.ndarray, radii: np.ndarray
     return np.where(inside.any(axis=-1), nearest, -1)
 
 
-def in_place_zone(position: np.ndarray, place: np.ndarray, radius: np.ndarray | float) -> np.ndarray:
+def in_place_zone(
+    position: np.ndarray, place: np.ndarray, radius: np.ndarray | float
+) -> np.ndarray:
     """Whether the gripper is within the place location [...] (bool)."""
     return np.linalg.norm(np.asarray(position) - place, axis=-1) <= radius

@@ -1,0 +1,90 @@
+"""gymnasium wrappers of the worlds, registered as ``sa_arm/PlanarPickPlace-v0`` (and the arm's
+``sa_arm/BaxterPickPlace-v0`` when the arm world is installed).
+
+Action: ``Box(3)`` = ``[vx, vy, grasp]`` with velocities in m/s and grasp pressed when > 0.5.
+Observation: the planar view flattened (see :func:`flatten_view`). Reward: 1 on success, else 0.
+``reset(seed=...)`` samples a scene of the configured family from that seed, unless a scene is
+passed in ``options={"scene": Scene}``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from sa_arm.constants import MAX_OBSTACLES, MAX_SPEED, N_OBJECTS
+from sa_arm.scene import Scene, check_family, sample_scene
+from sa_arm.worlds.base import Outcome, PlanarView, World
+
+OBS_SIZE = 2 + 2 + 1 + 1 + 1 + N_OBJECTS * 3 + 3 + MAX_OBSTACLES * 6 + 2
+
+
+def flatten_view(view: PlanarView) -> np.ndarray:
+    """time, position, velocity, phase, held, objects (x, y, side) x 4, place (x, y, r),
+    obstacles (3 x 6), start: a float32 vector of length :data:`OBS_SIZE`."""
+    parts = [
+        np.atleast_1d(view.position),
+        np.atleast_1d(view.velocity),
+        np.atleast_1d(view.time),
+        np.atleast_1d(view.phase),
+        np.atleast_1d(view.held),
+        np.column_stack([view.objects, view.object_sides]).ravel(),
+        np.atleast_1d(view.place),
+        np.atleast_1d(view.place_radius),
+        np.asarray(view.obstacles).ravel(),
+        np.atleast_1d(view.start),
+    ]
+    return np.concatenate([np.asarray(p, dtype=np.float32).ravel() for p in parts])
+
+
+class PickPlaceEnv(gym.Env):
+    """A :class:`~sa_arm.worlds.base.World` as a gymnasium environment."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, world: World | None = None, scenes: str = "open") -> None:
+        from sa_arm.worlds.planar import PlanarWorld
+
+        self.world = world if world is not None else PlanarWorld()
+        self.family = check_family(scenes)
+        high = np.array([MAX_SPEED, MAX_SPEED, 1.0], dtype=np.float32)
+        self.action_space = gym.spaces.Box(-high, high, dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        scene = (options or {}).get("scene")
+        if scene is None:
+            scene = sample_scene(self.family, int(self.np_random.integers(2**31 - 1)))
+        if not isinstance(scene, Scene):
+            raise TypeError(f"options['scene']: expected a Scene, got {type(scene).__name__}")
+        view = self.world.reset(scene)
+        return flatten_view(view), {"scene": scene}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action, dtype=float)
+        result = self.world.step(action[:2], bool(action[2] > 0.5))
+        success = result.outcome == Outcome.SUCCESS
+        truncated = result.outcome == Outcome.TIMEOUT
+        terminated = result.done and not truncated
+        info = {"outcome": result.outcome.name.lower(), **result.info}
+        return flatten_view(result.view), float(success), terminated, truncated, info
+
+
+def register() -> None:
+    """Register the environments with gymnasium (idempotent)."""
+    if "sa_arm/PlanarPickPlace-v0" not in gym.registry:
+        gym.register(
+            id="sa_arm/PlanarPickPlace-v0", entry_point="sa_arm.worlds.gym_env:PickPlaceEnv"
+        )
+    try:
+        from sa_arm.worlds.arm import gym_env as arm_gym
+    except ImportError:
+        return
+    fn = getattr(arm_gym, "register", None)
+    if callable(fn):
+        fn()

@@ -1,0 +1,20 @@
+"""An operator that returns NaN: used to test that bad commands are named."""
+
+import numpy as np
+
+from sa_arm.operators.base import OperatorCommand
+
+
+class NaNOperator:
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def reset(self, scene):
+        pass
+
+    def act(self, view):
+        return OperatorCommand(np.array([np.nan, 0.0]), False)
+
+
+def factory(seed: int) -> NaNOperator:
+    return NaNOperator(seed)

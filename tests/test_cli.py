@@ -1,0 +1,79 @@
+import json
+import subprocess
+import sys
+
+from sa_arm.cli import main
+from sa_arm.data import EpisodeFile
+
+
+def test_collect_and_evaluate_smoke(tmp_path):
+    out = tmp_path / "d.h5"
+    assert main(["collect", "--episodes", "6", "--out", str(out), "--backend", "serial"]) == 0
+    f = EpisodeFile(out)
+    assert len(f) == 6
+    ep = f.load(0)
+    assert ep.attrs["mode"] == "direct" and ep.attrs["participant"].startswith("T")
+    # Resume: nothing duplicated.
+    assert main(["collect", "--episodes", "8", "--out", str(out), "--backend", "serial"]) == 0
+    assert len(EpisodeFile(out)) == 8
+    js = tmp_path / "e.json"
+    code = main(
+        [
+            "evaluate",
+            "--scenes",
+            "obstacles",
+            "--modes",
+            "direct",
+            "--episodes",
+            "4",
+            "--seed",
+            "1",
+            "--participants",
+            "heldout",
+            "--json",
+            str(js),
+            "--backend",
+            "serial",
+        ]
+    )
+    assert code == 0
+    row = json.loads(js.read_text())["results"][0]
+    for k in (
+        "world",
+        "scenes",
+        "mode",
+        "episodes",
+        "success_rate",
+        "completion_time_mean",
+        "completion_time_ci95",
+        "path_length_mean",
+        "disagreement_deg_mean",
+        "alpha_mean",
+    ):
+        assert k in row
+
+
+def test_unknown_names_give_clear_errors(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "evaluate",
+                "--modes",
+                "telepathy",
+                "--episodes",
+                "1",
+                "--json",
+                str(tmp_path / "x.json"),
+            ]
+        )
+        == 2
+    )
+    assert "valid modes" in capsys.readouterr().err
+    assert main(["evaluate", "--participants", "nobody", "--json", str(tmp_path / "x.json")]) == 2
+
+
+def test_console_script_runs():
+    r = subprocess.run(
+        [sys.executable, "-m", "sa_arm.cli", "--help"], capture_output=True, text=True
+    )
+    assert r.returncode == 0 and "evaluate" in r.stdout

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+
+from sa_arm.constants import DT, MAX_SPEED
+from sa_arm.errors import UnknownNameError
+from sa_arm.operators.base import Operator, OperatorCommand
+from sa_arm.operators.corruptions import Laggy, Noisy
+from sa_arm.operators.params import PARAMETER_RANGES
+from sa_arm.operators.participant import SimulatedParticipants
+from sa_arm.operators.population import participant, participants, population
+from sa_arm.scene import sample_scene, sample_scenes
+from sa_arm.worlds.base import Outcome
+from sa_arm.worlds.planar import PlanarWorldBatch
+
+
+def run(ops, scenes, seeds):
+    world = PlanarWorldBatch(scenes)
+    ops.reset(scenes, seeds)
+    view = world.view()
+    trace = [view.position]
+    commands = []
+    while not world.done.all():
+        a, g = ops.act(view)
+        commands.append(a)
+        view, _, _ = world.step(a, g)
+        trace.append(view.position)
+    return world, np.array(trace), np.array(commands)
+
+
+def test_population_is_reproducible_distinct_and_in_range():
+    a, b = population(10, 3), population(10, 3)
+    assert a == b
+    assert len({p.reaction_time for p in a}) == 10
+    for p in a:
+        p.validate()
+    train, held = participants("train"), participants("heldout")
+    assert len(train) == 19
+    assert not {p.name for p in train} & {p.name for p in held}
+    assert participant("H03") == held[2]
+    with pytest.raises(UnknownNameError, match="heldout"):
+        participants("test")
+    assert set(PARAMETER_RANGES) <= set(a[0].to_dict())
+
+
+def test_participants_complete_direct_control_and_are_deterministic():
+    scenes = sample_scenes("open", 12, 4)
+    people = participants("train")[:12]
+    w1, tr1, _ = run(SimulatedParticipants(people), scenes, list(range(12)))
+    assert (w1.outcome == Outcome.SUCCESS).mean() >= 11 / 12
+    # Bit-identical in another batch composition.
+    _w2, tr2, _ = run(SimulatedParticipants(people[3:5]), scenes[3:5], [3, 4])
+    np.testing.assert_array_equal(tr1[: tr2.shape[0], 3:5], tr2)
+
+
+def test_submovements_have_bell_shaped_speed():
+    # One participant without heading noise, free space: the first reach's speed profile rises
+    # and falls once around a single peak (a minimum-jerk-like bell).
+    scene = sample_scene("open", 2)
+    p = participants("train")[0]
+    ops = SimulatedParticipants([p])
+    _world, _trace, cmds = run(ops, [scene], [0])
+    speed = np.linalg.norm(cmds[:, 0], axis=-1)
+    moving = np.flatnonzero(speed > 0.02)
+    first = moving[: np.argmax(np.diff(moving) > 1) + 1] if np.any(np.diff(moving) > 1) else moving
+    profile = speed[first]
+    peak = np.argmax(profile)
+    assert 0 < peak < len(profile) - 1
+    assert profile.max() <= MAX_SPEED + 1e-12
+    # Unimodal: rises to the peak and falls after it (up to heading-noise wobble).
+    assert np.all(np.diff(profile[: peak + 1]) > -0.01)
+    assert np.all(np.diff(profile[peak:]) < 0.01)
+
+
+def test_person_steers_back_against_a_drifting_gripper():
+    # The assistance rotates every command by 30 degrees: the person's feedback steering must
+    # still bring the gripper to the target (fighting the controller), unlike open loop.
+    scenes = sample_scenes("open", 8, 9)
+    people = participants("train")[:8]
+    ops = SimulatedParticipants(people)
+    world = PlanarWorldBatch(scenes)
+    ops.reset(scenes, list(range(8)))
+    view = world.view()
+    c, s = np.cos(0.5), np.sin(0.5)
+    while not world.done.all():
+        a, g = ops.act(view)
+        a = np.stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1]], axis=-1)
+        view, _, _ = world.step(a, g)
+    assert (world.outcome == Outcome.SUCCESS).mean() >= 7 / 8
+
+
+class StraightLine:
+    """A user's own operator: a straight proportional reach, the documented protocol."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def reset(self, scene):
+        self.scene = scene
+
+    def act(self, view):
+        goal = self.scene.place if view.phase >= 2 else self.scene.target_position
+        d = goal - view.position
+        near = np.linalg.norm(d) < 0.008
+        return OperatorCommand(np.clip(3 * d, -0.2, 0.2), bool(near))
+
+
+def test_custom_operator_satisfies_protocol():
+    assert isinstance(StraightLine(0), Operator)
+
+
+@pytest.mark.parametrize("cls", [Laggy, Noisy])
+def test_corruptions(cls):
+    scenes = sample_scenes("open", 8, 1)
+    people = participants("train")[:8]
+    base = SimulatedParticipants(people)
+    ops = cls(base, 1.0 if cls is Laggy else 0.5)
+    world = PlanarWorldBatch(scenes)
+    ops.reset(scenes, list(range(8)))
+    view = world.view()
+    cmds = []
+    for _ in range(40):
+        a, g = ops.act(view)
+        cmds.append(a.copy())
+        view, _, _ = world.step(a, g)
+    cmds = np.array(cmds)
+    if cls is Laggy:  # probability 1: the very first command is repeated forever
+        assert np.all(cmds == cmds[0])
+    else:
+        assert np.all(np.linalg.norm(cmds, axis=-1) <= MAX_SPEED + 1e-12)
+    with pytest.raises(ValueError):
+        cls(base, 1.5)
+    assert DT > 0

@@ -1,0 +1,172 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sa_arm.constants import DT, MAX_ACCEL, MAX_SPEED
+from sa_arm.errors import InvalidCommandError
+from sa_arm.geometry import scene_sdf
+from sa_arm.scene import Box, Disc, Scene, sample_scene
+from sa_arm.worlds.base import Outcome, Phase, World
+from sa_arm.worlds.planar import GRASP_STEPS, PlanarWorld, PlanarWorldBatch
+
+
+def simple_scene(obstacles=(), target=0):
+    return Scene(
+        objects=np.array([[0.1, 0.3], [0.2, 0.3], [0.3, 0.3], [0.35, 0.2]]),
+        object_sides=np.full(4, 0.04),
+        target=target,
+        place=np.array([0.3, 0.08]),
+        start=np.array([0.1, 0.05]),
+        obstacles=obstacles,
+    )
+
+
+def test_planar_world_is_a_world():
+    assert isinstance(PlanarWorld(), World)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=5, max_size=40))
+def test_speed_and_acceleration_limits(commands):
+    world = PlanarWorldBatch([simple_scene()])
+    v_prev = world.velocity.copy()
+    for cx, cy in commands:
+        world.step(np.array([[cx, cy]]), np.array([False]))
+        v = world.velocity
+        assert np.linalg.norm(v) <= MAX_SPEED + 1e-12
+        if not world.contact[0] and np.all(world.position > 0) and np.all(world.position < 0.4):
+            assert np.linalg.norm(v - v_prev) <= MAX_ACCEL * DT + 1e-12
+        v_prev = v.copy()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(0.01, 0.39),
+    st.floats(0.01, 0.39),
+    st.floats(-np.pi, np.pi),
+    st.floats(1, 1e6),
+    st.booleans(),
+    st.floats(0.002, 0.05),
+)
+def test_no_tunnelling_at_any_speed(x, y, heading, speed, box, thickness):
+    # A thin wall across the middle; the command may be absurdly fast.
+    obstacle = Box((0.2, 0.2), (0.15, thickness / 2)) if box else Disc((0.2, 0.2), thickness)
+    scene = simple_scene(obstacles=(obstacle,))
+    world = PlanarWorldBatch([scene])
+    if scene_sdf(np.array([x, y]), scene.obstacle_array()) <= 0:
+        return
+    world.position[:] = [x, y]
+    cmd = speed * np.array([[np.cos(heading), np.sin(heading)]])
+    for _ in range(30):
+        before = world.position.copy()
+        world.step(cmd, np.array([False]))
+        after = world.position
+        s = np.linspace(0, 1, 401)[:, None]
+        path = before + s * (after - before)
+        assert scene_sdf(path, scene.obstacle_array()).min() > 0
+
+
+def test_contact_stops_motion():
+    scene = simple_scene(obstacles=(Box((0.1, 0.15), (0.05, 0.01)),))
+    world = PlanarWorldBatch([scene])
+    for _ in range(40):
+        world.step(np.array([[0.0, MAX_SPEED]]), np.array([False]))
+    assert world.position[0, 1] < 0.14
+    assert np.allclose(world.velocity, 0.0)
+
+
+def drive_to(world, goal, steps=200):
+    for _ in range(steps):
+        cmd = np.clip((goal - world.position) * 4.0, -0.2, 0.2)
+        world.step(cmd, np.array([False]))
+    return world
+
+
+def test_pick_and_place_phases():
+    scene = simple_scene(target=1)
+    world = drive_to(PlanarWorldBatch([scene]), scene.objects[1])
+    world.step(np.zeros((1, 2)), np.array([True]))
+    assert world.phase[0] == Phase.GRASP and world.held[0] == 1
+    for _ in range(GRASP_STEPS):
+        world.step(np.zeros((1, 2)), np.array([False]))
+    assert world.phase[0] == Phase.CARRY
+    drive_to(world, scene.place)
+    np.testing.assert_allclose(world.objects[0, 1], world.position[0])
+    world.step(np.zeros((1, 2)), np.array([True]))
+    assert world.phase[0] == Phase.PLACE
+    for _ in range(GRASP_STEPS):
+        world.step(np.zeros((1, 2)), np.array([False]))
+    assert world.done[0] and world.outcome[0] == Outcome.SUCCESS
+
+
+def test_grasp_out_of_reach_does_nothing_and_wrong_object_fails():
+    scene = simple_scene(target=1)
+    world = PlanarWorldBatch([scene])
+    world.step(np.zeros((1, 2)), np.array([True]))
+    assert world.phase[0] == Phase.REACH
+    drive_to(world, scene.objects[0])
+    world.step(np.zeros((1, 2)), np.array([True]))
+    assert world.done[0] and world.outcome[0] == Outcome.WRONG_OBJECT
+
+
+def test_release_outside_place_drops():
+    scene = simple_scene(target=0)
+    world = drive_to(PlanarWorldBatch([scene]), scene.objects[0])
+    world.step(np.zeros((1, 2)), np.array([True]))
+    for _ in range(GRASP_STEPS + 1):
+        world.step(np.zeros((1, 2)), np.array([False]))
+    world.step(np.zeros((1, 2)), np.array([True]))
+    assert world.outcome[0] == Outcome.DROPPED
+
+
+def test_timeout():
+    world = PlanarWorldBatch([simple_scene()], max_steps=10)
+    for _ in range(10):
+        world.step(np.zeros((1, 2)), np.array([False]))
+    assert world.outcome[0] == Outcome.TIMEOUT
+
+
+def test_batched_equals_single():
+    scenes = [sample_scene("obstacles", s) for s in range(8)]
+    rng = np.random.default_rng(0)
+    cmds = rng.uniform(-0.4, 0.4, (50, 8, 2))
+    batch = PlanarWorldBatch(scenes)
+    singles = [PlanarWorld() for _ in scenes]
+    for w, s in zip(singles, scenes):
+        w.reset(s)
+    for t in range(50):
+        batch.step(cmds[t], np.zeros(8, dtype=bool))
+        for i, w in enumerate(singles):
+            r = w.step(cmds[t, i], False)
+            np.testing.assert_array_equal(r.view.position, batch.position[i])
+
+
+def test_bad_commands_are_rejected_without_corrupting_the_batch():
+    world = PlanarWorldBatch([simple_scene(), simple_scene()])
+    world.step(np.full((2, 2), 0.1), np.zeros(2, dtype=bool))
+    before = world.position.copy()
+    with pytest.raises(InvalidCommandError, match="a_s"):
+        world.step(np.array([[np.nan, 0.0], [0.1, 0.1]]), np.zeros(2, dtype=bool))
+    with pytest.raises(InvalidCommandError, match="shape"):
+        world.step(np.zeros((3, 2)), np.zeros(2, dtype=bool))
+    np.testing.assert_array_equal(world.position, before)
+    single = PlanarWorld()
+    single.reset(simple_scene())
+    with pytest.raises(InvalidCommandError, match="a_s"):
+        single.step(np.array([np.inf, 0.0]), False)
+
+
+def test_gym_env_registered():
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401  (registers the environments)
+
+    env = gym.make("sa_arm/PlanarPickPlace-v0")
+    obs, info = env.reset(seed=1)
+    obs2, _ = env.reset(seed=1)
+    np.testing.assert_array_equal(obs, obs2)
+    obs, reward, _terminated, _truncated, _info = env.step(
+        np.array([0.1, 0.0, 0.0], dtype=np.float32)
+    )
+    assert obs.shape == env.observation_space.shape and reward == 0.0

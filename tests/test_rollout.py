@@ -1,0 +1,78 @@
+import sys
+
+import numpy as np
+import pytest
+
+from sa_arm.errors import InvalidCommandError, UnknownNameError
+from sa_arm.modes import check_mode
+from sa_arm.rollout import EpisodeSpec, OperatorSpec, episode_seed, make_jobs, run_rollouts
+from sa_arm.scene import sample_scenes
+from sa_arm.study import episode_specs
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+
+
+def specs(n=12, family="open"):
+    return episode_specs(sample_scenes(family, n, 2), n, 0, "train")
+
+
+def same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.attrs == y.attrs
+        for k in x.steps:
+            np.testing.assert_array_equal(x.steps[k], y.steps[k])
+
+
+def test_direct_rollout_records_every_field():
+    res = run_rollouts(make_jobs("planar", "direct", specs(4)), backend="serial", progress=False)
+    ep = res[0]
+    n = ep.attrs["num_samples"]
+    for k in ("time", "position", "a_u", "a_s", "alpha", "grasp", "phase", "goal_position"):
+        assert len(ep.steps[k]) == n
+    np.testing.assert_array_equal(ep.steps["a_u"], ep.steps["a_s"])
+    assert ep.attrs["success"]
+
+
+def test_process_pool_equals_serial():
+    jobs = make_jobs("planar", "direct", specs(24), chunk_size=8)
+    same(
+        run_rollouts(jobs, backend="serial", progress=False),
+        run_rollouts(jobs, backend="process", workers=2, progress=False),
+    )
+
+
+@pytest.mark.slow
+def test_ray_equals_process_pool():
+    pytest.importorskip("ray")
+    jobs = make_jobs("planar", "direct", specs(16), chunk_size=8)
+    same(
+        run_rollouts(jobs, backend="process", workers=2, progress=False),
+        run_rollouts(jobs, backend="ray", workers=2, progress=False),
+    )
+
+
+def test_custom_operator_plugin_runs():
+    op = OperatorSpec(factory="test_operators:StraightLine")
+    res = run_rollouts(
+        make_jobs("planar", "direct", specs(4), op), backend="serial", progress=False
+    )
+    assert all(r.attrs["success"] for r in res)
+
+
+def test_bad_operator_output_is_named():
+    op = OperatorSpec(factory="_bad_operator:factory")
+    with pytest.raises(InvalidCommandError, match="a_u"):
+        run_rollouts(make_jobs("planar", "direct", specs(2), op), backend="serial", progress=False)
+
+
+def test_unknown_names():
+    with pytest.raises(UnknownNameError, match="direct"):
+        check_mode("telepathy")
+    with pytest.raises(UnknownNameError, match="planar"):
+        make_jobs("moon", "direct", specs(1))
+
+
+def test_episode_seed_is_stable():
+    assert episode_seed(0, 5) == episode_seed(0, 5) != episode_seed(0, 6)
+    assert isinstance(EpisodeSpec(0, "{}", "T01", 1).seed, int)

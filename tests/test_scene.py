@@ -1,0 +1,88 @@
+import json
+
+import numpy as np
+import pytest
+
+from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.errors import SceneError, UnknownNameError
+from sa_arm.geometry import scene_sdf
+from sa_arm.scene import (
+    MIN_OBJECT_SEPARATION,
+    OBSTACLE_CLEARANCE,
+    Scene,
+    eval_scene_set,
+    load_scene_set,
+    reachable,
+    sample_scene,
+    sample_scenes,
+    save_scene_set,
+)
+
+
+@pytest.mark.parametrize("family", ["open", "obstacles"])
+def test_sampled_scenes_respect_separations_and_are_reachable(family):
+    for scene in sample_scenes(family, 20, 3):
+        d = np.linalg.norm(scene.objects[:, None] - scene.objects[None], axis=-1)
+        assert d[np.triu_indices(4, 1)].min() >= MIN_OBJECT_SEPARATION
+        assert np.all(scene.objects >= 0) and np.all(scene.objects <= WORKSPACE_SIZE)
+        if family == "open":
+            assert scene.obstacles == ()
+        else:
+            assert 1 <= len(scene.obstacles) <= 3
+            keys = np.vstack([scene.objects, scene.place, scene.start])
+            assert scene_sdf(keys, scene.obstacle_array()).min() >= OBSTACLE_CLEARANCE
+            goals = np.vstack([scene.objects, scene.place])
+            assert reachable(scene.start, goals, scene.obstacle_array()).all()
+
+
+def test_sampling_is_seeded():
+    assert sample_scene("obstacles", 5) == sample_scene("obstacles", 5)
+    assert sample_scene("obstacles", 5) != sample_scene("obstacles", 6)
+
+
+def test_json_round_trip():
+    scene = sample_scene("obstacles", 11)
+    again = Scene.from_json(scene.to_json())
+    assert again == scene
+    np.testing.assert_array_equal(again.obstacle_array(), scene.obstacle_array())
+
+
+def test_reachability_detects_a_walled_off_goal():
+    # A box wall across the whole workspace separates start from goal.
+    wall = np.zeros((3, 6))
+    wall[0] = [1, 1, 0.2, 0.2, 0.25, 0.01]
+    assert not reachable(np.array([0.2, 0.05]), np.array([[0.2, 0.35]]), wall)[0]
+    assert reachable(np.array([0.2, 0.05]), np.array([[0.2, 0.1]]), wall)[0]
+
+
+def test_unknown_family_lists_valid_names():
+    with pytest.raises(UnknownNameError, match="obstacles"):
+        sample_scene("forest", 0)
+
+
+def test_bad_scene_fields_are_named(tmp_path):
+    d = sample_scene("open", 1).to_dict()
+    d["objects"] = d["objects"][:3]
+    with pytest.raises(SceneError, match="objects"):
+        Scene.from_dict(d)
+    d = sample_scene("open", 1).to_dict()
+    d["workspace"] = [1.0, 1.0]
+    with pytest.raises(SceneError, match="workspace"):
+        Scene.from_dict(d)
+    path = tmp_path / "set.json"
+    path.write_text(json.dumps({"scenes": [sample_scene("open", 1).to_dict(), {"version": 1}]}))
+    with pytest.raises(SceneError, match="scene 1"):
+        load_scene_set(path)
+
+
+def test_scene_set_file_round_trip(tmp_path):
+    scenes = sample_scenes("obstacles", 4, 2)
+    save_scene_set(tmp_path / "s.json", scenes)
+    assert load_scene_set(tmp_path / "s.json") == scenes
+
+
+def test_shipped_eval_sets():
+    for family in ("open", "obstacles"):
+        scenes = eval_scene_set(family)
+        assert len(scenes) == 200
+        assert all(s.family == family for s in scenes)
