@@ -56,6 +56,8 @@ from sa_arm.worlds.task import grasp_candidate, in_place_zone
 FEEDFORWARD = np.array(JOINT_KV) / np.array(JOINT_KP)
 """Velocity lead [s] added to the position targets: ``ctrl = q_cmd + (kv/kp) qd_cmd`` makes the
 position actuator a PD on (q_cmd, qd_cmd)."""
+INV_KP = 1.0 / np.array(JOINT_KP)
+"""Inverse stiffness of the arm position actuators [rad / (N m)]."""
 DROP_HEIGHT = 0.01
 """A held block whose bottom is within this of the table during the carry has been dropped [m]."""
 
@@ -108,6 +110,8 @@ class ArmWorld:
         self._dadr = np.array([model.jnt_dofadr[j] for j in jids])
         self._act = np.array([model.actuator(n).id for n in ARM_JOINTS])
         self._site = model.site(EE_FRAME).id
+        self._qacc = np.zeros(model.nv)
+        self._tau = np.zeros(model.nv)
         self._block_body = np.array([model.body(f"block_{i}").id for i in range(4)])
         self._block_geom = np.array([model.geom(f"block_{i}").id for i in range(4)])
         self._arm_geom = np.array([model.geom_contype[i] == 4 for i in range(model.ngeom)])
@@ -189,8 +193,15 @@ class ArmWorld:
         """One control tick: ruckig + mink, joint targets, ``substeps`` physics steps."""
         c = self.controller
         c.set_finger_opening(self.data.qpos[self.gripper.qadr[0]])
+        qd_prev = c.qd_cmd
         report = c.tick()
-        self.data.ctrl[self._act] = c.q_cmd + FEEDFORWARD * c.qd_cmd
+        # Inverse-dynamics feed-forward of the commanded acceleration (gravity is compensated
+        # by gravcomp): tau = M(q) qdd_cmd, passed through the position actuator as an offset.
+        self._qacc[self._dadr] = (c.qd_cmd - qd_prev) * self.control_rate
+        mujoco.mj_mulM(self.model, self.data, self._tau, self._qacc)
+        self.data.ctrl[self._act] = (
+            c.q_cmd + FEEDFORWARD * c.qd_cmd + self._tau[self._dadr] * INV_KP
+        )
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
         if self.record:
