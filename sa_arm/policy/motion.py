@@ -202,6 +202,7 @@ class MotionPolicy:
         v = np.asarray(velocity, dtype=float)
         g = np.asarray(goal, dtype=float)
         o = np.asarray(obstacles, dtype=float)
+        check_obstacles(o)
         if check:
             for name, arr in (("position", p), ("velocity", v), ("goal", g), ("obstacles", o)):
                 if not np.isfinite(arr).all():

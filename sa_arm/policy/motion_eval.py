@@ -40,7 +40,7 @@ def _scenes(family: str, n: int) -> list[Scene]:
         from sa_arm.scene import eval_scene_set
 
         scenes = eval_scene_set(family)
-    except Exception:  # noqa: BLE001 - shipped sets missing: sample the same held-out seeds
+    except Exception:
         scenes = sample_scenes(family, n, EVAL_SET_SEED)
     return [scenes[i % len(scenes)] for i in range(n)]
 
@@ -85,7 +85,7 @@ def evaluate_motion(
     world.reset()
     world.position = starts_a.copy()
     world.velocity = vels_a.copy()
-    steps = int(round(HORIZON_S / world.dt))
+    steps = round(HORIZON_S / world.dt)
     n = len(scenes)
     success = np.zeros(n, dtype=bool)
     contact = np.zeros(n, dtype=bool)

@@ -1,0 +1,85 @@
+"""The shared checkpoint helper: round trip, and refusal of every kind of mismatch."""
+
+from __future__ import annotations
+
+import collections
+
+import pytest
+import torch
+
+from sa_arm import __version__
+from sa_arm.errors import CheckpointError
+from sa_arm.policy.checkpoint import FORMAT, FORMAT_VERSION, load_checkpoint, save_checkpoint
+
+
+def _save(path, **kw):
+    args = dict(kind="motion", config={"hidden": [4, 4]}, state_dict={"w": torch.ones(2, 3)},
+                extras={"mean": torch.zeros(3)}, data_hash="abc")
+    args.update(kw)
+    save_checkpoint(path, **args)
+
+
+def test_round_trip(tmp_path):
+    p = tmp_path / "m.pt"
+    _save(p)
+    ck = load_checkpoint(p, "motion", {"hidden": [4, 4]})
+    assert torch.equal(ck.state_dict["w"], torch.ones(2, 3))
+    assert torch.equal(ck.extras["mean"], torch.zeros(3))
+    assert ck.data_hash == "abc" and ck.package_version == __version__
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_wrong_kind_is_named(tmp_path):
+    p = tmp_path / "m.pt"
+    _save(p)
+    with pytest.raises(CheckpointError, match=r"'motion'.*expected 'intent'"):
+        load_checkpoint(p, "intent")
+
+
+def test_wrong_config_value_is_named(tmp_path):
+    p = tmp_path / "m.pt"
+    _save(p)
+    with pytest.raises(CheckpointError, match="hidden"):
+        load_checkpoint(p, "motion", {"hidden": [8, 8]})
+
+
+def _raw(path, **over):
+    payload = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": "motion",
+               "package_version": __version__, "config": "{}", "data_hash": "",
+               "state_dict": {}, "extras": {}}
+    payload.update(over)
+    torch.save(payload, path)
+
+
+def test_other_package_version_is_refused(tmp_path):
+    p = tmp_path / "m.pt"
+    _raw(p, package_version="9.3.0")
+    with pytest.raises(CheckpointError, match=r"9\.3\.0"):
+        load_checkpoint(p, "motion")
+
+
+def test_other_format_version_is_refused(tmp_path):
+    p = tmp_path / "m.pt"
+    _raw(p, format_version=FORMAT_VERSION + 1)
+    with pytest.raises(CheckpointError, match="format version"):
+        load_checkpoint(p, "motion")
+
+
+def test_missing_and_corrupt_files(tmp_path):
+    with pytest.raises(CheckpointError, match="no such"):
+        load_checkpoint(tmp_path / "none.pt", "motion")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="readable"):
+        load_checkpoint(bad, "motion")
+
+
+class _Evil:
+    pass
+
+
+def test_pickled_objects_are_never_unpickled(tmp_path):
+    p = tmp_path / "evil.pt"
+    torch.save({"format": FORMAT, "obj": _Evil(), "od": collections.Counter()}, p)
+    with pytest.raises(CheckpointError, match="readable"):
+        load_checkpoint(p, "motion")

@@ -1,0 +1,74 @@
+"""MotionNet / MotionPolicy: shapes, bad input, checkpoint refusal, numpy-torch agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.policy.motion import MotionNet, MotionNetConfig, MotionPolicy
+
+
+def _inputs(*lead):
+    g = torch.Generator().manual_seed(0)
+    p = torch.rand(*lead, 2, generator=g) * 0.4
+    v = torch.randn(*lead, 2, generator=g) * 0.1
+    goal = torch.rand(*lead, 2, generator=g) * 0.4
+    obs = torch.zeros(*lead, 3, 6)
+    obs[..., 0, :] = torch.tensor([1.0, 0.0, 0.2, 0.2, 0.04, 0.04])
+    obs[..., 1, :] = torch.tensor([1.0, 1.0, 0.1, 0.15, 0.05, 0.02])
+    return p, v, goal, obs
+
+
+def test_torch_module_broadcasts_over_time_and_batch():
+    net = MotionNet(MotionNetConfig(hidden=(16, 16)))
+    p, v, goal, obs = _inputs(5, 3)
+    p.requires_grad_(True)
+    out = net(p, v, goal, obs)
+    assert out.shape == (5, 3, 2)
+    out.sum().backward()  # differentiable inside a bigger graph
+    assert p.grad is not None and torch.isfinite(p.grad).all()
+
+
+def test_numpy_policy_matches_torch_module_batched_and_single():
+    net = MotionNet(MotionNetConfig(hidden=(16, 16)))
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0, 0.3)
+        net.in_mean.normal_()
+        net.in_std.uniform_(0.5, 2.0)
+        net.out_std.fill_(0.2)
+    policy = MotionPolicy(net)
+    p, v, goal, obs = _inputs(7)
+    with torch.no_grad():
+        ref = net(p, v, goal, obs).numpy()
+    got = policy.act(p.numpy(), v.numpy(), goal.numpy(), obs.numpy())
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+    one = policy.act(p[2].numpy(), v[2].numpy(), goal[2].numpy(), obs[2].numpy())
+    assert one.shape == (2,)
+    np.testing.assert_allclose(one, ref[2], atol=1e-5)
+
+
+def test_more_than_three_obstacles_is_an_error_not_a_truncation():
+    net = MotionNet(MotionNetConfig(hidden=(8,)))
+    p, v, goal, _ = _inputs(2)
+    four = torch.zeros(2, 4, 6)
+    with pytest.raises(InvalidCommandError, match="at most 3"):
+        net(p, v, goal, four)
+    with pytest.raises(InvalidCommandError, match="at most 3"):
+        MotionPolicy(net).act(p.numpy(), v.numpy(), goal.numpy(), four.numpy())
+
+
+def test_nan_state_is_an_error():
+    policy = MotionPolicy(MotionNet(MotionNetConfig(hidden=(8,))))
+    with pytest.raises(InvalidCommandError, match="velocity"):
+        policy.act([0.1, 0.1], [np.nan, 0.0], [0.2, 0.2], np.zeros((3, 6)))
+
+
+def test_checkpoint_of_another_architecture_is_refused(tmp_path):
+    path = tmp_path / "m.pt"
+    MotionNet(MotionNetConfig(hidden=(8, 8))).save(path, {"epochs": 0}, "h")
+    assert MotionNet.load(path).cfg.hidden == (8, 8)
+    with pytest.raises(CheckpointError, match="net"):
+        MotionNet.load(path, MotionNetConfig(hidden=(16, 16)))
