@@ -68,3 +68,23 @@ def bench_decision(n: int = 200, seed: int = 0) -> dict[str, Any]:
     out = _stats(ns)
     out["realtime_factor"] = DT / (out["median_us"] * 1e-6)
     return out
+
+
+def bench_figures(n_ticks: int = 2000, n_decisions: int = 200) -> dict[str, dict[str, Any]]:
+    """The arm figures of ``sa-arm bench``: ``arm.tick_us``, ``arm.decision_us``,
+    ``arm.realtime_factor`` (each ``{"median", "p99", "unit", ...}``)."""
+    tick = bench_tick(n_ticks)
+    decision = bench_decision(n_decisions)
+    return {
+        "arm.tick_us": {"median": tick["median_us"], "p99": tick["p99_us"], "unit": "us",
+                        "n": tick["n"], "doc": "ruckig + mink IK + joint targets + 2 mj_step"},
+        "arm.decision_us": {"median": decision["median_us"], "p99": decision["p99_us"],
+                            "unit": "us", "n": decision["n"],
+                            "doc": "one ArmWorld.step: 25 control ticks at 500 Hz"},
+        "arm.realtime_factor": {
+            "median": decision["realtime_factor"],
+            "p99": DT / (decision["p99_us"] * 1e-6),
+            "unit": "x",
+            "doc": "simulated time / wall-clock time of decision steps",
+        },
+    }
