@@ -17,6 +17,7 @@ before any method was evaluated, and are not tuned to make any arbitration look 
 | path_curvature | 0.02-0.08 | - | SD of the sideways bulge of a free-space path, as a fraction of its length (Morasso 1981) |
 | peak_speed | 0.70-0.95 | x MAX_SPEED | fastest command the person uses on this device |
 | dwell | 0.05-0.15 | s | verification pause between submovements (Meyer et al. 1988) |
+| caution | 0.6-1.0 | - | planned endpoint SD / tolerance: how much precision the person plans for (Meyer et al. 1988) |
 | accuracy | 0.50-0.80 | x radius | the person presses grasp when the gripper looks within this fraction of the radius |
 | left_bias | 0.0-1.0 | - | probability of passing an obstacle on the left when both sides are as short |
 | hesitation_probability | 0.00-0.20 | - | chance per episode of one pause during the reach (optional behaviour) |
@@ -44,6 +45,7 @@ PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
     "path_curvature": (0.02, 0.08, "-"),
     "peak_speed": (0.70, 0.95, "x MAX_SPEED"),
     "dwell": (0.05, 0.15, "s"),
+    "caution": (0.6, 1.0, "-"),
     "accuracy": (0.50, 0.80, "x radius"),
     "left_bias": (0.0, 1.0, "-"),
     "hesitation_probability": (0.00, 0.20, "-"),
@@ -81,6 +83,7 @@ class ParticipantParams:
     path_curvature: float
     peak_speed: float
     dwell: float
+    caution: float
     accuracy: float
     left_bias: float
     hesitation_probability: float

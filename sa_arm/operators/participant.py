@@ -9,7 +9,9 @@ The model (parameters in :mod:`sa_arm.operators.params`):
   follows a private path (:mod:`sa_arm.operators.paths`: curved, around obstacles) with the
   minimum-jerk timing ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (bell-shaped speed profile;
   Flash & Hogan 1985). Its duration is ``duration_ref (L / 0.1 m)^duration_exponent`` [s], longer
-  if the peak speed would exceed ``peak_speed``.
+  if the peak speed would exceed ``peak_speed``, and longer still where the goal is small: the
+  person slows down until the expected endpoint SD is at most ``caution`` x the tolerance
+  (the speed-accuracy trade-off of the optimized-submovement model, Meyer et al. 1988).
 - **Signal-dependent noise** (Harris & Wolpert 1998): the planned endpoint misses the goal by a
   Gaussian error with SD ``noise_gain x L / D`` along the movement (and half that across), so
   fast movements are imprecise and precise positioning takes corrective submovements. This
@@ -60,6 +62,8 @@ from sa_arm.operators.paths import (
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import Phase, PlanarView
 
+VIA_TOLERANCE = 0.05
+"""Tolerance of a via-point or back-off submovement [m] (no precision needed)."""
 VIA_BLEND = 0.8
 """Fraction of a via-point (or back-off) submovement after which the next one is planned."""
 MAX_SUBMOVEMENTS = 96
@@ -225,13 +229,16 @@ class SimulatedParticipants:
         self.wait_until[pr] = self.t + self.delay[pr] + 1  # look whether it worked
         plan = rows[~press]
         if plan.size:
-            self._plan(plan, goal[~press], decoy[~press], seen_pos[plan], seen_vel[plan], view)
+            self._plan(
+                plan, goal[~press], tol[~press], decoy[~press], seen_pos[plan], seen_vel[plan], view
+            )
         return grasp
 
     def _plan(
         self,
         rows: np.ndarray,
         goal: np.ndarray,
+        tol: np.ndarray,
         decoy: np.ndarray,
         seen_pos: np.ndarray,
         seen_vel: np.ndarray,
@@ -268,6 +275,10 @@ class SimulatedParticipants:
             * (np.maximum(length, 1e-4) / REFERENCE_AMPLITUDE) ** p["duration_exponent"][rows]
         )
         duration = np.maximum(duration, MIN_JERK_PEAK * length / self.peak[rows])
+        # Speed-accuracy trade-off (optimized submovements): slow enough that the endpoint SD
+        # is at most ``caution`` x the tolerance; via points and back-offs need no precision.
+        tol = np.where(intermediate, VIA_TOLERANCE, tol)
+        duration = np.maximum(duration, p["noise_gain"][rows] * length / (p["caution"][rows] * tol))
         duration = np.clip(duration, *DURATION_BOUNDS)
         # Signal-dependent endpoint noise, elongated along the final approach direction.
         sd_along = p["noise_gain"][rows] * length / duration

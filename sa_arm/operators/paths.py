@@ -14,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
-from sa_arm.geometry import sdf_obstacles
 
 BULGES = np.array([0.12, 0.24, 0.36, 0.5, 0.65, 0.8, 1.0, 1.25])
 """Candidate bulges, as fractions of the chord length."""
@@ -48,13 +47,29 @@ def bezier_length(p0: np.ndarray, c: np.ndarray, p2: np.ndarray) -> np.ndarray:
 def _min_clearance(points: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     """Smallest distance of points [R, ..., P, 2] to obstacles [R, 3, 6] and the workspace edge.
 
-    A point outside the workspace counts as negative clearance. Returns [R, ...] [m].
+    A point outside the workspace counts as negative clearance. Returns [R, ...] [m]. Computed
+    slot by slot on flat (R, M) arrays (this runs inside the batched operator step).
     """
-    extra = points.ndim - 2
-    obs = obstacles.reshape(obstacles.shape[0], *([1] * extra), *obstacles.shape[1:])
-    to_obstacle = sdf_obstacles(points, obs).min(axis=-1)
-    to_edge = np.minimum(points, _WS - points).min(axis=-1)
-    return np.minimum(to_obstacle, to_edge).min(axis=-1)
+    shape = points.shape
+    pts = points.reshape(shape[0], -1, 2)
+    x, y = pts[..., 0], pts[..., 1]
+    best = np.minimum(np.minimum(x, _WS[0] - x), np.minimum(y, _WS[1] - y))
+    for k in range(obstacles.shape[1]):
+        o = obstacles[:, k]
+        present = o[:, 0] > 0.5
+        if not present.any():
+            continue
+        dx = np.abs(x - o[:, 2:3])
+        dy = np.abs(y - o[:, 3:4])
+        sx, sy = o[:, 4:5], o[:, 5:6]
+        disc = np.sqrt(dx * dx + dy * dy) - sx
+        qx, qy = dx - sx, dy - sy
+        box = np.sqrt(np.maximum(qx, 0.0) ** 2 + np.maximum(qy, 0.0) ** 2) + np.minimum(
+            np.maximum(qx, qy), 0.0
+        )
+        d = np.where((o[:, 1] > 0.5)[:, None], box, disc)
+        best = np.minimum(best, np.where(present[:, None], d, np.inf))
+    return best.reshape(shape[:-1]).min(axis=-1)
 
 
 def plan_control_point(
@@ -100,25 +115,33 @@ def plan_control_point(
     blocked = np.flatnonzero(_min_clearance(pts, obstacles) < need)
     if blocked.size == 0:
         return c, none
-    r = blocked
-    sign = np.where(left_first[r], 1.0, -1.0)
-    # Candidates ordered by |bulge|, preferred side first: (R, 2J).
-    bulge = np.stack([BULGES[None, :] * sign[:, None], -BULGES[None, :] * sign[:, None]], axis=-1)
-    bulge = bulge.reshape(r.size, -1)
-    cand = mid[r, None, :] + normal[r, None, :] * (bulge * length[r, None])[..., None]
-    pts = (
-        _B0[None, None, :, None] * p0[r, None, None]
-        + _B1[None, None, :, None] * cand[:, :, None]
-        + _B2[None, None, :, None] * p2[r, None, None]
-    )
-    clear = _min_clearance(pts, obstacles[r])  # (R, 2J)
-    ok = clear >= need[r, None]
-    first_ok = np.argmax(ok, axis=1)
-    best = np.where(ok.any(axis=1), first_ok, np.argmax(clear, axis=1))
     c = c.copy()
-    c[r] = cand[np.arange(r.size), best]
-    best_clear = clear[np.arange(r.size), best]
-    return c, r[best_clear < np.minimum(MIN_SAFE_CLEARANCE, need[r])]
+    failed = []
+    # Small bulges first; only rows they do not clear try the larger ones.
+    for bulges in (BULGES[:3], BULGES):
+        r = blocked
+        sign = np.where(left_first[r], 1.0, -1.0)
+        # Candidates ordered by |bulge|, preferred side first: (R, 2J).
+        bulge = np.stack([bulges[None, :] * sign[:, None], -bulges[None, :] * sign[:, None]], -1)
+        bulge = bulge.reshape(r.size, -1)
+        cand = mid[r, None, :] + normal[r, None, :] * (bulge * length[r, None])[..., None]
+        pts = (
+            _B0[None, None, :, None] * p0[r, None, None]
+            + _B1[None, None, :, None] * cand[:, :, None]
+            + _B2[None, None, :, None] * p2[r, None, None]
+        )
+        clear = _min_clearance(pts, obstacles[r])  # (R, 2J)
+        ok = clear >= need[r, None]
+        cleared = ok.any(axis=1)
+        best = np.where(cleared, np.argmax(ok, axis=1), np.argmax(clear, axis=1))
+        c[r] = cand[np.arange(r.size), best]
+        if bulges is BULGES:
+            best_clear = clear[np.arange(r.size), best]
+            failed.append(r[best_clear < np.minimum(MIN_SAFE_CLEARANCE, need[r])])
+        blocked = r[~cleared]
+        if blocked.size == 0:
+            break
+    return c, np.concatenate(failed) if failed else none
 
 
 MIN_SAFE_CLEARANCE = 0.006

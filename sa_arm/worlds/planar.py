@@ -222,24 +222,32 @@ class PlanarWorldBatch:
         return rows, tmin[rows]
 
     def _apply_grasp(self, press: np.ndarray) -> None:
-        if not press.any():
+        """Task rules of a grasp press, evaluated only on the rows that pressed."""
+        rows = np.flatnonzero(press)
+        if rows.size == 0:
             return
-        phase = self.phase
-        reach = press & (phase == _REACH)
-        if reach.any():
-            k = grasp_candidate(self.position, self.objects, self._radii)
-            got = reach & (k >= 0)
-            wrong = got & (k != self.target)
-            self.held = np.where(got, k, self.held)
-            self.phase = np.where(got, _GRASP, self.phase)
-            self.timer = np.where(got, GRASP_STEPS, self.timer)
+        phase = self.phase[rows]
+        reach = rows[phase == _REACH]
+        if reach.size:
+            k = grasp_candidate(self.position[reach], self.objects[reach], self._radii[reach])
+            got = reach[k >= 0]
+            k = k[k >= 0]
+            self.held[got] = k
+            self.phase[got] = _GRASP
+            self.timer[got] = GRASP_STEPS
+            wrong = np.zeros(self.n, dtype=bool)
+            wrong[got[k != self.target[got]]] = True
             self._finish(wrong, Outcome.WRONG_OBJECT)
-        carry = press & (phase == _CARRY)
-        if carry.any():
-            inside = in_place_zone(self.position, self._place, self._place_radius)
-            self.phase = np.where(carry & inside, _PLACE, self.phase)
-            self.timer = np.where(carry & inside, GRASP_STEPS, self.timer)
-            self._finish(carry & ~inside, Outcome.DROPPED)
+        carry = rows[phase == _CARRY]
+        if carry.size:
+            inside = in_place_zone(
+                self.position[carry], self._place[carry], self._place_radius[carry]
+            )
+            self.phase[carry[inside]] = _PLACE
+            self.timer[carry[inside]] = GRASP_STEPS
+            dropped = np.zeros(self.n, dtype=bool)
+            dropped[carry[~inside]] = True
+            self._finish(dropped, Outcome.DROPPED)
 
     def _advance_phases(self, running: np.ndarray) -> None:
         self.steps = self.steps + running
