@@ -130,3 +130,24 @@ def test_corruptions(cls):
     with pytest.raises(ValueError):
         cls(base, 1.5)
     assert DT > 0
+
+
+def test_single_episode_participant_matches_the_batch():
+    from sa_arm.operators.participant import SimulatedParticipant
+    from sa_arm.worlds.planar import PlanarWorld
+
+    scene = sample_scene("obstacles", 21)
+    p = participants("heldout")[4]
+    single = SimulatedParticipant(p, seed=77)
+    assert isinstance(single, Operator)
+    world = PlanarWorld()
+    view = world.reset(scene)
+    single.reset(scene)
+    positions = []
+    for _ in range(60):
+        cmd = single.act(view)
+        result = world.step(cmd.velocity, cmd.grasp)
+        view = result.view
+        positions.append(view.position)
+    _, trace, _ = run(SimulatedParticipants([p]), [scene], [77])
+    np.testing.assert_array_equal(np.array(positions), trace[1:61, 0])

@@ -44,6 +44,7 @@ import numpy as np
 
 from sa_arm.constants import DT, MAX_SPEED, MAX_STEPS, N_OBJECTS
 from sa_arm.geometry import scene_sdf, sdf_gradient
+from sa_arm.operators.base import OperatorCommand
 from sa_arm.operators.params import (
     DURATION_BOUNDS,
     HEADING_CORRELATION_TIME,
@@ -309,3 +310,29 @@ class SimulatedParticipants:
         s_seen = tau_seen**3 * (10 - 15 * tau_seen + 6 * tau_seen**2)
         intended = bezier(self.p0, self.c, self.p2, s_seen)
         return v_ff + (intended - seen_pos) * self._p["feedback_gain"][:, None]
+
+
+class SimulatedParticipant:
+    """One simulated participant in the single-episode :class:`Operator` form.
+
+    Args:
+        params: The participant.
+        seed: Seed of its randomness; episode ``k`` after construction uses ``seed + k``.
+    """
+
+    def __init__(self, params: ParticipantParams, seed: int = 0) -> None:
+        self.params = params
+        self.seed = int(seed)
+        self._episodes = 0
+        self._batch = SimulatedParticipants([params])
+
+    def reset(self, scene: Scene) -> None:
+        self._batch.reset([scene], [self.seed + self._episodes])
+        self._episodes += 1
+
+    def act(self, view: PlanarView) -> OperatorCommand:
+        vel, grasp = self._batch.act(PlanarView.stack([view]))
+        return OperatorCommand(vel[0], bool(grasp[0]))
+
+    def describe(self) -> dict[str, Any]:
+        return self._batch.describe(0)

@@ -80,6 +80,11 @@ class PlanarView:
         """Episode ``i`` of a batched view, as an unbatched view."""
         return PlanarView(**{k: np.asarray(v)[i] for k, v in self.__dict__.items()})
 
+    @staticmethod
+    def stack(views: list[PlanarView]) -> PlanarView:
+        """A batched view of unbatched ``views`` (one row each)."""
+        return PlanarView(**{k: np.stack([v.__dict__[k] for v in views]) for k in views[0].__dict__})
+
     @property
     def goal_positions(self) -> np.ndarray:
         """The four objects and the place location (5, 2) [m], the candidate goals."""
