@@ -203,8 +203,15 @@ IK_DAMPING: float = 1e-4
 """Levenberg-Marquardt damping of the IK [unitless]."""
 IK_MIN_DISTANCE: float = 0.005
 """Distance mink keeps between gripper geoms and the table / obstacles [m]."""
+IK_COLLISION_TIME_CONSTANT: float = 0.05
+"""Time constant of the approach to the collision margin [s]: the gripper brakes over the last
+centimetres (about 4 m/s^2 from 0.2 m/s) instead of stopping within one tick, which the
+physical arm would overshoot."""
 IK_DETECTION_DISTANCE: float = 0.03
 """Distance at which mink's collision avoidance becomes active [m]."""
-IK_FAIL_DISTANCE: float = 0.01
+IK_STEP_LIMIT: float = 0.002
+"""Largest distance [m] between the commanded frame and the goal given to the IK in one tick
+(tracking at full speed leads by 0.7 mm)."""
+IK_FAIL_DISTANCE: float = 0.005
 """Distance [m] between the commanded frame and the smoothed target above which the step is
 flagged ``ik_failed`` (unreachable or blocked target)."""

@@ -12,9 +12,12 @@ One control tick (period ``dt`` [s], 2 ms by default):
    edge; the target is finally clamped to the rectangle.
 3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
    pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
-   ConfigurationLimit, VelocityLimit (URDF velocity limits) and CollisionAvoidanceLimit
-   (gripper and hand vs. table and obstacles; the held-block proxy vs. obstacles), solver daqp.
+   ConfigurationLimit, VelocityLimit (URDF velocity limits) and a CollisionAvoidanceLimit
+   (:class:`~sa_arm.worlds.arm.collision_limit.DisplacementCollisionLimit`: gripper and hand vs.
+   table and obstacles, the held-block proxy vs. obstacles), solver daqp.
    ``q_cmd += v dt``.
+   The IK target is the smoothed target, but at most
+   :data:`~sa_arm.worlds.arm.constants.IK_STEP_LIMIT` from the commanded frame.
 4. **Failure.** ``mink.NoSolutionFound``: ``q_cmd`` holds (zero velocity) and the tick is flagged.
    When the commanded frame ends up more than
    :data:`~sa_arm.worlds.arm.constants.IK_FAIL_DISTANCE` from the target (unreachable, or blocked
@@ -31,6 +34,7 @@ import mujoco
 import numpy as np
 import ruckig
 
+from sa_arm.worlds.arm.collision_limit import DisplacementCollisionLimit
 from sa_arm.worlds.arm.constants import (
     ARM_JOINTS,
     EDGE_BRAKE_ACCEL,
@@ -39,6 +43,7 @@ from sa_arm.worlds.arm.constants import (
     EE_MAX_JERK,
     EE_MAX_SPEED,
     EE_ROTATION,
+    IK_COLLISION_TIME_CONSTANT,
     IK_DAMPING,
     IK_DETECTION_DISTANCE,
     IK_FAIL_DISTANCE,
@@ -46,6 +51,7 @@ from sa_arm.worlds.arm.constants import (
     IK_ORIENTATION_COST,
     IK_POSITION_COST,
     IK_POSTURE_COST,
+    IK_STEP_LIMIT,
     READY_POSTURE,
     VERTICAL_ACCEL,
     VERTICAL_SPEED,
@@ -113,9 +119,10 @@ class TaskSpaceController:
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(ik_model),
             mink.VelocityLimit(ik_model, dict(zip(ARM_JOINTS, lim.velocity.tolist()))),
-            mink.CollisionAvoidanceLimit(
+            DisplacementCollisionLimit(
                 ik_model,
                 pairs,
+                time_constant=IK_COLLISION_TIME_CONSTANT,
                 minimum_distance_from_collisions=IK_MIN_DISTANCE,
                 collision_detection_distance=IK_DETECTION_DISTANCE,
             ),
@@ -250,8 +257,14 @@ class TaskSpaceController:
         """Smooth the target, solve one IK step and integrate ``q_cmd``."""
         report = TickReport(edge_stop=self._smooth())
         task = self.frame_task
-        task.set_target(mink.SE3(np.concatenate([self._quat, self.target])))
         cfg = self.configuration
+        # The IK chases the target from at most IK_STEP_LIMIT away, so a blocked or jumping
+        # target cannot ask for a jerk in the joints (and saturate the actuators).
+        frame = cfg.data.site_xpos[self._site]
+        lead = self.target - frame
+        dist = float(np.sqrt(lead @ lead))
+        goal = self.target if dist <= IK_STEP_LIMIT else frame + lead * (IK_STEP_LIMIT / dist)
+        task.set_target(mink.SE3(np.concatenate([self._quat, goal])))
         try:
             v = mink.solve_ik(cfg, [task, self.posture_task], self.dt, "daqp",
                               damping=IK_DAMPING, limits=self.limits)

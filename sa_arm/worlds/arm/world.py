@@ -195,13 +195,14 @@ class ArmWorld:
         c.set_finger_opening(self.data.qpos[self.gripper.qadr[0]])
         qd_prev = c.qd_cmd
         report = c.tick()
-        # Inverse-dynamics feed-forward of the commanded acceleration (gravity is compensated
-        # by gravcomp): tau = M(q) qdd_cmd, passed through the position actuator as an offset.
+        # Inverse-dynamics feed-forward: tau = M(q) qdd_cmd + bias - passive (Coriolis and
+        # gravity, less gravcomp and joint damping), passed through the position actuator as an
+        # offset of its target; the actuator's force is still clipped to the URDF effort.
+        d = self.data
         self._qacc[self._dadr] = (c.qd_cmd - qd_prev) * self.control_rate
-        mujoco.mj_mulM(self.model, self.data, self._tau, self._qacc)
-        self.data.ctrl[self._act] = (
-            c.q_cmd + FEEDFORWARD * c.qd_cmd + self._tau[self._dadr] * INV_KP
-        )
+        mujoco.mj_mulM(self.model, d, self._tau, self._qacc)
+        tau = self._tau[self._dadr] + d.qfrc_bias[self._dadr] - d.qfrc_passive[self._dadr]
+        d.ctrl[self._act] = c.q_cmd + FEEDFORWARD * c.qd_cmd + tau * INV_KP
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
         if self.record:

@@ -1,0 +1,103 @@
+"""Task-space control of the arm: ruckig limits, edge stop, URDF joint limits, failure handling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sa_arm.constants import MAX_ACCEL, MAX_SPEED, WORKSPACE_SIZE
+from sa_arm.errors import InvalidCommandError
+from sa_arm.scene import Disc, Scene, sample_scene
+from sa_arm.worlds.arm.constants import HOVER_HEIGHT, TABLE_TOP_Z, arm_limits
+from sa_arm.worlds.arm.world import ArmWorld
+
+
+@pytest.fixture(scope="module")
+def world() -> ArmWorld:
+    return ArmWorld(record=True)
+
+
+def test_smoothed_target_respects_speed_and_acceleration(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 2))
+    c = world.controller
+    targets = []
+    for i in range(200):
+        if i == 0:
+            c.set_velocity(np.array([MAX_SPEED, 0.0, 0.0]))
+        if i == 100:
+            c.set_velocity(np.array([-MAX_SPEED, 0.0, 0.0]))
+        world.tick()
+        targets.append(c.target.copy())
+    p = np.array(targets)
+    v = np.diff(p, axis=0) * world.control_rate
+    a = np.diff(v, axis=0) * world.control_rate
+    assert np.linalg.norm(v, axis=1).max() <= MAX_SPEED * (1 + 1e-6)
+    assert np.linalg.norm(a, axis=1).max() <= MAX_ACCEL * (1 + 1e-3)
+    np.testing.assert_allclose(p[:, 2], TABLE_TOP_Z + HOVER_HEIGHT, atol=1e-9)  # height held
+
+
+def test_command_stops_at_table_edge(world: ArmWorld) -> None:
+    scene = sample_scene("open", 4)
+    world.reset(scene)
+    for _ in range(40):  # 2 s towards planar -x at full speed
+        r = world.step(np.array([-MAX_SPEED, 0.0]), False)
+    assert r.info["edge_stop"] or r.view.position[0] < 0.01
+    assert r.view.position[0] >= -0.002
+    assert abs(r.view.velocity[0]) < 0.01
+    for _ in range(30):
+        r = world.step(np.array([0.0, MAX_SPEED]), False)
+    assert r.view.position[1] <= WORKSPACE_SIZE[1] + 0.002
+
+
+def test_nan_command_rejected_naming_the_field(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 5))
+    with pytest.raises(InvalidCommandError, match="a_s"):
+        world.step(np.array([np.nan, 0.0]), False)
+    with pytest.raises(InvalidCommandError, match="a_s"):
+        world.step(np.array([0.1, 0.0, 0.0]), False)
+
+
+def test_fast_command_is_clipped_and_flagged(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 6))
+    speeds = []
+    for _ in range(10):
+        r = world.step(np.array([0.0, 3.0]), False)
+        speeds.append(np.linalg.norm(r.view.velocity))
+    assert r.info["clipped"]
+    assert max(speeds) <= MAX_SPEED * 1.05
+
+
+def test_joint_motion_within_urdf_limits(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 7))
+    world.records = []
+    for i in range(30):
+        world.step(np.array([0.3, 0.2]) * (1 if i < 15 else -1), False)
+    rec = np.array(world.records)
+    lim = arm_limits()
+    q, qd, qd_cmd = rec[:, 10:17], rec[:, 17:24], rec[:, 24:31]
+    assert np.all(q >= lim.lower) and np.all(q <= lim.upper)
+    assert np.all(np.abs(qd) <= lim.velocity)
+    assert np.all(np.abs(qd_cmd) <= lim.velocity * (1 + 1e-9))
+
+
+def test_blocked_target_flags_ik_failure_and_holds(world: ArmWorld) -> None:
+    base = sample_scene("open", 8)
+    # A wide column right in front of the start.
+    start = np.array([0.2, 0.05])
+    scene = Scene(
+        objects=base.objects, object_sides=base.object_sides, target=base.target,
+        place=np.array([0.35, 0.05]), start=start, obstacles=(Disc((0.2, 0.16), 0.05),),
+        family="obstacles",
+    )
+    world.reset(scene)
+    world.records = []
+    flagged = False
+    for _ in range(60):
+        r = world.step(np.array([0.0, 0.2]), False)
+        flagged |= r.info["ik_failed"]
+        assert not r.done
+    assert flagged
+    rec = np.array(world.records)
+    assert rec[:, 3].sum() == 0  # no arm-obstacle penetration
+    # it stopped short of the column (fingers reach 22.5 mm towards it, plus mink's margin)
+    assert r.view.position[1] < 0.16 - 0.05 - 0.02

@@ -1,0 +1,58 @@
+"""Reachability of the table rectangle, checked against Pinocchio's forward kinematics."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.constants import (
+    ARM_JOINTS,
+    GRASP_HEIGHT,
+    HOVER_HEIGHT,
+    TABLE_TOP_Z,
+    arm_limits,
+    urdf_path,
+)
+from sa_arm.worlds.arm.ik import solve_pose
+from sa_arm.worlds.arm.reachability import reachability_check
+from sa_arm.worlds.arm.scene_mjcf import ik_mjcf
+from sa_arm.worlds.arm.table_frame import base_to_planar, planar_to_base, planar_to_point
+
+
+def test_table_map_is_rigid_and_keeps_metres() -> None:
+    corners = np.array([[0, 0], [WORKSPACE_SIZE[0], 0], [0, WORKSPACE_SIZE[1]], list(WORKSPACE_SIZE)])
+    mapped = planar_to_base(corners)
+    d_planar = np.linalg.norm(corners[:, None] - corners[None], axis=-1)
+    d_base = np.linalg.norm(mapped[:, None] - mapped[None], axis=-1)
+    np.testing.assert_allclose(d_base, d_planar, atol=1e-12)
+    np.testing.assert_allclose(base_to_planar(mapped), corners, atol=1e-12)
+
+
+def test_grid_corners_reachable_pointing_down() -> None:
+    out = reachability_check(n_per_side=2)
+    assert out["points"] == 8
+    assert out["reached"] == 8, out["unreached"]
+    assert out["min_joint_limit_margin_rad"] > 0.0
+
+
+def test_ik_solution_verified_by_pinocchio() -> None:
+    model = mujoco.MjModel.from_xml_string(ik_mjcf(sample_scene("open", 0)))
+    pm = pin.buildModelFromUrdf(str(urdf_path()))
+    pd = pm.createData()
+    frame = pm.getFrameId("right_gripper")
+    lim = arm_limits()
+    for planar, h in (((0.0, 0.4), GRASP_HEIGHT), ((0.4, 0.0), HOVER_HEIGHT)):
+        goal = planar_to_point(np.array(planar), h)
+        sol = solve_pose(model, goal)
+        assert np.all(sol.q >= lim.lower) and np.all(sol.q <= lim.upper)
+        q = pin.neutral(pm)
+        for name, value in zip(ARM_JOINTS, sol.q):
+            q[pm.joints[pm.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(pm, pd, q)
+        np.testing.assert_allclose(pd.oMf[frame].translation, goal, atol=1e-5)
+        # gripper z axis points straight down
+        np.testing.assert_allclose(pd.oMf[frame].rotation[:, 2], [0, 0, -1], atol=1e-5)
+        assert goal[2] > TABLE_TOP_Z
