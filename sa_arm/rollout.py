@@ -36,6 +36,8 @@ log = logging.getLogger(__name__)
 
 CHUNK_SIZE = 64
 """Episodes per job (planar: one batch)."""
+ARM_CHUNK_SIZE = 2
+"""Episodes per job on the arm (run one after another in a worker)."""
 WORLDS = ("planar", "arm")
 
 
@@ -323,11 +325,13 @@ def make_jobs(
     mode_config: ModeConfig = ModeConfig(),
     max_steps: int = MAX_STEPS,
     record: bool = True,
-    chunk_size: int = CHUNK_SIZE,
+    chunk_size: int | None = None,
 ) -> list[RolloutJob]:
-    """Split episodes into fixed-size jobs."""
+    """Split episodes into fixed-size jobs (:data:`CHUNK_SIZE`, or :data:`ARM_CHUNK_SIZE`)."""
     if world not in WORLDS:
         raise UnknownNameError("world", world, WORLDS)
+    if chunk_size is None:
+        chunk_size = CHUNK_SIZE if world == "planar" else ARM_CHUNK_SIZE
     return [
         RolloutJob(
             world, mode, tuple(specs[i : i + chunk_size]), operator, mode_config, max_steps, record

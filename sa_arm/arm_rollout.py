@@ -1,0 +1,121 @@
+"""Episodes on the Baxter arm: the same operators, modes and records as the planar rollouts.
+
+The decision loop (operator -> assistance -> ``a_s``) runs at the planar decision rate ``DT``
+on the arm world's planar view; the arm world runs its control ticks (ruckig -> mink ->
+physics) in between. The only adapter is the world itself (its planar view and the rigid
+planar-to-table transform); no network sees anything arm-specific. Episodes run one at a time
+(MuJoCo is stepped per episode); chunks of them run in parallel on the backends.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sa_arm.modes import build_mode
+from sa_arm.rollout import (
+    EpisodeResult,
+    RolloutJob,
+    _checked_operator_output,
+    _Recorder,
+    _safe,
+    build_operators,
+)
+from sa_arm.scene import Scene
+from sa_arm.worlds.base import Outcome, PlanarView
+
+ARM_FIELDS = ("joint_q", "joint_qd", "ee_position", "ik_failed")
+
+
+class _OneRow:
+    """The batch-shaped state the recorder reads, for a single arm episode."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.target = np.array([scene.target])
+        self.done = np.zeros(1, dtype=bool)
+        self.contact = np.zeros(1, dtype=bool)
+        self.position = scene.start[None, :].copy()
+        self.outcome = np.zeros(1, dtype=np.int64)
+
+
+def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
+    """Run episode ``k`` of ``job`` on the arm."""
+    from sa_arm.worlds.arm.world import ArmWorld
+
+    spec = job.episodes[k]
+    scene = Scene.from_json(spec.scene_json)
+    world = ArmWorld(max_steps=job.max_steps, **job.world_options)
+    view = world.reset(scene)
+    operators = build_operators([spec], [scene], job.operator)
+    assist = build_mode(job.mode, job.mode_config)
+    batch_view = PlanarView.stack([view])
+    row = _OneRow(scene)
+    assist.reset(batch_view, targets=row.target.copy())
+    rec = _Recorder(1, job.max_steps, job.record)
+    arm: dict[str, list[Any]] = {f: [] for f in ARM_FIELDS}
+    primitive_time = 0.0
+    ik_failures = 0
+    clipped = 0
+    info: dict[str, Any] = {}
+    while not row.done[0]:
+        a_u, press = operators.act(batch_view)
+        a_u = _checked_operator_output(a_u, press, 1)
+        out = _safe(assist.step(batch_view, a_u), a_u)
+        if out.grasp is not None:
+            press = press | out.grasp
+        rec.record(batch_view, row, a_u, out, press)
+        if job.record:
+            if info:
+                arm["joint_q"].append(info["q"])
+                arm["joint_qd"].append(info["qdot"])
+                arm["ee_position"].append(info["ee_position"])
+            else:
+                arm["joint_q"].append(np.full(7, np.nan))
+                arm["joint_qd"].append(np.full(7, np.nan))
+                arm["ee_position"].append(np.full(3, np.nan))
+        result = world.step(out.a_s[0], bool(press[0]))
+        info = result.info
+        if job.record:
+            arm["ik_failed"].append(bool(info.get("ik_failed", False)))
+        primitive_time += float(info.get("primitive_time", 0.0))
+        ik_failures += bool(info.get("ik_failed", False))
+        clipped += bool(info.get("clipped", False))
+        row.done[0] = result.done
+        row.outcome[0] = int(result.outcome)
+        row.contact[0] = bool(info.get("arm_contacts", 0))
+        row.position = result.view.position[None, :]
+        batch_view = PlanarView.stack([result.view])
+        rec.after_step(row)
+    single = RolloutJob(
+        job.world, job.mode, (spec,), job.operator, job.mode_config, job.max_steps, job.record
+    )
+    res = rec.results(single, [scene], operators, row.outcome)[0]
+    if job.record:
+        first = arm["joint_q"][1] if len(arm["joint_q"]) > 1 else np.zeros(7)
+        for f in ("joint_q", "joint_qd", "ee_position"):
+            vals = np.array(arm[f], dtype=float)
+            if len(vals) and not np.isfinite(vals[0]).all():
+                vals[0] = (
+                    first
+                    if f == "joint_q"
+                    else np.nan_to_num(vals[1] if len(vals) > 1 else vals[0])
+                )
+            res.steps[f] = np.nan_to_num(vals)
+        res.steps["ik_failed"] = np.array(arm["ik_failed"], dtype=bool)
+    res.attrs.update(
+        {
+            "primitive_time": primitive_time,
+            "ik_failure_steps": ik_failures,
+            "clipped_steps": clipped,
+            "completion_time_planar": res.attrs["completion_time"] - primitive_time,
+        }
+    )
+    if row.outcome[0] == int(Outcome.FAULT):
+        res.attrs["fault"] = str(info.get("fault", ""))
+    return res
+
+
+def run_arm(job: RolloutJob) -> list[EpisodeResult]:
+    """Run every episode of a chunk on the arm, one after another."""
+    return [run_arm_episode(job, k) for k in range(len(job.episodes))]
