@@ -23,7 +23,8 @@ from sa_arm.worlds.arm.table_frame import base_to_planar, planar_to_base, planar
 
 
 def test_table_map_is_rigid_and_keeps_metres() -> None:
-    corners = np.array([[0, 0], [WORKSPACE_SIZE[0], 0], [0, WORKSPACE_SIZE[1]], list(WORKSPACE_SIZE)])
+    w, h = WORKSPACE_SIZE
+    corners = np.array([[0, 0], [w, 0], [0, h], [w, h]])
     mapped = planar_to_base(corners)
     d_planar = np.linalg.norm(corners[:, None] - corners[None], axis=-1)
     d_base = np.linalg.norm(mapped[:, None] - mapped[None], axis=-1)
