@@ -1,0 +1,113 @@
+"""The arm world against the World protocol and the shared task rules."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sa_arm.constants import DT
+from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.tracking import episode_metrics, run_scripted_episode
+from sa_arm.worlds.arm.world import ArmWorld
+from sa_arm.worlds.base import Outcome, Phase, World
+
+
+@pytest.fixture(scope="module")
+def world() -> ArmWorld:
+    return ArmWorld()
+
+
+def test_implements_the_world_protocol(world: ArmWorld) -> None:
+    assert isinstance(world, World)
+    assert world.dt == DT
+
+
+def test_reset_view_is_the_scene_in_the_plane(world: ArmWorld) -> None:
+    scene = sample_scene("obstacles", 11)
+    view = world.reset(scene)
+    np.testing.assert_allclose(view.position, scene.start, atol=1e-3)
+    np.testing.assert_allclose(view.objects, scene.objects, atol=1e-4)
+    np.testing.assert_array_equal(view.object_sides, scene.object_sides)
+    np.testing.assert_array_equal(view.obstacles, scene.obstacle_array())
+    assert int(view.phase) == Phase.REACH
+    assert int(view.held) == -1
+
+
+def test_step_info_carries_joint_state_and_flags(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 12))
+    r = world.step(np.array([0.1, 0.0]), False)
+    assert r.info["q"].shape == (7,) and r.info["qdot"].shape == (7,)
+    assert r.info["ee_position"].shape == (3,)
+    for key in ("ik_failed", "clipped", "primitive_time"):
+        assert key in r.info
+    assert float(r.view.time) == pytest.approx(DT)
+
+
+def test_grasp_away_from_objects_does_nothing(world: ArmWorld) -> None:
+    world.reset(sample_scene("open", 13))
+    r = world.step(np.zeros(2), True)
+    assert not r.done
+    assert int(r.view.phase) == Phase.REACH and int(r.view.held) == -1
+
+
+def _drive_to(world: ArmWorld, goal: np.ndarray, steps: int = 80):
+    r = None
+    for _ in range(steps):
+        view = world.view()
+        d = goal - view.position
+        if np.linalg.norm(d) < 0.003:
+            break
+        r = world.step(np.clip(4.0 * d, -0.3, 0.3), False)
+    return r
+
+
+def test_grasping_a_wrong_object_ends_the_episode(world: ArmWorld) -> None:
+    scene = sample_scene("open", 14)
+    world.reset(scene)
+    wrong = (scene.target + 1) % 4
+    _drive_to(world, scene.objects[wrong])
+    r = world.step(np.zeros(2), True)
+    assert r.done and r.outcome == Outcome.WRONG_OBJECT
+    assert int(r.view.phase) == Phase.DONE
+
+
+def test_timeout(world: ArmWorld) -> None:
+    short = ArmWorld(max_steps=3)
+    short.reset(sample_scene("open", 15))
+    outcomes = [short.step(np.zeros(2), False) for _ in range(3)]
+    assert [o.done for o in outcomes] == [False, False, True]
+    assert outcomes[-1].outcome == Outcome.TIMEOUT
+
+
+def test_scripted_pick_and_place_succeeds_and_tracks(world: ArmWorld) -> None:
+    scene = sample_scene("obstacles", 16)
+    outcome, records, _ = run_scripted_episode(world, scene)
+    assert outcome == Outcome.SUCCESS
+    m = episode_metrics(records)
+    rms = np.sqrt(m["ee_sq_error_sum"] / m["moving_ticks"])
+    assert rms <= 0.005
+    assert m["height_max_deviation_m"] <= 0.002
+    assert m["joint_limit_violations"] == 0
+    assert m["velocity_limit_violations"] == 0
+    assert m["penetrations"] == 0
+    # the block ended on the place location (physics, not the rule)
+    block = world.view().objects[scene.target]
+    assert np.linalg.norm(block - scene.place) <= scene.place_radius
+
+
+def test_carrying_and_releasing_outside_the_place_drops(world: ArmWorld) -> None:
+    scene = sample_scene("open", 17)
+    world.reset(scene)
+    _drive_to(world, scene.target_position)
+    r = world.step(np.zeros(2), True)
+    for _ in range(80):
+        if int(r.view.phase) == Phase.CARRY:
+            break
+        r = world.step(np.zeros(2), False)
+    assert int(r.view.phase) == Phase.CARRY and int(r.view.held) == scene.target
+    # the held block moves with the gripper
+    np.testing.assert_allclose(r.view.objects[scene.target], r.view.position, atol=0.01)
+    away = scene.place + np.array([0.0, 0.1])
+    _drive_to(world, away, steps=40)
+    r = world.step(np.zeros(2), True)
+    assert r.done and r.outcome == Outcome.DROPPED
