@@ -76,3 +76,16 @@ def test_unknown_names():
 def test_episode_seed_is_stable():
     assert episode_seed(0, 5) == episode_seed(0, 5) != episode_seed(0, 6)
     assert isinstance(EpisodeSpec(0, "{}", "T01", 1).seed, int)
+
+
+def test_same_operator_plugin_runs_on_the_arm():
+    pytest.importorskip("mujoco")
+    op = OperatorSpec(factory="test_operators:StraightLine")
+    jobs = make_jobs("arm", "direct", specs(1), op, max_steps=12)
+    (res,) = run_rollouts(jobs, backend="serial", progress=False)
+    assert res.attrs["world"] == "arm" and res.attrs["num_samples"] == 12
+    assert res.steps["joint_q"].shape == (12, 7)
+    # The arm moved the gripper the way the operator pushed it.
+    moved = res.steps["position"][-1] - res.steps["position"][0]
+    push = res.steps["a_u"][:-1].sum(axis=0)
+    assert moved @ push > 0
