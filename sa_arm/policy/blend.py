@@ -1,0 +1,71 @@
+"""Blending the person's command with the robot's: the paper's Eq. 1 and Eq. 2.
+
+- Linear (Eq. 1): ``a_s = alpha a_r + (1 - alpha) a_u``.
+- Geometric (Eq. 2): ``a_s = R(alpha theta_ur) a_u``, where ``theta_ur`` is the signed angle from
+  ``a_u`` to ``a_r`` (counter-clockwise positive). The person keeps the speed ``|a_u|``; only
+  the direction is assisted. ``alpha = 1`` turns ``a_u`` onto the direction of ``a_r``.
+
+numpy and torch twins; the torch versions are differentiable in ``alpha``, ``a_u`` and ``a_r``
+(the angle uses a smoothed ``atan2`` so the gradient stays finite for zero vectors).
+Shapes: ``a_u``, ``a_r`` (..., 2) [m/s]; ``alpha`` (...) in [0, 1].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+_EPS = 1e-12
+
+
+def linear_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Eq. 1 of the paper [m/s]."""
+    alpha = np.asarray(alpha, dtype=float)[..., None]
+    return alpha * np.asarray(a_r) + (1.0 - alpha) * np.asarray(a_u)
+
+
+def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
+    """Signed angle ``theta_ur`` from ``a_u`` to ``a_r`` [rad] in (-pi, pi]."""
+    cross = a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]
+    dot = a_u[..., 0] * a_r[..., 0] + a_u[..., 1] * a_r[..., 1]
+    return np.arctan2(cross, dot)
+
+
+def geometric_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Eq. 2 of the paper: ``a_u`` rotated by ``alpha theta_ur`` [m/s]."""
+    a_u = np.asarray(a_u, dtype=float)
+    theta = np.asarray(alpha, dtype=float) * angle_ur(a_u, np.asarray(a_r, dtype=float))
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([c * a_u[..., 0] - s * a_u[..., 1], s * a_u[..., 0] + c * a_u[..., 1]], axis=-1)
+
+
+def linear_blend_torch(a_u: torch.Tensor, a_r: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
+    """Eq. 1 in torch [m/s]."""
+    a = alpha.unsqueeze(-1)
+    return a * a_r + (1.0 - a) * a_u
+
+
+def angle_ur_torch(a_u: torch.Tensor, a_r: torch.Tensor) -> torch.Tensor:
+    """Signed angle from ``a_u`` to ``a_r`` [rad], with a finite gradient everywhere.
+
+    ``atan2(cross, dot + eps)`` with ``eps`` far below any command scale: identical to the exact
+    angle for non-degenerate inputs, and 0 with a zero gradient where a vector is zero.
+    """
+    cross = a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]
+    dot = a_u[..., 0] * a_r[..., 0] + a_u[..., 1] * a_r[..., 1]
+    degenerate = (cross.abs() < _EPS) & (dot.abs() < _EPS)
+    safe_dot = torch.where(degenerate, torch.ones_like(dot), dot)
+    return torch.where(degenerate, torch.zeros_like(dot), torch.atan2(cross, safe_dot))
+
+
+def geometric_blend_torch(
+    a_u: torch.Tensor, a_r: torch.Tensor, alpha: torch.Tensor
+) -> torch.Tensor:
+    """Eq. 2 in torch [m/s]."""
+    theta = alpha * angle_ur_torch(a_u, a_r)
+    c, s = torch.cos(theta), torch.sin(theta)
+    return torch.stack([c * a_u[..., 0] - s * a_u[..., 1], s * a_u[..., 0] + c * a_u[..., 1]], -1)
+
+
+BLENDS = {"linear": linear_blend, "geometric": geometric_blend}
+TORCH_BLENDS = {"linear": linear_blend_torch, "geometric": geometric_blend_torch}

@@ -1,0 +1,69 @@
+"""The hindsight arbitration value: the paper's Eq. 3.
+
+In hindsight the true goal is known, so the optimal action ``a_h = pi_r(state, true goal)`` can
+be computed. The hindsight ``alpha`` is the fraction of the angle from ``a_u`` to ``a_r`` that
+geometric blending (Eq. 2) must rotate ``a_u`` by for ``a_s`` to point along ``a_h``::
+
+    alpha = theta_uh / theta_ur          if a_h lies in the cone between a_u and a_r,
+    alpha = 0                            if a_h is outside, nearer the a_u edge,
+    alpha = 1                            if a_h is outside, nearer the a_r edge,
+
+with ``theta_uh = acos(a_u^ . a_h^)`` and ``theta_ur = acos(a_u^ . a_r^)`` (the paper's two
+clipped cases are the two outside cases). Inside the cone the signed angles give the same ratio;
+they also tell the side.
+
+Degenerate steps get no target (``valid`` is False) rather than an invented one, and are masked
+from the loss: a zero ``a_u``, ``a_r`` or ``a_h`` (no direction), and ``a_u`` parallel to ``a_r``
+(``|theta_ur| < min_angle``: every alpha gives the same ``a_s``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sa_arm.policy.blend import angle_ur
+
+MIN_SPEED = 1e-4
+"""Commands slower than this have no direction [m/s]."""
+MIN_ANGLE = np.radians(1.0)
+"""Below this angle between ``a_u`` and ``a_r`` alpha is undefined [rad]."""
+
+
+def hindsight_alpha(
+    a_u: np.ndarray,
+    a_r: np.ndarray,
+    a_h: np.ndarray,
+    min_speed: float = MIN_SPEED,
+    min_angle: float = MIN_ANGLE,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 3 of the paper, with its clipped cases and degenerate inputs masked.
+
+    Args:
+        a_u: User commands (..., 2) [m/s].
+        a_r: Robot commands for the predicted goal (..., 2) [m/s].
+        a_h: Hindsight commands for the true goal (..., 2) [m/s].
+        min_speed: Slower vectors have no direction [m/s].
+        min_angle: Smaller ``|theta_ur|`` leaves alpha undefined [rad].
+
+    Returns:
+        ``(alpha, valid)``: alpha in [0, 1] (0 where invalid) and the validity mask.
+    """
+    a_u = np.asarray(a_u, dtype=float)
+    a_r = np.asarray(a_r, dtype=float)
+    a_h = np.asarray(a_h, dtype=float)
+    t_ur = angle_ur(a_u, a_r)
+    t_uh = angle_ur(a_u, a_h)
+    t_rh = angle_ur(a_r, a_h)
+    valid = (
+        (np.linalg.norm(a_u, axis=-1) > min_speed)
+        & (np.linalg.norm(a_r, axis=-1) > min_speed)
+        & (np.linalg.norm(a_h, axis=-1) > min_speed)
+        & (np.abs(t_ur) >= min_angle)
+    )
+    safe = np.where(np.abs(t_ur) < 1e-12, 1.0, t_ur)
+    ratio = t_uh / safe
+    inside = (ratio >= 0.0) & (ratio <= 1.0)
+    # Outside the cone: clip to the nearer edge (0 at a_u, 1 at a_r).
+    nearer_u = np.abs(t_uh) <= np.abs(t_rh)
+    alpha = np.where(inside, ratio, np.where(nearer_u, 0.0, 1.0))
+    return np.where(valid, alpha, 0.0), valid

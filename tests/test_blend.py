@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sa_arm.policy.blend import (
+    geometric_blend,
+    geometric_blend_torch,
+    linear_blend,
+    linear_blend_torch,
+)
+from sa_arm.policy.hindsight import hindsight_alpha
+
+
+def unit(deg, speed=1.0):
+    r = np.radians(deg)
+    return speed * np.array([np.cos(r), np.sin(r)])
+
+
+def test_linear_blend_eq1():
+    a_u, a_r = np.array([1.0, 0.0]), np.array([0.0, 2.0])
+    np.testing.assert_allclose(linear_blend(a_u, a_r, 0.0), a_u)
+    np.testing.assert_allclose(linear_blend(a_u, a_r, 1.0), a_r)
+    np.testing.assert_allclose(linear_blend(a_u, a_r, 0.25), [0.75, 0.5])
+
+
+def test_geometric_blend_eq2_keeps_speed_and_rotates_by_alpha_theta():
+    a_u, a_r = unit(10, 0.2), unit(70, 3.0)
+    out = geometric_blend(a_u, a_r, 0.5)
+    np.testing.assert_allclose(out, unit(40, 0.2), atol=1e-15)
+    np.testing.assert_allclose(geometric_blend(a_u, a_r, 1.0), unit(70, 0.2), atol=1e-15)
+    # Clockwise case: from 10 deg to -50 deg.
+    np.testing.assert_allclose(geometric_blend(a_u, unit(-50), 0.25), unit(-5, 0.2), atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("h_deg", "expected"),
+    [(30, 1 / 3), (45, 0.5), (0, 0.0), (90, 1.0), (-20, 0.0), (120, 1.0), (-100, 0.0), (200, 1.0)],
+)
+def test_hindsight_alpha_eq3_worked_cases(h_deg, expected):
+    # a_u along x, a_r along y: the cone is [0, 90] deg.
+    alpha, valid = hindsight_alpha(unit(0), unit(90), unit(h_deg))
+    assert valid
+    assert alpha == pytest.approx(expected, abs=1e-12)
+
+
+def test_hindsight_alpha_clockwise_cone():
+    alpha, valid = hindsight_alpha(unit(0), unit(-60), unit(-15))
+    assert valid and alpha == pytest.approx(0.25)
+
+
+def test_hindsight_alpha_degenerate_inputs_are_masked():
+    _, valid = hindsight_alpha(np.zeros(2), unit(90), unit(30))
+    assert not valid
+    _, valid = hindsight_alpha(unit(0), np.zeros(2), unit(30))
+    assert not valid
+    _, valid = hindsight_alpha(unit(0), unit(0.2), unit(30))  # a_u parallel to a_r
+    assert not valid
+    _, valid = hindsight_alpha(unit(0), unit(90), np.zeros(2))
+    assert not valid
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-179, 179), st.floats(-179, 179), st.floats(0, 1), st.floats(0.01, 0.35))
+def test_blending_with_hindsight_alpha_points_along_a_h(u_deg, ur_deg, frac, speed):
+    # Put a_h inside the cone: geometric blending with the hindsight alpha must point along a_h.
+    if abs(ur_deg) < 2:
+        return
+    a_u, a_r = unit(u_deg, speed), unit(u_deg + ur_deg, 0.3)
+    a_h = unit(u_deg + frac * ur_deg, 0.1)
+    alpha, valid = hindsight_alpha(a_u, a_r, a_h)
+    assert valid
+    a_s = geometric_blend(a_u, a_r, alpha)
+    np.testing.assert_allclose(a_s / np.linalg.norm(a_s), a_h / np.linalg.norm(a_h), atol=1e-9)
+    assert np.linalg.norm(a_s) == pytest.approx(speed)
+
+
+def test_torch_twins_match_and_are_differentiable():
+    rng = np.random.default_rng(0)
+    a_u, a_r, al = rng.normal(size=(64, 2)), rng.normal(size=(64, 2)), rng.random(64)
+    tu, tr = torch.tensor(a_u, requires_grad=True), torch.tensor(a_r, requires_grad=True)
+    ta = torch.tensor(al, requires_grad=True)
+    out = geometric_blend_torch(tu, tr, ta)
+    np.testing.assert_allclose(out.detach().numpy(), geometric_blend(a_u, a_r, al), atol=1e-12)
+    out.sum().backward()
+    assert torch.isfinite(ta.grad).all() and torch.isfinite(tu.grad).all()
+    np.testing.assert_allclose(
+        linear_blend_torch(tu, tr, ta).detach().numpy(), linear_blend(a_u, a_r, al), atol=1e-12
+    )
+    # Zero vectors: finite gradient, a_s = a_u.
+    z = torch.zeros(3, 2, dtype=torch.float64, requires_grad=True)
+    a = torch.full((3,), 0.5, dtype=torch.float64, requires_grad=True)
+    geometric_blend_torch(z, z, a).sum().backward()
+    assert torch.isfinite(z.grad).all() and torch.isfinite(a.grad).all()
