@@ -1,0 +1,171 @@
+"""The learned arbitration network: an LSTM followed by dense layers that outputs alpha.
+
+The paper: "an LSTM network followed by dense layers ... takes as input the state, intent
+prediction scores and user command" and is trained to predict the hindsight alpha (Eq. 3).
+
+Per-step input features (:func:`arbitration_features`, all unit-free):
+
+| features | count | scaling |
+|---|---|---|
+| gripper position | 2 | ``p / workspace - 0.5`` |
+| gripper velocity | 2 | ``/ MAX_SPEED`` |
+| user command ``a_u`` | 2 | ``/ MAX_SPEED`` |
+| robot command ``a_r`` (toward g*) | 2 | ``/ MAX_SPEED`` |
+| ``cos, sin`` of ``theta_ur`` | 2 | 0, 0 where either command is zero |
+| user speed | 1 | ``/ MAX_SPEED`` |
+| intent scores, normalised to sum 1 | 4 | |
+| confidence ``p1`` and margin ``p1 - p2`` of those | 2 | |
+| carrying | 1 | 1 in the carry phase |
+| distance to the predicted goal | 1 | ``/ workspace diagonal`` |
+
+``a_r`` and the angle are functions of the state and the scores, given explicitly so the network
+sees the disagreement between the person and the robot directly.
+
+The network runs over padded batches ``(B, T, F)`` for training and statefully, one step at a
+time, for live loops. ``alpha = sigmoid(logit)`` lies in [0, 1].
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from sa_arm.constants import MAX_SPEED, N_OBJECTS, WORKSPACE_SIZE
+from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+
+N_FEATURES = 19
+_WS = np.array(WORKSPACE_SIZE)
+_DIAG = float(np.hypot(*WORKSPACE_SIZE))
+
+
+def arbitration_features(
+    position: np.ndarray,
+    velocity: np.ndarray,
+    a_u: np.ndarray,
+    a_r: np.ndarray,
+    scores: np.ndarray,
+    carrying: np.ndarray,
+    goal: np.ndarray,
+) -> np.ndarray:
+    """Features (..., 19) of the table in the module docstring (numpy, float32)."""
+    nu = np.linalg.norm(a_u, axis=-1)
+    nr = np.linalg.norm(a_r, axis=-1)
+    ok = (nu > 1e-6) & (nr > 1e-6)
+    denom = np.where(ok, nu * nr, 1.0)
+    cos = np.where(ok, np.sum(a_u * a_r, axis=-1) / denom, 0.0)
+    sin = np.where(ok, (a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]) / denom, 0.0)
+    s = np.maximum(np.asarray(scores, dtype=float), 0.0)
+    total = s.sum(axis=-1, keepdims=True)
+    p = np.where(total > 0, s / np.where(total > 0, total, 1.0), 1.0 / N_OBJECTS)
+    top = np.sort(p, axis=-1)
+    feats = [
+        position / _WS - 0.5,
+        velocity / MAX_SPEED,
+        a_u / MAX_SPEED,
+        a_r / MAX_SPEED,
+        cos[..., None],
+        sin[..., None],
+        (nu / MAX_SPEED)[..., None],
+        p,
+        top[..., -1:],
+        top[..., -1:] - top[..., -2:-1],
+        np.asarray(carrying, dtype=float)[..., None],
+        (np.linalg.norm(goal - position, axis=-1) / _DIAG)[..., None],
+    ]
+    out = np.concatenate(feats, axis=-1).astype(np.float32)
+    if not np.isfinite(out).all():
+        raise InvalidCommandError("arbitration features: NaN or inf in the inputs")
+    return out
+
+
+@dataclass(frozen=True)
+class ArbitrationConfig:
+    """Architecture of :class:`ArbitrationNet`.
+
+    Attributes:
+        hidden: LSTM hidden size.
+        dense: Width of the dense layer after the LSTM.
+        features: Input width (must be :data:`N_FEATURES`).
+    """
+
+    hidden: int = 64
+    dense: int = 64
+    features: int = N_FEATURES
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class ArbitrationNet(nn.Module):
+    """LSTM -> dense -> sigmoid: alpha in [0, 1] per step."""
+
+    def __init__(self, cfg: ArbitrationConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg or ArbitrationConfig()
+        self.lstm = nn.LSTM(self.cfg.features, self.cfg.hidden, batch_first=True)
+        self.head = nn.Sequential(
+            nn.Linear(self.cfg.hidden, self.cfg.dense), nn.ReLU(), nn.Linear(self.cfg.dense, 1)
+        )
+
+    def forward(
+        self, x: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """Alpha (B, T) for features (B, T, F), and the LSTM state after the last step."""
+        if x.shape[-1] != self.cfg.features:
+            raise InvalidCommandError(
+                f"arbitration features: expected width {self.cfg.features}, got {x.shape[-1]}"
+            )
+        h, state = self.lstm(x, state)
+        return torch.sigmoid(self.head(h)).squeeze(-1), state
+
+    # --- checkpoints -------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str], data_hash: str, extras: dict[str, Any]) -> None:
+        """Write a checkpoint; ``extras`` records what it was trained with (JSON-able)."""
+        config = {**self.cfg.to_dict(), "trained_with": extras}
+        save_checkpoint(path, "arbitration", config, self.state_dict(), {}, data_hash)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> tuple[ArbitrationNet, dict[str, Any]]:
+        """Load a checkpoint; returns the net and what it was trained with."""
+        ck = load_checkpoint(path, "arbitration")
+        cfg_dict = dict(ck.config)
+        trained_with = cfg_dict.pop("trained_with", {})
+        try:
+            cfg = ArbitrationConfig(**cfg_dict)
+        except TypeError as exc:
+            raise CheckpointError(f"{path}: arbitration config does not match ({exc})") from None
+        if cfg.features != N_FEATURES:
+            raise CheckpointError(
+                f"{path}: arbitration net reads {cfg.features} features, this version {N_FEATURES}"
+            )
+        net = cls(cfg)
+        try:
+            net.load_state_dict(ck.state_dict)
+        except RuntimeError as exc:
+            raise CheckpointError(f"{path}: arbitration weights do not match ({exc})") from None
+        net.eval()
+        return net, trained_with
+
+
+class StatefulArbiter:
+    """Batch-N, one-step-at-a-time inference of an :class:`ArbitrationNet` (no autograd)."""
+
+    def __init__(self, net: ArbitrationNet) -> None:
+        self.net = net
+        self.state: tuple[torch.Tensor, torch.Tensor] | None = None
+
+    def reset(self) -> None:
+        self.state = None
+
+    def step(self, features: np.ndarray) -> np.ndarray:
+        """Alpha (N,) for one step of features (N, F)."""
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))[:, None, :]
+            alpha, self.state = self.net(x, self.state)
+        return alpha[:, 0].double().numpy()
