@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.special import expit
 from torch import nn
 
 from sa_arm.constants import MAX_OBSTACLES
@@ -218,5 +219,5 @@ class MotionPolicy:
         for i in range(n):
             x = x @ self._w[i] + self._b[i]
             if i < n - 1:
-                x = x / (1.0 + np.exp(-x)) if self._silu else np.maximum(x, 0.0)
+                x = x * expit(x) if self._silu else np.maximum(x, 0.0)
         return x

@@ -11,7 +11,8 @@ Metrics:
   at rest (speed below :data:`REST_SPEED`) within :data:`HORIZON_S`;
 - ``contact_rate``: episodes with an obstacle contact stop; ``penetrations``: states inside an
   obstacle (the world forbids them; counted as a check);
-- ``path_ratio_mean``: path length until success over the optimizer's path length, same start;
+- ``path_ratio_mean``: path length until first entering the goal region, over the optimizer's
+  path length until the same, from the same start (successful episodes);
 - ``angle_deg_median`` / ``angle_deg_p95``: angle between pi_r and the optimizer's command
   along the optimizer's held-out trajectories, where the optimizer moves faster than 2 cm/s.
 """
@@ -91,6 +92,7 @@ def evaluate_motion(
     contact = np.zeros(n, dtype=bool)
     penetrations = 0
     length = np.zeros(n)
+    entry_length = np.full(n, np.nan)
     no_grasp = np.zeros(n, dtype=bool)
     for _ in range(steps):
         active = ~success
@@ -104,6 +106,7 @@ def evaluate_motion(
         contact |= world.contact & active
         penetrations += int(np.sum(scene_sdf(world.position, obstacles) < 0.0))
         at_goal = np.linalg.norm(world.position - goals_a, axis=1) <= radii_a
+        entry_length = np.where(np.isnan(entry_length) & at_goal, length, entry_length)
         at_rest = np.linalg.norm(world.velocity, axis=1) < REST_SPEED
         success |= active & at_goal & at_rest
 
@@ -113,9 +116,11 @@ def evaluate_motion(
         if not r.converged:
             continue
         converged += 1
-        ref = float(np.sum(np.linalg.norm(np.diff(r.positions, axis=0), axis=1)))
+        steps_len = np.linalg.norm(np.diff(r.positions, axis=0), axis=1)
+        inside = np.linalg.norm(r.positions[1:] - goals_a[i], axis=1) <= radii_a[i]
+        ref = float(np.sum(steps_len[: int(np.argmax(inside)) + 1]))
         if success[i] and ref > 1e-3:
-            ratios.append(length[i] / ref)
+            ratios.append(entry_length[i] / ref)
         pred = policy.act(r.positions[:-1], r.velocities[:-1], goals_a[i], obstacles[i])
         u = r.commands[:-1]
         moving = np.linalg.norm(u, axis=1) > 0.02

@@ -56,7 +56,7 @@ class MotionTrainConfig:
     weight_decay: float = 1e-5
     val_fraction: float = 0.1
     seed: int = 0
-    threads: int = 2
+    threads: int = 1
     progress: bool = True
 
     def to_dict(self) -> dict[str, Any]:
@@ -166,7 +166,7 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
             loss.backward()
             opt.step()
             sched.step()
-            running += float(loss)
+            running += loss.item()
             bar.update(1)
         train_loss = running / steps_per_epoch
         bar.set_postfix(loss=f"{train_loss:.2e}")

@@ -1,0 +1,96 @@
+"""Benchmarks of the expert and the motion policy, for ``sa-arm bench``.
+
+Figures (each ``{"median", "p99", "unit"}``):
+
+- ``expert.optimize_ms``: one trajectory (horizon 60 at DT, three obstacles, random start state
+  over the workspace, goal an object or the place location) [ms], on this process's core;
+- ``motion.infer_us``: one batch-1 :meth:`MotionPolicy.act` call, numpy in and out [us];
+- ``motion.batch_states_per_s``: states per second of the batched forward pass [1/s].
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
+from sa_arm.expert.sampling import sample_goal, sample_start
+from sa_arm.scene import sample_scene
+
+
+def _figure(samples: list[float] | np.ndarray, unit: str) -> dict[str, Any]:
+    a = np.asarray(samples, dtype=float)
+    return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99)), "unit": unit}
+
+
+def bench_optimizer(problems: int = 200, seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Time :func:`optimize_trajectory` on problems in scenes with three obstacles."""
+    cfg = SolverConfig()
+    rng = np.random.default_rng(seed)
+    scenes = []
+    s = 0
+    while len(scenes) < 40:
+        scene = sample_scene("obstacles", 900_000 + s)
+        s += 1
+        if len(scene.obstacles) == 3:
+            scenes.append(scene)
+    times, converged = [], 0
+    for i in range(problems):
+        scene = scenes[i % len(scenes)]
+        p0, v0 = sample_start(rng, scene, cfg.problem)
+        goal, _ = sample_goal(rng, scene)
+        t0 = time.perf_counter()
+        r = optimize_trajectory(p0, v0, goal, scene.obstacle_array(), cfg)
+        times.append((time.perf_counter() - t0) * 1e3)
+        converged += r.converged
+    fig = _figure(times, "ms")
+    fig["converged_fraction"] = converged / problems
+    return {"expert.optimize_ms": fig}
+
+
+def _default_checkpoint() -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("sa_arm.assets").joinpath("checkpoints", "motion_obstacles.pt")))
+
+
+def bench_motion(
+    checkpoint: str | None = None, calls: int = 5000, batch: int = 65536, repeats: int = 10
+) -> dict[str, dict[str, Any]]:
+    """Time batch-1 numpy inference and batched inference of the shipped motion policy."""
+    import torch
+
+    from sa_arm.policy.motion import MotionNet, MotionPolicy
+
+    net = MotionNet.load(checkpoint or _default_checkpoint())
+    policy = MotionPolicy(net)
+    rng = np.random.default_rng(0)
+    obstacles = sample_scene("obstacles", 900_001).obstacle_array()
+    p = rng.uniform(0.0, 0.4, (calls, 2))
+    v = rng.uniform(-0.2, 0.2, (calls, 2))
+    g = rng.uniform(0.0, 0.4, (calls, 2))
+    for i in range(100):
+        policy.act(p[i], v[i], g[i], obstacles)
+    single = []
+    for i in range(calls):
+        t0 = time.perf_counter()
+        policy.act(p[i], v[i], g[i], obstacles)
+        single.append((time.perf_counter() - t0) * 1e6)
+    pt = torch.rand(batch, 2) * 0.4
+    vt = torch.rand(batch, 2) * 0.2
+    gt = torch.rand(batch, 2) * 0.4
+    ot = torch.as_tensor(obstacles, dtype=torch.float32).expand(batch, 3, 6)
+    rates = []
+    with torch.inference_mode():
+        net(pt, vt, gt, ot)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            net(pt, vt, gt, ot)
+            rates.append(batch / (time.perf_counter() - t0))
+    return {
+        "motion.infer_us": _figure(single, "us"),
+        "motion.batch_states_per_s": _figure(rates, "1/s"),
+    }
