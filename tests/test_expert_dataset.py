@@ -1,0 +1,84 @@
+"""Expert dataset generation and its reader's validation."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from sa_arm.errors import DataFileError, SceneError
+from sa_arm.expert import ExpertDatasetConfig, generate_expert_dataset, load_expert_dataset
+from sa_arm.geometry import scene_sdf
+from sa_arm.scene import Scene
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    out = tmp_path_factory.mktemp("expert") / "obs.h5"
+    cfg = ExpertDatasetConfig(scenes="obstacles", trajectories=12, out=str(out), seed=3,
+                              per_scene=4, backend="serial", progress=False)
+    summary = generate_expert_dataset(cfg)
+    return out, summary
+
+
+def test_layout_and_content(small):
+    out, summary = small
+    ds = load_expert_dataset(out)
+    a = ds.arrays
+    assert len(ds) == 12 and summary["trajectories"] == 12
+    assert len(ds.scenes) == 3  # 4 trajectories per scene
+    assert not list(out.parent.glob("*.tmp"))
+    for i in range(len(ds)):
+        scene = Scene.from_json(ds.scenes[a["scene_index"][i]])
+        np.testing.assert_allclose(a["obstacles"][i], scene.obstacle_array())
+        np.testing.assert_allclose(a["positions"][i, 0], a["starts"][i, :2], atol=1e-6)
+        np.testing.assert_allclose(a["positions"][i, -1], a["goals"][i], atol=1e-6)
+        goals = np.vstack([scene.objects, scene.place])
+        np.testing.assert_allclose(a["goals"][i], goals[a["goal_index"][i]])
+        if a["converged"][i]:
+            assert np.min(scene_sdf(a["positions"][i].astype(float), scene.obstacle_array())) > 0
+
+
+def test_starts_cover_the_workspace_not_only_home(small):
+    out, _ = small
+    a = load_expert_dataset(out).arrays
+    assert np.ptp(a["starts"][:, 1]) > 0.1  # home positions lie in a 5 cm band near y = 0
+
+
+def test_same_seed_same_data_any_backend(small, tmp_path):
+    out, _ = small
+    cfg = ExpertDatasetConfig(scenes="obstacles", trajectories=12, out=str(tmp_path / "b.h5"),
+                              seed=3, per_scene=4, backend="process", workers=2, progress=False)
+    generate_expert_dataset(cfg)
+    a = load_expert_dataset(out).arrays
+    b = load_expert_dataset(tmp_path / "b.h5").arrays
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_eval_seed_is_refused(tmp_path):
+    with pytest.raises(SceneError, match="evaluation"):
+        generate_expert_dataset(ExpertDatasetConfig(out=str(tmp_path / "x.h5"), seed=7000,
+                                                    trajectories=1, progress=False))
+
+
+def test_reader_names_what_is_wrong(small, tmp_path):
+    out, _ = small
+    bad = tmp_path / "bad.h5"
+    with h5py.File(out, "r") as src, h5py.File(bad, "w") as dst:
+        for k in src:
+            if k != "commands":
+                src.copy(k, dst)
+        dst.attrs.update(src.attrs)
+    with pytest.raises(DataFileError, match="commands"):
+        load_expert_dataset(bad)
+    with h5py.File(bad, "a") as f:
+        f.attrs["format_version"] = 99
+    with pytest.raises(DataFileError, match="format_version"):
+        load_expert_dataset(bad)
+    with pytest.raises(DataFileError, match="no such"):
+        load_expert_dataset(tmp_path / "missing.h5")
+    junk = tmp_path / "junk.h5"
+    junk.write_text("x")
+    with pytest.raises(DataFileError, match="HDF5"):
+        load_expert_dataset(junk)
