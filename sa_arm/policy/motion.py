@@ -163,6 +163,7 @@ class MotionPolicy:
         lin = [m for m in net.mlp if isinstance(m, nn.Linear)]
         self._w = [m.weight.detach().double().numpy().T.copy() for m in lin]
         self._b = [m.bias.detach().double().numpy().copy() for m in lin]
+        # float32 weights (batch-1 matmuls are twice as fast; the commands need ~1e-6 m/s).
         self._mean = net.in_mean.double().numpy()
         self._inv_std = 1.0 / net.in_std.double().numpy()
         self._out = net.out_std.double().numpy()
@@ -171,6 +172,8 @@ class MotionPolicy:
         self._b[0] = self._b[0] - self._mean @ self._w[0]
         self._w[-1] = self._w[-1] * self._out[None, :]
         self._b[-1] = self._b[-1] * self._out
+        self._w = [np.ascontiguousarray(w, dtype=np.float32) for w in self._w]
+        self._b = [np.ascontiguousarray(b, dtype=np.float32) for b in self._b]
         self._silu = net.cfg.activation == "silu"
 
     @classmethod
@@ -204,20 +207,33 @@ class MotionPolicy:
         g = np.asarray(goal, dtype=float)
         o = np.asarray(obstacles, dtype=float)
         check_obstacles(o)
-        if check:
-            for name, arr in (("position", p), ("velocity", v), ("goal", g), ("obstacles", o)):
-                if not np.isfinite(arr).all():
-                    raise InvalidCommandError(f"{name}: contains NaN or inf")
-        lead = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], g.shape[:-1], o.shape[:-2])
-        x = self.features(
-            np.broadcast_to(p, (*lead, 2)),
-            np.broadcast_to(v, (*lead, 2)),
-            np.broadcast_to(g, (*lead, 2)),
-            np.broadcast_to(o, (*lead, MAX_OBSTACLES, OBSTACLE_FEATURES)),
-        )
+        if p.shape == (2,) and v.shape == (2,) and g.shape == (2,) and o.ndim == 2:
+            x = self._features_one(p, v, g, o)
+        else:
+            lead = np.broadcast_shapes(p.shape[:-1], v.shape[:-1], g.shape[:-1], o.shape[:-2])
+            x = self.features(
+                np.broadcast_to(p, (*lead, 2)),
+                np.broadcast_to(v, (*lead, 2)),
+                np.broadcast_to(g, (*lead, 2)),
+                np.broadcast_to(o, (*lead, MAX_OBSTACLES, OBSTACLE_FEATURES)),
+            )
+        if check and not np.isfinite(x).all():
+            # NaN / inf in any input reaches the features (absent slots multiply by 0 -> NaN).
+            bad = [name for name, a in (("position", p), ("velocity", v), ("goal", g),
+                                        ("obstacles", o)) if not np.isfinite(a).all()]
+            raise InvalidCommandError(f"{', '.join(bad)}: contains NaN or inf")
+        x = x.astype(np.float32)
         n = len(self._w)
         for i in range(n):
-            x = x @ self._w[i] + self._b[i]
+            x = x @ self._w[i]
+            x += self._b[i]
             if i < n - 1:
                 x = x * expit(x) if self._silu else np.maximum(x, 0.0)
-        return x
+        return x.astype(float)
+
+    @staticmethod
+    def _features_one(p: np.ndarray, v: np.ndarray, g: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """:meth:`features` of one state, with fewer numpy calls (the batch-1 fast path)."""
+        block = o * o[:, 0:1]
+        block[:, 2:4] -= p * o[:, 0:1]
+        return np.concatenate([v, g - p, p, block.ravel()])
