@@ -464,5 +464,38 @@ def test_corrupted_bytes_in_a_dataset_are_caught_by_the_checksum(tmp_path: Path)
         assert len(f.field("a_u", skip_bad=True)) == 2
 
 
+_FUZZ_EPISODES = [make_episode(i, 30) for i in range(4)]
+_FUZZ_MASKS = {"train": ["demo_0", "demo_1"]}
+
+
+@pytest.fixture(scope="module")
+def fuzz_bytes(tmp_path_factory: pytest.TempPathFactory) -> bytes:
+    path = tmp_path_factory.mktemp("fuzz") / "src.hdf5"
+    write_episodes(path, _FUZZ_EPISODES, ENV_ARGS, masks=_FUZZ_MASKS, fsync=False)
+    return path.read_bytes()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(where=st.floats(0, 1, exclude_max=True), bit=st.integers(0, 7))
+def test_a_flipped_bit_is_reported_never_read_back_silently(
+    fuzz_bytes: bytes, where: float, bit: int
+) -> None:
+    data = bytearray(fuzz_bytes)
+    data[int(where * len(data))] ^= 1 << bit
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "flipped.hdf5"
+        path.write_bytes(bytes(data))
+        try:
+            f = EpisodeFile(path)
+        except DataFileError as exc:
+            assert "flipped.hdf5" in str(exc)
+            return
+        with f:
+            for name, ep in f.items(skip_bad=True):
+                assert ep == _FUZZ_EPISODES[int(name.removeprefix("demo_"))]
+            assert f.env_args == ENV_ARGS and f.masks == _FUZZ_MASKS
+            assert len(f.field("a_u", skip_bad=True)) <= len(_FUZZ_EPISODES)
+
+
 def test_problem_prints_episode_and_reason() -> None:
     assert str(Problem("demo_3", "bad")) == "demo_3: bad" and str(Problem(None, "x")) == "x"

@@ -284,6 +284,8 @@ def _attr_problems(attrs: Mapping[str, Any], n: int) -> list[str]:
             problems.append(
                 f"extra attr {k!r}: expected a str, int, float or bool, got {type(v).__name__}"
             )
+        if type(v) is str and "\x00" in v:
+            problems.append(f"attr {k!r}: contains a NUL character")
         if type(v) is int and not _INT64.min <= v <= _INT64.max:
             problems.append(f"attr {k!r}: {v} does not fit in int64")
     return problems

@@ -46,10 +46,10 @@ def env_args_json(env_args: Mapping[str, Any]) -> str:
 def init_data_group(f: h5py.File, env_args: Mapping[str, Any]) -> h5py.Group:
     """Create ``/data`` with its attributes in a new file."""
     g = f.create_group(DATA_GROUP)
-    g.attrs["env_args"] = env_args_json(env_args)
+    set_str_attr(g, "env_args", env_args_json(env_args))
     g.attrs["total"] = np.int64(0)
     g.attrs["format_version"] = np.int64(FORMAT_VERSION)
-    g.attrs["sa_arm_version"] = __version__
+    set_str_attr(g, "sa_arm_version", __version__)
     return g
 
 
@@ -70,11 +70,13 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
         DataFileError: no ``/data`` group, a missing attribute, bad JSON or a newer format.
     """
     try:
-        g = f.get(DATA_GROUP)
-        if not isinstance(g, h5py.Group):
+        if DATA_GROUP not in f:
             raise file_error(path, f"no /{DATA_GROUP} group (not an sa_arm episode file)")
+        g = f[DATA_GROUP]  # not f.get(): h5py's get() maps a corrupt header to "absent"
+        if not isinstance(g, h5py.Group):
+            raise file_error(path, f"/{DATA_GROUP} is not a group")
         raw = {k: py_attr(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs}
-    except (OSError, KeyError, RuntimeError) as exc:
+    except (OSError, KeyError, RuntimeError, ValueError) as exc:
         raise file_error(path, f"/{DATA_GROUP} unreadable: {exc}") from None
     missing = [k for k in FILE_ATTRS if k not in raw]
     if missing:
@@ -94,8 +96,17 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
 
 
 def episode_names(data: h5py.Group) -> list[str]:
-    """Names of the episode groups under ``/data``, in index order (demo_2 before demo_10)."""
-    named = [(episode_index(k), k) for k in data]
+    """Names of the episode groups under ``/data``, in index order (demo_2 before demo_10).
+
+    Raises:
+        DataFileError: the member list of ``/data`` is unreadable.
+    """
+    try:
+        named = [(episode_index(k), k) for k in data]
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
+        raise file_error(
+            data.file.filename, f"/{DATA_GROUP} member list unreadable: {exc}"
+        ) from None
     return [k for i, k in sorted((i, k) for i, k in named if i is not None)]
 
 
@@ -108,7 +119,11 @@ def write_episode(data: h5py.Group, name: str, ep: Episode) -> None:
         g.create_dataset(field, data=a, chunks=a.shape if a.size else None, fletcher32=a.size > 0)
     g.attrs["num_samples"] = np.int64(ep.num_samples)
     for k, v in ep.attrs.items():
-        g.attrs[k] = _h5_attr(k, v)
+        v = _h5_attr(k, v)
+        if isinstance(v, str):
+            set_str_attr(g, k, v)
+        else:
+            g.attrs[k] = v
 
 
 def read_episode_attrs(group: h5py.Group) -> dict[str, Any]:
@@ -126,7 +141,7 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
     problems: list[str] = []
     try:
         attrs = read_episode_attrs(group)
-    except (OSError, RuntimeError, KeyError) as exc:
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
         raise EpisodeError([f"attrs unreadable: {exc}"], path=path, episode=name) from None
     for k in JSON_ATTRS:
         if isinstance(attrs.get(k), str):
@@ -139,9 +154,14 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
         problems.append("missing attr 'num_samples'")
     steps: dict[str, np.ndarray] = {}
     unreadable: set[str] = set()
-    for k in group:
+    try:
+        members = list(group)
+    except (OSError, RuntimeError, KeyError, ValueError) as exc:
+        problems.append(f"member list unreadable (corrupt?): {exc}")
+        members = []
+    for k in members:
         try:
-            obj = group.get(k)
+            obj = group[k]
             if not isinstance(obj, h5py.Dataset):
                 problems.append(f"{k!r} is not a dataset")
                 continue
@@ -162,6 +182,16 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
     return ep
 
 
+def set_str_attr(obj: h5py.Group, key: str, text: str) -> None:
+    """Store ``text`` as a fixed-length UTF-8 attribute.
+
+    Fixed-length strings live in the object header, which HDF5 (v1.10 format) checksums, so a
+    corrupted byte is detected; variable-length strings live in the unchecked global heap.
+    """
+    enc = text.encode("utf-8")
+    obj.attrs.create(key, np.bytes_(enc), dtype=h5py.string_dtype("utf-8", max(1, len(enc))))
+
+
 def _h5_attr(key: str, v: Any) -> Any:
     if key in JSON_ATTRS:
         return json.dumps(v, sort_keys=True)
@@ -175,9 +205,15 @@ def _h5_attr(key: str, v: Any) -> Any:
 
 
 def py_attr(v: Any) -> Any:
-    """An attribute value read by h5py as a plain Python value."""
+    """An attribute value read by h5py as a plain Python value.
+
+    Raises:
+        ValueError: a string that is not valid UTF-8 (a corrupted byte).
+    """
     if isinstance(v, bytes):
-        return v.decode("utf-8", errors="replace")
+        return v.decode("utf-8")
+    if isinstance(v, str):
+        v.encode("utf-8")  # h5py keeps invalid bytes as lone surrogates: refuse them
     if isinstance(v, np.generic):
         return v.item()
     if isinstance(v, np.ndarray) and v.shape == ():
@@ -192,18 +228,19 @@ def write_masks(f: h5py.File, masks: Mapping[str, Iterable[str]]) -> None:
     for split, names in masks.items():
         if split in g:
             del g[split]
-        g.create_dataset(split, data=np.array([n.encode() for n in names], dtype="S"))
+        a = np.array([n.encode() for n in names], dtype="S")
+        g.create_dataset(split, data=a, chunks=a.shape if a.size else None, fletcher32=a.size > 0)
 
 
 def read_masks(f: h5py.File, path: PathLike) -> dict[str, list[str]]:
     """``/mask/<split>`` -> episode names; {} if the file has no masks."""
-    g = f.get(MASK_GROUP)
-    if g is None:
-        return {}
     out: dict[str, list[str]] = {}
     try:
+        if MASK_GROUP not in f:
+            return {}
+        g = f[MASK_GROUP]  # not f.get(): h5py's get() maps a corrupt header to "absent"
         for split in g:
             out[split] = [py_attr(n) for n in np.atleast_1d(g[split][()])]
-    except (OSError, RuntimeError, TypeError) as exc:
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
         raise file_error(path, f"/{MASK_GROUP} unreadable: {exc}") from None
     return out

@@ -9,6 +9,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import h5py
 import numpy as np
 
 from sa_arm.data.episode import Episode, field_problems
@@ -71,8 +72,10 @@ class EpisodeFile:
         total = 0
         for name in self.names:
             # an unreadable count is named when the episode is loaded
-            with contextlib.suppress(KeyError, OSError, RuntimeError, TypeError, ValueError):
-                total += int(self._data[name].attrs["num_samples"])
+            with contextlib.suppress(
+                KeyError, OSError, RuntimeError, TypeError, ValueError, EpisodeError
+            ):
+                total += int(self._group(name).attrs["num_samples"])
         if total != self.total:
             problems.append(
                 Problem(None, f"/data.attrs['total'] = {self.total}, but episodes hold {total}")
@@ -136,17 +139,28 @@ class EpisodeFile:
             EpisodeError: the episode is unreadable or does not follow the schema; the
                 message names the file, the episode and every problem.
         """
-        return read_episode(self._data[self.name_of(name_or_index)], self.path)
+        return read_episode(self._group(self.name_of(name_or_index)), self.path)
+
+    def _group(self, name: str) -> h5py.Group:
+        try:
+            g = self._data[name]
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:
+            raise EpisodeError(
+                [f"group unreadable (corrupt?): {exc}"], path=self.path, episode=name
+            ) from None
+        if not isinstance(g, h5py.Group):
+            raise EpisodeError(["not a group"], path=self.path, episode=name)
+        return g
 
     def episode_attrs(self, name_or_index: str | int) -> dict[str, Any]:
         """An episode's attributes without reading its data (scene/operator parsed)."""
         name = self.name_of(name_or_index)
         try:
-            attrs = read_episode_attrs(self._data[name])
+            attrs = read_episode_attrs(self._group(name))
             for k in JSON_ATTRS:
                 if k in attrs:
                     attrs[k] = json.loads(attrs[k])
-        except (OSError, RuntimeError, KeyError, TypeError, json.JSONDecodeError) as exc:
+        except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise EpisodeError([f"attrs unreadable: {exc}"], path=self.path, episode=name) from None
         return attrs
 
@@ -273,7 +287,7 @@ class EpisodeFile:
                 self._note(name, exc)
 
     def _read_field(self, name: str, field: str) -> np.ndarray:
-        g = self._data[name]
+        g = self._group(name)
         try:
             if field not in g:
                 raise EpisodeError([f"no dataset {field!r}"], path=self.path, episode=name)

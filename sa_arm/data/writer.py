@@ -146,7 +146,7 @@ class EpisodeWriter:
                             a = data[name].attrs
                             if attr in a:
                                 values[name] = py_attr(a[attr])
-                        except (OSError, RuntimeError, KeyError) as exc:
+                        except (OSError, RuntimeError, KeyError, ValueError) as exc:
                             reason = f"episode {name}: attrs unreadable: {exc}"
                             raise file_error(self.path, reason) from None
             self._disk_values[attr] = values
@@ -219,7 +219,7 @@ class EpisodeWriter:
             replacing(self.path, fsync=self.fsync) as tmp,
             h5py.File(tmp, "a", libver=LIBVER) as f,
         ):
-            data = f.get(DATA_GROUP) or init_data_group(f, self.env_args)
+            data = f[DATA_GROUP] if DATA_GROUP in f else init_data_group(f, self.env_args)
             for name, ep in self._pending:
                 write_episode(data, name, ep)
             data.attrs["total"] = total
