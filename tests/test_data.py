@@ -32,6 +32,7 @@ from sa_arm.data import (
 )
 from sa_arm.data.schema import describe
 from sa_arm.errors import UnknownNameError
+from sa_arm.worlds.base import Outcome
 
 
 def _write(path: Path, n: int = 3, steps: int = 20) -> list[Episode]:
@@ -71,8 +72,10 @@ def test_scene_object_becomes_its_dict() -> None:
             return {"objects": (1, 2)}
 
     ep = make_episode(0, 3)
-    out = Episode.from_arrays(ep.steps, **{**ep.attrs, "scene": FakeScene()})
-    assert out.attrs["scene"] == {"objects": [1, 2]}
+    out = Episode.from_arrays(
+        ep.steps, **{**ep.attrs, "scene": FakeScene(), "outcome": Outcome.TIMEOUT}
+    )
+    assert out.attrs["scene"] == {"objects": [1, 2]} and out.attrs["outcome"] == "TIMEOUT"
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -54,8 +55,9 @@ class Episode:
 
         Known fields are cast to their schema dtype when that loses nothing (e.g. 0/1 ints to a
         flag, float32 to float64); ``scene`` and ``operator`` may be dicts, JSON strings, or
-        objects with ``to_dict()`` (e.g. :class:`sa_arm.scene.Scene`) or dataclasses;
-        ``sa_arm_version`` defaults to this package's version.
+        objects with ``to_dict()`` (e.g. :class:`sa_arm.scene.Scene`) or dataclasses; enum
+        values become their names (``Outcome.SUCCESS`` -> ``"SUCCESS"``); ``sa_arm_version``
+        defaults to this package's version.
 
         Raises:
             EpisodeError: the result does not follow the schema (every problem is named).
@@ -184,6 +186,8 @@ def _normalise_attrs(attrs: Mapping[str, Any]) -> dict[str, Any]:
             continue  # derived from the data
         if k in JSON_ATTRS:
             v = _jsonable(v)
+        elif isinstance(v, enum.Enum):
+            v = v.name  # e.g. Outcome.SUCCESS -> "SUCCESS"
         elif isinstance(v, np.generic):
             v = v.item()
         spec = EPISODE_ATTRS.get(k)
