@@ -1,0 +1,367 @@
+"""User intent inference: an LSTM and a transposed-convolution decoder to a 28 x 28 heatmap.
+
+The paper (Sec. "User intention inference", Fig. 2 top) predicts "the likelihood of intended
+goal position given observed hand movement as a 28x28 discrete heatmap grid over the
+environment", with an LSTM "followed by a convolution transpose layer to predict value for each
+grid cell". Each object's score ``c`` is read from the grid, and the predicted goal is the
+object with the largest score summed over the last ``k`` steps (the paper writes argmin; the
+text says maximum, so it is argmax).
+
+**Grid.** ``heatmap[..., i, j]`` is cell ``i`` along x and ``j`` along y (``ij`` indexing), of
+centre ``((i + 1/2) W / G, (j + 1/2) H / G)`` [m] for a workspace ``W x H`` and ``G = 28``. The
+heatmap is a distribution: ``p = softmax(logits)`` over all ``G^2`` cells.
+
+**Inputs** (:func:`intent_features`, ``N_FEATURES = 35`` per step), chosen so that the LSTM sees
+what a person at the screen sees, and nothing that reveals the target:
+
+- gripper position ``p`` [m] (where the hand is says which objects are still plausible),
+- gripper velocity ``v`` [m/s] and operator command ``a_u`` [m/s] (the hand motion itself;
+  ``a_u`` leads ``v`` by the gripper's response time, so it carries the newest information),
+- objects relative to the gripper ``o_i - p`` (4 x 2) [m]: goal-directedness is a relation
+  between motion and goal, so relative positions let one set of weights serve every layout,
+- place location relative to the gripper ``place - p`` [m] (the goal of the carry phase),
+- a holding flag (``held >= 0``): the goal switches from the target object to the place
+  location at the grasp, and the flag is on the screen,
+- obstacles in the relative (3, 6) encoding of :mod:`sa_arm.policy.motion` (present, is_box,
+  ``c - p``, size) [m]: with obstacles, curved paths around them are not a change of mind.
+
+**Decoder.** ``h_t -> Linear -> (C0, G/4, G/4) -> ConvT(4, stride 2) -> ConvT(4, stride 2) ->
+(G, G)`` logits. With ``scene_skip`` (default) the logits also get a scene-conditioned term
+``sum_j beta_j(h_t) R_j(cell)`` where ``R_j`` is a fixed Gaussian raster (SD one cell) of
+candidate goal ``j`` (4 objects, place) and ``beta = Linear(h_t)``. A transposed-convolution
+decoder from a vector must otherwise learn a coordinate-to-pixel map, which generalises poorly
+to unseen layouts (Liu et al. 2018, "CoordConv"); the raster lets the mass land on the objects
+while the ConvT part keeps a free-form spatial likelihood. ``scene_skip=False`` is the plain
+decoder (an ablation).
+
+**Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
+whose centres lie inside object ``i``'s square of side ``s_i``.
+**Goal** (:func:`predict_goal`): ``g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}`` (window cut at the
+episode start). **Confidence**: ``max_i S_i / sum_i S_i`` with ``S`` the window sums, the
+normalised window score of ``g*`` in [1/4, 1].
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES, N_OBJECTS, WORKSPACE_SIZE
+from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.geometry import OBSTACLE_FEATURES
+from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+
+KIND = "intent"
+N_CANDIDATES = N_OBJECTS + 1
+"""Candidate goals: the four objects and the place location."""
+N_FEATURES = 6 + 2 * N_OBJECTS + 2 + 1 + MAX_OBSTACLES * OBSTACLE_FEATURES
+"""Per-step input width: p, v, a_u, o_i - p (x4), place - p, holding, 3 x obstacle slot."""
+
+
+@dataclass(frozen=True)
+class IntentNetConfig:
+    """Architecture of :class:`IntentNet`.
+
+    Attributes:
+        hidden: LSTM hidden units [-].
+        channels: Channels of the decoder's first map and of the map after the first ConvT [-].
+        scene_skip: Add the scene-conditioned raster term to the logits (module docstring).
+        grid: Cells per side (the paper's 28; a multiple of 4) [-].
+        workspace: Workspace size (x, y) the grid covers [m].
+        raster_sigma: SD of the candidate rasters of ``scene_skip`` [cells].
+    """
+
+    hidden: int = 64
+    channels: tuple[int, int] = (16, 8)
+    scene_skip: bool = True
+    grid: int = INTENT_GRID
+    workspace: tuple[float, float] = WORKSPACE_SIZE
+    raster_sigma: float = 1.0
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["channels"] = list(self.channels)
+        d["workspace"] = list(self.workspace)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> IntentNetConfig:
+        return cls(
+            hidden=int(d["hidden"]),
+            channels=(int(d["channels"][0]), int(d["channels"][1])),
+            scene_skip=bool(d["scene_skip"]),
+            grid=int(d["grid"]),
+            workspace=(float(d["workspace"][0]), float(d["workspace"][1])),
+            raster_sigma=float(d["raster_sigma"]),
+        )
+
+
+def check_grid(grid: int, workspace: Any, where: str = "checkpoint") -> None:
+    """Refuse a heatmap grid or workspace other than this package's.
+
+    Raises:
+        CheckpointError: ``grid`` differs from :data:`INTENT_GRID` or ``workspace`` [m] from
+            :data:`WORKSPACE_SIZE`; the message names both.
+    """
+    if int(grid) != INTENT_GRID:
+        raise CheckpointError(
+            f"{where}: intent grid is {grid} x {grid} cells, the scene's is "
+            f"{INTENT_GRID} x {INTENT_GRID}"
+        )
+    if not np.allclose(np.asarray(workspace, dtype=float), WORKSPACE_SIZE):
+        raise CheckpointError(
+            f"{where}: intent heatmap covers a workspace of {tuple(workspace)} m, the scene's is "
+            f"{WORKSPACE_SIZE} m"
+        )
+
+
+def cell_centres(grid: int = INTENT_GRID, workspace: Any = WORKSPACE_SIZE) -> np.ndarray:
+    """Cell centres along x and y, shape (2, grid) [m]."""
+    key = (int(grid), float(workspace[0]), float(workspace[1]))
+    if key not in _CENTRES:
+        k = np.arange(grid) + 0.5
+        _CENTRES[key] = np.stack([k * key[1] / grid, k * key[2] / grid])
+        _CENTRES[key].flags.writeable = False
+    return _CENTRES[key]
+
+
+_CENTRES: dict[tuple[int, float, float], np.ndarray] = {}
+
+
+def check_features(x: Any) -> None:
+    """Refuse features of the wrong width or with NaN / inf.
+
+    Raises:
+        InvalidCommandError: last dimension not :data:`N_FEATURES`, or a non-finite entry.
+    """
+    shape = tuple(x.shape)
+    if not shape or shape[-1] != N_FEATURES:
+        raise InvalidCommandError(
+            f"intent features: expected width {N_FEATURES} (p, v, a_u, 4 objects, place, holding, "
+            f"3 obstacle slots), got shape {shape}"
+        )
+    finite = torch.isfinite(x).all() if isinstance(x, torch.Tensor) else np.isfinite(x).all()
+    if not bool(finite):
+        raise InvalidCommandError("intent features: contain NaN or inf")
+
+
+def intent_features(
+    position: Any, velocity: Any, a_u: Any, objects: Any, place: Any, held: Any, obstacles: Any
+) -> Any:
+    """Raw per-step inputs (..., N_FEATURES); numpy or torch (differentiable) alike.
+
+    Args:
+        position: Gripper position (..., 2) [m].
+        velocity: Gripper velocity (..., 2) [m/s].
+        a_u: Operator command (..., 2) [m/s].
+        objects: Object centres (..., 4, 2) [m].
+        place: Place location (..., 2) [m].
+        held: Held object index (...,), -1 if none.
+        obstacles: Obstacle encoding (..., 3, 6).
+    """
+    torch_in = isinstance(position, torch.Tensor)
+    cat = torch.cat if torch_in else np.concatenate
+    shape = tuple(obstacles.shape)
+    if len(shape) < 2 or shape[-2:] != (MAX_OBSTACLES, OBSTACLE_FEATURES):
+        raise InvalidCommandError(
+            f"obstacles: expected shape (..., {MAX_OBSTACLES}, {OBSTACLE_FEATURES}), got {shape}"
+        )
+    if tuple(objects.shape)[-2:] != (N_OBJECTS, 2):
+        raise InvalidCommandError(
+            f"objects: expected shape (..., {N_OBJECTS}, 2), got {tuple(objects.shape)}"
+        )
+    p = position[..., None, :]
+    rel_obj = (objects - p).reshape(*objects.shape[:-2], 2 * N_OBJECTS)
+    present = obstacles[..., 0:1]
+    obs = cat(
+        [present, obstacles[..., 1:2] * present, (obstacles[..., 2:4] - p) * present,
+         obstacles[..., 4:6] * present], -1,
+    )
+    obs = obs.reshape(*obs.shape[:-2], MAX_OBSTACLES * OBSTACLE_FEATURES)
+    holding = (held >= 0)[..., None]
+    holding = holding.to(position.dtype) if torch_in else holding.astype(position.dtype)
+    return cat([position, velocity, a_u, rel_obj, place - position, holding, obs], -1)
+
+
+def axis_masks(centres: Any, sides: Any, grid: int = INTENT_GRID) -> tuple[Any, Any]:
+    """Cells under each square along x and y: ``|x_i - c_x| <= s / 2`` (separable masks).
+
+    Args:
+        centres: Square centres (..., K, 2) [m].
+        sides: Side lengths (..., K) [m].
+
+    Returns:
+        ``(mx, my)``, each (..., K, grid), 1.0 under the square and 0.0 elsewhere.
+    """
+    torch_in = isinstance(centres, torch.Tensor)
+    cc = cell_centres(grid)
+    if torch_in:
+        cc = torch.as_tensor(cc, dtype=centres.dtype)
+    half = sides[..., None] / 2.0
+    mx = abs(cc[0] - centres[..., 0:1]) <= half
+    my = abs(cc[1] - centres[..., 1:2]) <= half
+    if torch_in:
+        return mx.to(centres.dtype), my.to(centres.dtype)
+    return mx.astype(float), my.astype(float)
+
+
+def read_scores(heatmap: Any, objects: Any, sides: Any) -> Any:
+    """Per-object scores ``c_i = sum_{cells under object i} p(cell)`` (the paper's ``c``).
+
+    Args:
+        heatmap: Probabilities (..., G, G) (``ij`` indexing).
+        objects: Object centres (..., 4, 2) [m].
+        sides: Object side lengths (..., 4) [m].
+
+    Returns:
+        Scores (..., 4) in [0, 1].
+    """
+    mx, my = axis_masks(objects, sides, heatmap.shape[-1])
+    es = torch.einsum if isinstance(heatmap, torch.Tensor) else np.einsum
+    return es("...ij,...ki,...kj->...k", heatmap, mx, my)
+
+
+def window_sums(scores: Any, k: int) -> Any:
+    """``S_t = sum_{n=max(0, t-k+1)}^{t} c_n`` over a time axis -2 of (..., T, 4) scores."""
+    if isinstance(scores, torch.Tensor):
+        cs = torch.cumsum(scores, dim=-2)
+        lag = torch.zeros_like(cs)
+        lag[..., k:, :] = cs[..., :-k, :]
+        return cs - lag
+    cs = np.cumsum(scores, axis=-2)
+    lag = np.zeros_like(cs)
+    lag[..., k:, :] = cs[..., :-k, :]
+    return cs - lag
+
+
+def goal_and_confidence(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``g* = argmax_i S_i`` and confidence ``max_i S_i / sum_i S_i`` of window sums (..., 4)."""
+    total = window.sum(-1)
+    g = np.argmax(window, axis=-1)
+    top = window.max(-1)
+    conf = np.where(total > 0, top / np.maximum(total, 1e-300), 1.0 / N_OBJECTS)
+    return g, conf
+
+
+def predict_goal(scores: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``g*_t`` and confidence for every step of score sequences (..., T, 4) (window ``k``)."""
+    return goal_and_confidence(window_sums(np.asarray(scores, dtype=float), k))
+
+
+class IntentNet(nn.Module):
+    """LSTM + transposed-convolution heatmap decoder (see the module docstring).
+
+    Args:
+        cfg: Architecture.
+    """
+
+    def __init__(self, cfg: IntentNetConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg = cfg or IntentNetConfig()
+        self.name = KIND
+        self.window = 5
+        if cfg.grid % 4:
+            raise ValueError(f"grid: expected a multiple of 4 (two stride-2 ConvT), got {cfg.grid}")
+        c0, c1 = cfg.channels
+        self.base = cfg.grid // 4
+        self.lstm = nn.LSTM(N_FEATURES, cfg.hidden, batch_first=True)
+        self.fc = nn.Linear(cfg.hidden, c0 * self.base * self.base)
+        self.deconv1 = nn.ConvTranspose2d(c0, c1, 4, stride=2, padding=1)
+        self.deconv2 = nn.ConvTranspose2d(c1, 1, 4, stride=2, padding=1)
+        self.beta = nn.Linear(cfg.hidden, N_CANDIDATES) if cfg.scene_skip else None
+        self.register_buffer("in_mean", torch.zeros(N_FEATURES))
+        self.register_buffer("in_std", torch.ones(N_FEATURES))
+        self.register_buffer("centres", torch.tensor(cell_centres(cfg.grid, cfg.workspace)))
+
+    def set_normalisation(self, features: torch.Tensor) -> None:
+        """Input mean and SD from training features (M, N_FEATURES)."""
+        self.in_mean.copy_(features.mean(0))
+        self.in_std.copy_(features.std(0).clamp_min(1e-3))
+
+    def encode(
+        self, features: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """LSTM over (B, T, N_FEATURES) features -> hidden (B, T, hidden), final (h, c)."""
+        check_features(features)
+        return self.lstm((features - self.in_mean) / self.in_std, state)
+
+    def raster(self, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Separable Gaussian rasters of candidate goals (..., 5, 2) [m] -> (ex, ey) (..., 5, G)."""
+        sigma = self.cfg.raster_sigma * self.cfg.workspace[0] / self.cfg.grid
+        c = self.centres.to(goals.dtype)
+        ex = torch.exp(-0.5 * ((c[0] - goals[..., 0:1]) / sigma) ** 2)
+        ey = torch.exp(-0.5 * ((c[1] - goals[..., 1:2]) / sigma) ** 2)
+        return ex, ey
+
+    def decode(self, hidden: torch.Tensor, goals: torch.Tensor | None = None) -> torch.Tensor:
+        """Heatmap logits (..., G, G) from hidden states (..., hidden) and goals (..., 5, 2) [m]."""
+        lead = hidden.shape[:-1]
+        x = torch.relu(self.fc(hidden.reshape(-1, hidden.shape[-1])))
+        x = x.view(-1, self.cfg.channels[0], self.base, self.base)
+        x = self.deconv2(torch.relu(self.deconv1(x)))
+        logits = x.view(*lead, self.cfg.grid, self.cfg.grid)
+        if self.beta is not None:
+            if goals is None:
+                raise InvalidCommandError("goals: the scene_skip decoder needs (..., 5, 2) goals")
+            ex, ey = self.raster(goals)
+            logits = logits + torch.einsum("...k,...ki,...kj->...ij", self.beta(hidden), ex, ey)
+        return logits
+
+    def forward(
+        self,
+        features: torch.Tensor,
+        goals: torch.Tensor | None = None,
+        state: tuple[torch.Tensor, torch.Tensor] | None = None,
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """Logits (B, T, G, G) for features (B, T, N_FEATURES) and goals (B, T, 5, 2) [m].
+
+        Stateful: pass the returned ``state`` back to continue the sequences (T = 1 per step).
+        """
+        hidden, state = self.encode(features, state)
+        return self.decode(hidden, goals), state
+
+    def heatmap(self, *args: Any, **kwargs: Any) -> torch.Tensor:
+        """Probabilities ``softmax(logits)`` over the G x G cells, (B, T, G, G)."""
+        logits, _ = self.forward(*args, **kwargs)
+        g = self.cfg.grid
+        return torch.softmax(logits.flatten(-2), -1).unflatten(-1, (g, g))
+
+    # --- checkpoints --------------------------------------------------------------------
+    def save(
+        self, path: str | os.PathLike[str], train_config: dict[str, Any], data_hash: str,
+        name: str = KIND,
+    ) -> None:
+        """Write this network as an ``intent`` checkpoint (``name`` reported by evaluations)."""
+        config = {"net": self.cfg.to_dict(), "train": train_config, "name": name}
+        save_checkpoint(path, KIND, config, self.state_dict(), {}, data_hash)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> IntentNet:
+        """Load an ``intent`` checkpoint, refusing one of another grid or workspace.
+
+        Raises:
+            sa_arm.errors.CheckpointError: not an intent checkpoint, another package version,
+                another grid or workspace, or weights that do not fit the architecture.
+        """
+        ckpt = load_checkpoint(path, KIND)
+        try:
+            cfg = IntentNetConfig.from_dict(ckpt.config["net"])
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise CheckpointError(f"{path}: malformed intent config ({exc!r})") from None
+        check_grid(cfg.grid, cfg.workspace, str(path))
+        net = cls(cfg)
+        try:
+            net.load_state_dict(ckpt.state_dict)
+        except (RuntimeError, KeyError) as exc:
+            raise CheckpointError(
+                f"{path}: weights do not fit the stored architecture ({exc})"
+            ) from None
+        net.name = str(ckpt.config.get("name", KIND))
+        net.window = int(ckpt.config.get("train", {}).get("window", 5))
+        net.eval()
+        return net

@@ -1,0 +1,75 @@
+"""Metrics of goal prediction over the reach phase (the figures of ``evaluate-intent``).
+
+For an episode with a reach phase of ``R`` steps (steps ``0 .. R-1``, until the grasp starts),
+"a fraction ``f`` of the reach observed" is the prediction made after step
+``t_f = ceil(f R) - 1`` (at least 0), having seen steps ``0 .. t_f``.
+
+- **top-1 accuracy at f**: mean over episodes of ``[g*_{t_f} = target]``.
+- **ECE** (expected calibration error, top label; Guo et al. 2017): over every reach step of
+  every episode, the confidence ``max_i S_i / sum_i S_i`` of the normalised window scores and
+  whether ``g*`` is right; with ``M = 10`` equal-width bins ``B_m`` of confidence,
+  ``ECE = sum_m |B_m| / n |acc(B_m) - conf(B_m)|``.
+- **last change fraction**: ``(t_c + 1) / R`` where ``t_c`` is the last reach step at which
+  ``g*`` differs from the step before (0 if it never changes), averaged over episodes: how much
+  of the reach must be seen before the prediction settles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sa_arm.policy.intent import predict_goal
+
+FRACTIONS: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 0.9)
+"""Observed fractions of the reach at which accuracy is reported."""
+ECE_BINS = 10
+
+
+def fraction_step(fraction: float, reach_length: int) -> int:
+    """``t_f = max(ceil(f R) - 1, 0)``: the last step seen at fraction ``f`` of ``R`` steps."""
+    return max(math.ceil(fraction * reach_length - 1e-9) - 1, 0)
+
+
+def expected_calibration_error(
+    confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS
+) -> float:
+    """Top-label ECE of confidences in [0, 1] against correctness (equal-width bins)."""
+    conf = np.asarray(confidence, dtype=float).ravel()
+    ok = np.asarray(correct, dtype=float).ravel()
+    if conf.size == 0:
+        return float("nan")
+    which = np.minimum((conf * bins).astype(int), bins - 1)
+    ece = 0.0
+    for m in range(bins):
+        sel = which == m
+        if sel.any():
+            ece += sel.mean() * abs(ok[sel].mean() - conf[sel].mean())
+    return float(ece)
+
+
+def intent_metrics(
+    scores: np.ndarray,
+    target: np.ndarray,
+    reach_lengths: np.ndarray,
+    window: int,
+    fractions: Sequence[float] = FRACTIONS,
+) -> dict[str, object]:
+    """Accuracy at each fraction, ECE and last change fraction of per-step scores (B, T, 4)."""
+    g, conf = predict_goal(scores, window)
+    target = np.asarray(target)
+    acc = {}
+    for f in fractions:
+        steps = np.array([fraction_step(f, int(r)) for r in reach_lengths])
+        acc[str(f)] = float(np.mean(g[np.arange(len(g)), steps] == target))
+    confs, oks, last = [], [], []
+    for i, r in enumerate(np.asarray(reach_lengths, dtype=int)):
+        gi = g[i, :r]
+        confs.append(conf[i, :r])
+        oks.append(gi == target[i])
+        changes = np.flatnonzero(gi[1:] != gi[:-1])
+        last.append((changes[-1] + 2) / r if changes.size else 0.0)
+    ece = expected_calibration_error(np.concatenate(confs), np.concatenate(oks))
+    return {"accuracy": acc, "ece": ece, "last_change_fraction": float(np.mean(last))}

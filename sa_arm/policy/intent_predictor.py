@@ -1,0 +1,254 @@
+"""The stateful intent predictor of live loops: a pure-numpy forward of :class:`IntentNet`.
+
+One call of :meth:`IntentPredictor.step` advances N episodes by one step: LSTM cell, decoder,
+softmax heatmap, per-object scores, window sum and goal (formulas in :mod:`sa_arm.policy.intent`).
+It is numerically the same function as ``IntentNet`` run over the whole sequence (float64 here,
+float32 there), without a torch call per step, so batch 1 takes tens of microseconds.
+
+Each stride-2 transposed convolution (kernel 4, padding 1) is computed tap by tap: output
+pixel ``(2m + a, 2n + b)`` only sees inputs ``(m + d, n + e)``, ``d, e in {-1, 0, 1}``, through
+tap ``k(a, d)`` with ``k(0, 0) = 1, k(0, -1) = 3, k(1, 1) = 0, k(1, 0) = 2`` (from
+``y = 2 i - 1 + k``), i.e. four taps per output pixel (the sub-pixel view of Shi et al. 2016).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sa_arm.constants import MAX_OBSTACLES, N_OBJECTS
+from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.geometry import OBSTACLE_FEATURES
+from sa_arm.policy.intent import (
+    IntentNet,
+    axis_masks,
+    check_features,
+    check_grid,
+    goal_and_confidence,
+    intent_features,
+)
+
+TAP = {(0, 0): 1, (0, -1): 3, (1, 1): 0, (1, 0): 2}
+"""Sub-pixel tap table ``(output parity a, input offset d) -> kernel index k``."""
+DEFAULT_SIDE = 0.04
+"""Object side assumed when a caller gives none [m] (the middle of the sampled range)."""
+
+
+class _TapDeconv:
+    """One stride-2 ConvTranspose2d (kernel 4, padding 1): a product, then a 4-tap gather.
+
+    ``Z = W^T X`` gives every kernel tap's contribution at every input pixel (one product over
+    the input channels); output pixel ``(2m + a, 2n + b)`` is the sum of the four taps
+    ``(k(a, d), k(b, e))`` read at input pixel ``(m + d, n + e)`` of the zero-padded map.
+    """
+
+    def __init__(self, weight: np.ndarray, bias: np.ndarray, size: int) -> None:
+        self.c_in, self.c_out = weight.shape[:2]
+        self.size = s = size
+        self.wt = weight.reshape(self.c_in, self.c_out * 16).T.copy()  # rows (c_out, ky, kx)
+        self.bias = bias[:, None, None]
+        p = s + 2
+        co, m, a, n, b = np.meshgrid(np.arange(self.c_out), np.arange(s), (0, 1), np.arange(s),
+                                     (0, 1), indexing="ij")
+        taps = []
+        for (pa, d), ky in TAP.items():
+            for (pb, e), kx in TAP.items():
+                taps.append((pa, d, ky, pb, e, kx))
+        idx = np.zeros((*co.shape, 4), dtype=np.int64)
+        for ta in (0, 1):
+            for tb in (0, 1):
+                sel = [t for t in taps if t[0] == ta and t[3] == tb]
+                where = (a == ta) & (b == tb)
+                for j, (_, d, ky, _, e, kx) in enumerate(sel):
+                    row = co * 16 + ky * 4 + kx
+                    col = (m + 1 + d) * p + (n + 1 + e)
+                    idx[..., j][where] = (row * p * p + col)[where]
+        self.idx = np.ascontiguousarray(np.moveaxis(idx, -1, 0).reshape(4, -1))
+        self.pad = np.zeros((0, self.c_in, p * p))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """(N, C_in, size, size) -> (N, C_out, 2 size, 2 size)."""
+        n, s = len(x), self.size
+        if len(self.pad) != n:
+            self.pad = np.zeros((n, self.c_in, (s + 2) * (s + 2)))
+        self.pad.reshape(n, self.c_in, s + 2, s + 2)[:, :, 1:-1, 1:-1] = x
+        z = (self.wt @ self.pad).reshape(n, -1)
+        if n == 1:
+            g = z[0][self.idx][:, None]
+        else:
+            g = np.take(z, self.idx, axis=1).transpose(1, 0, 2)
+        y = (g[0] + g[1]) + (g[2] + g[3])
+        return y.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
+
+
+@dataclass
+class IntentStep:
+    """The intent of N episodes after one step.
+
+    Attributes:
+        scores: Per-object scores ``c`` (N, 4) (heatmap mass under each object).
+        g_star: Predicted goal object (N,) (argmax of the window sums).
+        confidence: Normalised window score of ``g_star`` (N,) in [1/4, 1].
+        heatmap: Probabilities (N, G, G) (``ij`` indexing), if asked for.
+    """
+
+    scores: np.ndarray
+    g_star: np.ndarray
+    confidence: np.ndarray
+    heatmap: np.ndarray | None = None
+
+
+class IntentPredictor:
+    """Stateful, batched intent inference (numpy) from an :class:`IntentNet`.
+
+    Args:
+        net: A trained network.
+        window: ``k`` of ``g*`` [steps] (default: the one stored at training, else 5).
+    """
+
+    def __init__(self, net: IntentNet, window: int | None = None) -> None:
+        self.net = net
+        self.name = getattr(net, "name", "intent")
+        self.grid = net.cfg.grid
+        self.window = int(window or getattr(net, "window", 5) or 5)
+        if self.window < 1:
+            raise ValueError(f"window: expected at least 1 step, got {self.window}")
+        sd = {k: v.detach().double().numpy() for k, v in net.state_dict().items()}
+        std, mean = sd["in_std"], sd["in_mean"]
+        wx = sd["lstm.weight_ih_l0"].T / std[:, None]
+        self._wx = wx
+        self._wh = sd["lstm.weight_hh_l0"].T.copy()
+        self._b = sd["lstm.bias_ih_l0"] + sd["lstm.bias_hh_l0"] - mean @ wx
+        # sigmoid(z) = (1 + tanh(z / 2)) / 2: halve the i, f, o gate columns, one tanh per step
+        hd = net.cfg.hidden
+        scale = np.full(4 * hd, 0.5)
+        scale[2 * hd : 3 * hd] = 1.0
+        self._wx, self._wh, self._b = self._wx * scale, self._wh * scale, self._b * scale
+        self._wfc = sd["fc.weight"].T.copy()
+        self._bfc = sd["fc.bias"]
+        self._c0 = net.cfg.channels[0]
+        self._base = net.base
+        self._d1 = _TapDeconv(sd["deconv1.weight"], sd["deconv1.bias"], net.base)
+        self._d2 = _TapDeconv(sd["deconv2.weight"], sd["deconv2.bias"], 2 * net.base)
+        self._skip = net.beta is not None
+        if self._skip:
+            self._wb = sd["beta.weight"].T.copy()
+            self._bb = sd["beta.bias"]
+        self._centres = sd["centres"]
+        self._sigma = net.cfg.raster_sigma * net.cfg.workspace[0] / net.cfg.grid
+        self.hidden = net.cfg.hidden
+        self.reset(1)
+
+    @classmethod
+    def from_checkpoint(
+        cls, path: str | os.PathLike[str], window: int | None = None
+    ) -> IntentPredictor:
+        """Load an ``intent`` checkpoint (see :meth:`IntentNet.load` for the errors)."""
+        return cls(IntentNet.load(path), window)
+
+    def check_scene(self, scene: Any) -> None:
+        """Refuse a scene whose workspace, or a model whose grid, differs from this package's.
+
+        Raises:
+            CheckpointError: naming the model's and the scene's grid or workspace [m].
+        """
+        cfg = self.net.cfg
+        check_grid(cfg.grid, cfg.workspace, f"intent model {self.name!r}")
+        if not np.allclose(np.asarray(scene.workspace, dtype=float), cfg.workspace):
+            raise CheckpointError(
+                f"intent model {self.name!r}: heatmap covers a workspace of {cfg.workspace} m, "
+                f"the scene's is {tuple(scene.workspace)} m"
+            )
+
+    def reset(self, n: int) -> None:
+        """Start ``n`` episodes (zero LSTM state, empty score window)."""
+        self.n = int(n)
+        self.h = np.zeros((self.n, self.hidden))
+        self.c = np.zeros((self.n, self.hidden))
+        self._buf = np.zeros((self.n, self.window, N_OBJECTS))
+        self.t = 0
+
+    def step(
+        self,
+        position: Any,
+        velocity: Any,
+        a_u: Any,
+        objects: Any,
+        place: Any,
+        obstacles: Any | None = None,
+        held: Any | None = None,
+        object_sides: Any | None = None,
+        return_heatmap: bool = False,
+    ) -> IntentStep:
+        """Advance every episode by one step.
+
+        Args:
+            position: Gripper positions (N, 2) [m].
+            velocity: Gripper velocities (N, 2) [m/s].
+            a_u: Operator commands (N, 2) [m/s].
+            objects: Object centres (N, 4, 2) [m].
+            place: Place locations (N, 2) [m].
+            obstacles: Obstacle encodings (N, 3, 6) (default: none).
+            held: Held object per episode (N,), -1 if none (default: none held).
+            object_sides: Object sides (N, 4) [m] for the read-out (default 0.04 m).
+            return_heatmap: Also return the (N, G, G) heatmap.
+
+        Raises:
+            InvalidCommandError: a batch other than :meth:`reset`'s, wrong shapes, NaN / inf.
+        """
+        p = np.asarray(position, dtype=float).reshape(-1, 2)
+        n = len(p)
+        if n != self.n:
+            raise InvalidCommandError(f"position: {n} rows, but reset() started {self.n} episodes")
+        obj = np.asarray(objects, dtype=float).reshape(n, N_OBJECTS, 2)
+        if obstacles is None:
+            obs = np.zeros((n, MAX_OBSTACLES, OBSTACLE_FEATURES))
+        else:
+            obs = np.asarray(obstacles, dtype=float).reshape(n, MAX_OBSTACLES, OBSTACLE_FEATURES)
+        hl = np.full(n, -1) if held is None else np.asarray(held).reshape(n)
+        x = intent_features(
+            p, np.asarray(velocity, float).reshape(n, 2), np.asarray(a_u, float).reshape(n, 2),
+            obj, np.asarray(place, float).reshape(n, 2), hl, obs,
+        )
+        check_features(x)
+        sides = (np.full((n, N_OBJECTS), DEFAULT_SIDE) if object_sides is None
+                 else np.asarray(object_sides, float).reshape(n, N_OBJECTS))
+        place_ = x[:, 14:16] + p
+        heat = self._advance(x, obj, place_)
+        mx, my = axis_masks(obj, sides, self.grid)
+        scores = ((mx @ heat) * my).sum(-1)
+        self._buf[:, self.t % self.window] = scores
+        self.t += 1
+        g, conf = goal_and_confidence(self._buf.sum(1))
+        return IntentStep(scores, g, conf, heat if return_heatmap else None)
+
+    def step_view(self, obs: Any, a_u: Any, return_heatmap: bool = False) -> IntentStep:
+        """:meth:`step` from a batched planar observation (a :class:`PlanarObservation`)."""
+        return self.step(obs.position, obs.velocity, a_u, obs.objects, obs.place, obs.obstacles,
+                         obs.held, obs.object_sides, return_heatmap)
+
+    def _advance(self, x: np.ndarray, objects: np.ndarray, place: np.ndarray) -> np.ndarray:
+        """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
+        z = np.tanh(x @ self._wx + self.h @ self._wh + self._b)
+        hd = self.hidden
+        i = 0.5 + 0.5 * z[:, :hd]
+        f = 0.5 + 0.5 * z[:, hd : 2 * hd]
+        g = z[:, 2 * hd : 3 * hd]
+        o = 0.5 + 0.5 * z[:, 3 * hd :]
+        self.c = f * self.c + i * g
+        self.h = h = o * np.tanh(self.c)
+        y = np.maximum(h @ self._wfc + self._bfc, 0.0)
+        y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
+        logits = self._d2(np.maximum(y, 0.0))[:, 0]
+        if self._skip:
+            beta = h @ self._wb + self._bb
+            goals = np.concatenate([objects, place[:, None]], axis=1)
+            ex = np.exp(-0.5 * ((self._centres[0] - goals[..., 0:1]) / self._sigma) ** 2)
+            ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
+            logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
+        flat = logits.reshape(len(h), -1)
+        e = np.exp(flat - flat.max(1, keepdims=True))
+        return (e / e.sum(1, keepdims=True)).reshape(logits.shape)

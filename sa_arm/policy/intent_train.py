@@ -1,0 +1,246 @@
+"""Training of the intent network on direct-control episodes (the paper: 19 people, ~1400 runs).
+
+**Target.** The true current goal as a heatmap: a normalised Gaussian blob of SD
+``target_sigma`` (1 cell, 14.3 mm) centred on ``goal_position`` (the target object during reach
+and grasp, the place location from the carry on),
+``q(i, j) ~ exp(-|x_ij - g|^2 / (2 sigma^2))``. The loss is the cross-entropy
+``-sum_ij q(i, j) log softmax(logits)_ij`` averaged over valid steps. A blob rather than the one
+cell under the goal: a prediction one cell off is then penalised less than one on another
+object, and most of its mass still lies under the object, where :func:`read_scores` reads it.
+
+**Augmentation.** Object slots (and obstacle slots) are permuted per sequence each epoch: the
+slot order means nothing, and the spatial target does not depend on it.
+
+**Validation.** Whole participants are held out (``val_participants`` of the 19), so the
+validation accuracy measures generalisation to new people, as the evaluation on the held-out
+split does. Training is deterministic for a seed (fixed threads, seeded generators).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.intent import (
+    N_OBJECTS,
+    IntentNet,
+    IntentNetConfig,
+    cell_centres,
+    intent_features,
+    predict_goal,
+    read_scores,
+)
+from sa_arm.policy.intent_data import IntentSequences, load_sequences
+from sa_arm.worlds.base import Phase
+
+
+@dataclass(frozen=True)
+class IntentTrainConfig:
+    """Configuration of :func:`train_intent` (defaults reproduce the shipped ``intent.pt``).
+
+    Attributes:
+        data: Direct-control episode file (``sa-arm collect --mode direct``).
+        out: Output checkpoint.
+        name: Model name stored in the checkpoint (reported by ``evaluate-intent``).
+        net: Architecture.
+        epochs: Passes over the training episodes [-].
+        batch_size: Episodes per step [-].
+        lr: Peak Adam learning rate (cosine decay to 2 % of it) [-].
+        weight_decay: AdamW weight decay [-].
+        target_sigma: SD of the Gaussian target blob [cells].
+        decode_fraction: Fraction of each batch's valid steps decoded into heatmaps and scored
+            (a random subset; the LSTM runs over every step). Neighbouring steps are nearly
+            the same sample, so this saves decoder time at little cost [-].
+        window: ``k`` of the goal prediction, stored for the predictor [steps].
+        val_participants: Training participants held out for validation [-].
+        seed: Seed of the split, initialisation, batches and augmentation.
+        threads: Torch intra-op threads [-].
+        max_episodes: Use only the first episodes (0: all) (small test runs).
+        progress: Show a progress bar.
+    """
+
+    data: str = "data/direct_open.h5"
+    out: str = "assets/checkpoints/intent.pt"
+    name: str = "intent"
+    net: IntentNetConfig = dataclasses.field(default_factory=IntentNetConfig)
+    epochs: int = 30
+    batch_size: int = 64
+    lr: float = 3e-3
+    weight_decay: float = 1e-5
+    target_sigma: float = 1.0
+    decode_fraction: float = 0.25
+    window: int = 5
+    val_participants: int = 2
+    seed: int = 0
+    threads: int = 1
+    max_episodes: int = 0
+    progress: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["net"] = self.net.to_dict()
+        return d
+
+
+class _Batch:
+    """Torch tensors of a batch of sequences, cropped to its longest episode."""
+
+    def __init__(self, s: IntentSequences, rows: np.ndarray, gen: np.random.Generator | None):
+        t = int(s.lengths[rows].max())
+        objects = s.objects[rows, :t]
+        sides = s.sides[rows]
+        obstacles = s.obstacles[rows]
+        if gen is not None:  # slot permutation (augmentation)
+            perm = np.argsort(gen.random((len(rows), N_OBJECTS)), axis=1)
+            objects = np.take_along_axis(objects, perm[:, None, :, None], axis=2)
+            sides = np.take_along_axis(sides, perm, axis=1)
+            operm = np.argsort(gen.random(obstacles.shape[:2]), axis=1)
+            obstacles = np.take_along_axis(obstacles, operm[..., None], axis=1)
+        pos = s.position[rows, :t]
+        place = np.broadcast_to(s.place[rows, None], pos.shape)
+        obs_t = np.broadcast_to(obstacles[:, None], (len(rows), t, *obstacles.shape[1:]))
+        feats = intent_features(pos, s.velocity[rows, :t], s.a_u[rows, :t], objects, place,
+                                s.held[rows, :t], obs_t)
+        goals = np.concatenate([objects, place[:, :, None]], axis=2)
+        f32 = torch.float32
+        self.features = torch.as_tensor(feats, dtype=f32)
+        self.goals = torch.as_tensor(goals, dtype=f32)
+        self.objects = torch.as_tensor(objects, dtype=f32)
+        self.sides = torch.as_tensor(np.repeat(sides[:, None], t, axis=1), dtype=f32)
+        self.mask = torch.as_tensor(s.mask[rows, :t])
+        self.reach = torch.as_tensor(s.phase[rows, :t] == int(Phase.REACH)) & self.mask
+        self.goal_position = torch.as_tensor(s.goal_position[rows, :t], dtype=f32)
+
+
+def target_axes(goal: torch.Tensor, sigma_cells: float, net: IntentNet) -> tuple[Any, Any]:
+    """Normalised separable Gaussian target along x and y (..., G) for goals (..., 2) [m]."""
+    sigma = sigma_cells * net.cfg.workspace[0] / net.cfg.grid
+    c = net.centres.to(goal.dtype)
+    tx = torch.softmax(-0.5 * ((c[0] - goal[..., 0:1]) / sigma) ** 2, -1)
+    ty = torch.softmax(-0.5 * ((c[1] - goal[..., 1:2]) / sigma) ** 2, -1)
+    return tx, ty
+
+
+def heatmap_loss(
+    net: IntentNet, batch: _Batch, sigma_cells: float, keep: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Cross-entropy of the heatmap to the Gaussian goal blob over the valid steps.
+
+    Args:
+        keep: Optional (B, T) subset of the steps to score (``decode_fraction``).
+    """
+    hidden, _ = net.encode(batch.features)
+    m = batch.mask if keep is None else batch.mask & keep
+    logits = net.decode(hidden[m], batch.goals[m])
+    logp = torch.log_softmax(logits.flatten(-2), -1).view_as(logits)
+    tx, ty = target_axes(batch.goal_position[m], sigma_cells, net)
+    return -torch.einsum("nij,ni,nj->n", logp, tx, ty).mean()
+
+
+@torch.no_grad()
+def evaluate_sequences(
+    net: IntentNet, s: IntentSequences, window: int, batch_size: int = 64
+) -> dict[str, float]:
+    """Validation figures: loss, reach-step top-1 accuracy and accuracy at half the reach."""
+    net.eval()
+    losses, correct, total, half = [], 0, 0, []
+    for b in range(0, len(s), batch_size):
+        rows = np.arange(b, min(b + batch_size, len(s)))
+        batch = _Batch(s, rows, None)
+        losses.append(float(heatmap_loss(net, batch, 1.0)) * len(rows))
+        logits, _ = net(batch.features, batch.goals)
+        g = net.cfg.grid
+        p = torch.softmax(logits.flatten(-2), -1).unflatten(-1, (g, g))
+        scores = read_scores(p, batch.objects, batch.sides).numpy()
+        g_star, _ = predict_goal(scores, window)
+        for i, r in enumerate(rows):
+            n = int(s.reach_lengths[r])
+            correct += int((g_star[i, :n] == s.target[r]).sum())
+            total += n
+            half.append(g_star[i, max(math.ceil(0.5 * n) - 1, 0)] == s.target[r])
+    net.train()
+    return {
+        "loss": sum(losses) / len(s),
+        "reach_accuracy": correct / max(total, 1),
+        "accuracy_at_half_reach": float(np.mean(half)),
+    }
+
+
+def split_participants(s: IntentSequences, n_val: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices (train, validation), holding out ``n_val`` whole participants."""
+    people = np.unique(s.participant)
+    rng = np.random.default_rng([seed, 0x1A7E])
+    val_people = rng.choice(people, size=min(n_val, len(people) - 1), replace=False)
+    is_val = np.isin(s.participant, val_people)
+    return np.flatnonzero(~is_val), np.flatnonzero(is_val)
+
+
+def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
+    """Train an :class:`IntentNet` on ``cfg.data`` and write the checkpoint ``cfg.out``.
+
+    Returns:
+        Summary: episodes, epochs, seconds, final train loss, validation figures, checkpoint.
+    """
+    from tqdm.auto import tqdm
+
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    gen = np.random.default_rng(cfg.seed)
+    tgen = torch.Generator().manual_seed(cfg.seed)
+    t0 = time.perf_counter()
+    seqs = load_sequences(cfg.data)
+    if cfg.max_episodes:
+        seqs = seqs.subset(np.arange(min(cfg.max_episodes, len(seqs))))
+    train_rows, val_rows = split_participants(seqs, cfg.val_participants, cfg.seed)
+    train, val = seqs.subset(train_rows), seqs.subset(val_rows)
+    net = IntentNet(cfg.net)
+    norm = _Batch(train, np.arange(len(train)), None)
+    net.set_normalisation(norm.features[norm.mask])
+    steps_per_epoch = math.ceil(len(train) / cfg.batch_size)
+    total = cfg.epochs * steps_per_epoch
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda k: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * min(k / total, 1.0)))
+    )
+    bar = tqdm(total=total, desc=f"train {cfg.name}", disable=not cfg.progress, leave=False)
+    train_loss = float("nan")
+    for _ in range(cfg.epochs):
+        order = gen.permutation(len(train))
+        running = 0.0
+        for b in range(steps_per_epoch):
+            batch = _Batch(train, order[b * cfg.batch_size : (b + 1) * cfg.batch_size], gen)
+            keep = torch.rand(batch.mask.shape, generator=tgen) < cfg.decode_fraction
+            loss = heatmap_loss(net, batch, cfg.target_sigma, keep)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+            opt.step()
+            sched.step()
+            running += float(loss.detach())
+            bar.update(1)
+        train_loss = running / steps_per_epoch
+        bar.set_postfix(loss=f"{train_loss:.3f}")
+    bar.close()
+    val_figs = evaluate_sequences(net, val, cfg.window) if len(val) else {}
+    net.eval()
+    net.save(cfg.out, cfg.to_dict(), file_hash(cfg.data), name=cfg.name)
+    return {
+        "checkpoint": str(cfg.out),
+        "name": cfg.name,
+        "episodes_train": len(train),
+        "episodes_val": len(val),
+        "epochs": cfg.epochs,
+        "seconds": round(time.perf_counter() - t0, 1),
+        "train_loss": train_loss,
+        "val": val_figs,
+    }
+
+
+__all__ = ["IntentTrainConfig", "cell_centres", "evaluate_sequences", "train_intent"]
