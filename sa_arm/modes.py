@@ -72,7 +72,7 @@ def _load_builtin_modes() -> None:
     _LOADED = True
     import importlib
 
-    for module in ("sa_arm.policy.autonomy", "sa_arm.policy.arbiters"):
+    for module in ("sa_arm.policy.autonomy", "sa_arm.policy.shared_modes"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:

@@ -84,6 +84,45 @@ def arbitration_features(
     return out
 
 
+def arbitration_features_torch(
+    position: torch.Tensor,
+    velocity: torch.Tensor,
+    a_u: torch.Tensor,
+    a_r: torch.Tensor,
+    scores: torch.Tensor,
+    carrying: torch.Tensor,
+    goal: torch.Tensor,
+) -> torch.Tensor:
+    """The torch twin of :func:`arbitration_features` (differentiable), (..., 19) float32."""
+    ws = torch.as_tensor(_WS, dtype=position.dtype)
+    nu = torch.linalg.norm(a_u, dim=-1)
+    nr = torch.linalg.norm(a_r, dim=-1)
+    ok = (nu > 1e-6) & (nr > 1e-6)
+    denom = torch.where(ok, nu * nr, torch.ones_like(nu))
+    cos = torch.where(ok, (a_u * a_r).sum(-1) / denom, torch.zeros_like(nu))
+    cross = a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]
+    sin = torch.where(ok, cross / denom, torch.zeros_like(nu))
+    s = scores.clamp_min(0.0)
+    total = s.sum(-1, keepdim=True)
+    p = torch.where(total > 0, s / torch.where(total > 0, total, torch.ones_like(total)), 0.25)
+    top = torch.sort(p, dim=-1).values
+    feats = [
+        position / ws - 0.5,
+        velocity / MAX_SPEED,
+        a_u / MAX_SPEED,
+        a_r / MAX_SPEED,
+        cos[..., None],
+        sin[..., None],
+        (nu / MAX_SPEED)[..., None],
+        p,
+        top[..., -1:],
+        top[..., -1:] - top[..., -2:-1],
+        carrying.to(position.dtype)[..., None],
+        (torch.linalg.norm(goal - position, dim=-1) / _DIAG)[..., None],
+    ]
+    return torch.cat(feats, dim=-1).float()
+
+
 @dataclass(frozen=True)
 class ArbitrationConfig:
     """Architecture of :class:`ArbitrationNet`.

@@ -1,0 +1,282 @@
+"""``sa-arm aggregate``: learning arbitration by hindsight data aggregation (paper, Sec. III-C).
+
+Round 0 pretrains the arbiter on direct-control episodes (the paper: 100 of them). Round ``r``
+(1 ... R) runs ``episodes_per_round`` (the paper: 30) shared-control episodes with the arbiter of
+round ``r - 1`` and the training participants, labels every step of every episode collected so
+far with the hindsight alpha (:mod:`sa_arm.policy.arbitration_data`), and retrains, warm-started
+from round ``r - 1`` (DAgger: the training states are those the learned arbiter itself
+produces). After four rounds the models have seen 30, 60, 90 and 120 shared-control episodes.
+
+Everything lives in ``out/``: ``episodes.h5`` (append-safe; every episode has a key
+``direct/<i>`` or ``round<r>/<i>``), ``round_<r>.pt`` for every round, and ``aggregate.json``. A
+killed run resumes: finished rounds are skipped, a round's missing episodes are run again
+(episodes are seeded, so a rerun gives the same ones) and nothing is duplicated.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sa_arm import __version__
+from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
+from sa_arm.data import EpisodeFile, EpisodeWriter
+from sa_arm.evaluation import summarize, write_json
+from sa_arm.modes import ModeConfig
+from sa_arm.operators.population import SPLITS, participant, participants
+from sa_arm.policy.arbitration import ArbitrationNet
+from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode
+from sa_arm.policy.arbitration_train import ArbiterTraining, train_arbiter
+from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
+from sa_arm.policy.intent import IntentNet
+from sa_arm.policy.motion import MotionPolicy
+from sa_arm.policy.shared_modes import motion_encoding
+from sa_arm.rollout import EpisodeSpec, OperatorSpec, episode_seed, iter_rollouts, make_jobs
+from sa_arm.scene import check_family, sample_scenes
+from sa_arm.study import to_episode
+
+AGGREGATE_SCENE_SEED = 300
+"""Scenes of aggregation rounds are sampled from this seed + round (never the eval sets)."""
+
+
+@dataclass(frozen=True)
+class AggregateConfig:
+    """``sa-arm aggregate``: hindsight data aggregation of the learned arbiter.
+
+    Attributes:
+        out: Run folder (episodes, round checkpoints, summary).
+        scenes: Scene family.
+        rounds: Shared-control rounds after pretraining.
+        episodes_per_round: Shared-control episodes per round (the paper: 30).
+        pretrain_episodes: Direct-control episodes of round 0 (the paper: 100).
+        participants: ``train``, or one participant's name for per-user adaptation.
+        seed: Run seed.
+        loss: ``alpha`` (the paper's MSE) or ``action`` (through the blend).
+        blend: ``geometric`` (the paper) or ``linear``.
+        pretrain_epochs: Epochs of round 0.
+        round_epochs: Epochs of each retraining.
+        start: Warm-start checkpoint for round 1 instead of pretraining (per-user adaptation).
+        intent: Intent checkpoint override.
+        motion: Motion checkpoint override.
+        install: Copy the round checkpoints to the shipped defaults (assets/checkpoints).
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes.
+    """
+
+    out: str = "runs/aggregate_open"
+    scenes: str = "open"
+    rounds: int = 4
+    episodes_per_round: int = 30
+    pretrain_episodes: int = 100
+    participants: str = "train"
+    seed: int = 0
+    loss: str = "alpha"
+    blend: str = "geometric"
+    pretrain_epochs: int = 60
+    round_epochs: int = 30
+    start: str | None = None
+    intent: str | None = None
+    motion: str | None = None
+    install: bool = False
+    backend: str = "serial"
+    workers: int | None = None
+
+
+def _people(name: str) -> list[str]:
+    if name in SPLITS:
+        return [p.name for p in participants(name)]
+    return [participant(name).name]
+
+
+def round_specs(cfg: AggregateConfig, r: int, n: int) -> list[EpisodeSpec]:
+    """The episodes of round ``r`` (0: the direct-control pretraining episodes)."""
+    people = _people(cfg.participants)
+    scenes = sample_scenes(cfg.scenes, n, AGGREGATE_SCENE_SEED + 1000 * cfg.seed + r)
+    return [
+        EpisodeSpec(
+            i, scenes[i].to_json(), people[i % len(people)], episode_seed(cfg.seed * 100 + r, i)
+        )
+        for i in range(n)
+    ]
+
+
+def _key(r: int, i: int) -> str:
+    return f"direct/{i}" if r == 0 else f"round{r}/{i}"
+
+
+class Aggregation:
+    """One aggregation run (see the module docstring)."""
+
+    def __init__(self, cfg: AggregateConfig, progress: bool = True) -> None:
+        check_family(cfg.scenes)
+        self.cfg = cfg
+        self.progress = progress
+        self.out = Path(cfg.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        overrides = {k: v for k, v in (("intent", cfg.intent), ("motion", cfg.motion)) if v}
+        self.intent_path = default_checkpoint("intent", cfg.scenes, overrides)
+        self.motion_path = default_checkpoint("motion", cfg.scenes, overrides)
+        self.intent = IntentNet.load(self.intent_path)
+        self.motion = MotionPolicy.from_checkpoint(self.motion_path)
+        self.episodes_path = self.out / "episodes.h5"
+        self.env_args = {
+            "world": "planar",
+            "scenes": cfg.scenes,
+            "dt": DT,
+            "max_steps": MAX_STEPS,
+            "purpose": "hindsight data aggregation",
+        }
+        self._labels: dict[str, LabelledEpisode] = {}
+        self.summary: dict[str, Any] = {
+            "config": cfg.__dict__,
+            "rounds": [],
+            "sa_arm_version": __version__,
+        }
+
+    def checkpoint(self, r: int) -> Path:
+        return self.out / f"round_{r}.pt"
+
+    def trained_with(self, r: int, n_shared: int) -> dict[str, Any]:
+        return {
+            "round": r,
+            "shared_episodes": n_shared,
+            "scenes": self.cfg.scenes,
+            "blend": self.cfg.blend,
+            "loss": self.cfg.loss,
+            "intent_grid": INTENT_GRID,
+            "motion_encoding": motion_encoding(),
+            "intent_hash": file_hash(self.intent_path),
+            "motion_hash": file_hash(self.motion_path),
+            "participants": self.cfg.participants,
+        }
+
+    # --- episodes --------------------------------------------------------------------------
+    def collect(self, r: int, n: int) -> dict[str, Any]:
+        """Run the missing episodes of round ``r``; returns their summary (all n episodes)."""
+        specs = round_specs(self.cfg, r, n)
+        with EpisodeWriter(self.episodes_path, self.env_args, commit_every=n) as writer:
+            todo = [s for s in specs if not writer.has(_key(r, s.index))]
+            if todo:
+                mode = "direct" if r == 0 else "learned"
+                checkpoints = {"intent": str(self.intent_path), "motion": str(self.motion_path)}
+                if r > 0:
+                    checkpoints["arbitration"] = str(self.checkpoint(r - 1))
+                jobs = make_jobs(
+                    "planar",
+                    mode,
+                    todo,
+                    OperatorSpec(),
+                    ModeConfig(self.cfg.scenes, checkpoints),
+                    chunk_size=n,
+                )
+                for res in iter_rollouts(
+                    jobs, self.cfg.backend, self.cfg.workers, f"round {r}", self.progress
+                ):
+                    ep = to_episode(res)
+                    ep.attrs["key"] = _key(r, res.attrs["index"])
+                    ep.attrs["round"] = r
+                    writer.append(ep)
+        return self._round_stats(r, n)
+
+    def _round_stats(self, r: int, n: int) -> dict[str, Any]:
+        keys = {_key(r, i) for i in range(n)}
+        with EpisodeFile(self.episodes_path) as f:
+            attrs = [a for a in (f.episode_attrs(k) for k in f.names) if a.get("key") in keys]
+        return summarize(
+            attrs, "planar", self.cfg.scenes, "direct" if r == 0 else f"learned@{r - 1}"
+        )
+
+    def labelled(self, upto: int) -> list[LabelledEpisode]:
+        """Labels of every stored episode of rounds 0 ... ``upto`` (cached)."""
+        out = []
+        with EpisodeFile(self.episodes_path) as f:
+            for name in f.names:
+                attrs = f.episode_attrs(name)
+                if int(attrs.get("round", 0)) > upto:
+                    continue
+                key = attrs["key"]
+                if key not in self._labels:
+                    ep = f.load(name)
+                    self._labels[key] = label_episode(
+                        ep.steps, ep.attrs["scene"], self.intent, self.motion, self.intent.window
+                    )
+                out.append(self._labels[key])
+        return out
+
+    # --- rounds ----------------------------------------------------------------------------
+    def train(self, r: int, warm: ArbitrationNet | None, epochs: int) -> dict[str, Any]:
+        data = self.labelled(r)
+        settings = ArbiterTraining(
+            epochs=epochs, loss=self.cfg.loss, blend=self.cfg.blend, seed=self.cfg.seed + r
+        )
+        net, report = train_arbiter(data, settings, warm)
+        n_shared = sum(1 for k in self._labels if k.startswith("round"))
+        net.save(
+            self.checkpoint(r),
+            data_hash=file_hash(self.episodes_path),
+            extras=self.trained_with(r, n_shared),
+        )
+        report.pop("history", None)
+        return report
+
+    def run(self) -> dict[str, Any]:
+        cfg = self.cfg
+        t_all = time.perf_counter()
+        if cfg.start is None:
+            entry: dict[str, Any] = {"round": 0}
+            if not self.checkpoint(0).exists():
+                t0 = time.perf_counter()
+                entry["collected"] = self.collect(0, cfg.pretrain_episodes)
+                entry["training"] = self.train(0, None, cfg.pretrain_epochs)
+                entry["seconds"] = time.perf_counter() - t0
+            else:
+                entry["resumed"] = True
+            self.summary["rounds"].append(entry)
+        elif not self.checkpoint(0).exists():
+            shutil.copyfile(cfg.start, self.checkpoint(0))
+        for r in range(1, cfg.rounds + 1):
+            entry = {"round": r}
+            if self.checkpoint(r).exists():
+                entry["resumed"] = True
+                self.summary["rounds"].append(entry)
+                continue
+            t0 = time.perf_counter()
+            entry["collected"] = self.collect(r, cfg.episodes_per_round)
+            warm, _ = ArbitrationNet.load(self.checkpoint(r - 1))
+            entry["training"] = self.train(r, warm, cfg.round_epochs)
+            entry["seconds"] = time.perf_counter() - t0
+            self.summary["rounds"].append(entry)
+            write_json(self.out / "aggregate.json", self.summary)
+        self.summary["seconds"] = time.perf_counter() - t_all
+        if cfg.install:
+            self.install()
+        write_json(self.out / "aggregate.json", self.summary)
+        return self.summary
+
+    def install(self) -> list[str]:
+        """Copy round checkpoints to ``assets/checkpoints`` as the shipped defaults."""
+        dest = checkpoint_dir()
+        written = []
+        for r in range(self.cfg.rounds + 1):
+            src = self.checkpoint(r)
+            if src.exists():
+                target = dest / f"arbitration_{self.cfg.scenes}_r{r}.pt"
+                shutil.copyfile(src, target)
+                written.append(str(target))
+        final = self.checkpoint(self.cfg.rounds)
+        shutil.copyfile(final, dest / f"arbitration_{self.cfg.scenes}.pt")
+        written.append(str(dest / f"arbitration_{self.cfg.scenes}.pt"))
+        self.summary["installed"] = written
+        return written
+
+
+def aggregate(cfg: AggregateConfig, progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) an aggregation; returns the summary written to ``out/aggregate.json``."""
+    return Aggregation(cfg, progress).run()
+
+
+__all__ = ["AggregateConfig", "Aggregation", "aggregate", "round_specs"]

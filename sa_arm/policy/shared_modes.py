@@ -1,0 +1,97 @@
+"""Registration of the shared-control modes built on the shared policy.
+
+- ``linear-timid``, ``linear-aggressive``, ``margin-gate``, ``geometric-handcrafted``: the
+  hand-crafted arbiters of :mod:`sa_arm.policy.arbiters`.
+- ``learned``: the learned arbiter of the final aggregation round
+  (``arbitration_<scenes>.pt``); ``learned@R``: the model after round ``R``
+  (``arbitration_<scenes>_r<R>.pt``; ``R = 0`` is the model pretrained on direct control).
+
+Each uses the default intent and motion checkpoints of the scene family (see
+:mod:`sa_arm.policy.defaults`), or the ``--intent`` / ``--motion`` / ``--arbitration`` overrides.
+A learned arbiter is refused if the intent grid or the motion obstacle encoding it was trained
+with differ from those in use.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from typing import Any
+
+from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES
+from sa_arm.errors import CheckpointError
+from sa_arm.geometry import OBSTACLE_FEATURES
+from sa_arm.modes import ModeConfig, register_mode
+from sa_arm.policy.arbiters import HANDCRAFTED
+from sa_arm.policy.arbitration import ArbitrationNet
+from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
+from sa_arm.policy.intent_predictor import IntentPredictor
+from sa_arm.policy.motion import MotionPolicy
+from sa_arm.policy.shared import SharedAssistance
+
+log = logging.getLogger(__name__)
+_ROUND = re.compile(r"^learned@(\d+)$")
+
+
+def motion_encoding() -> list[int]:
+    """The obstacle encoding the motion network reads: (slots, features per slot)."""
+    return [MAX_OBSTACLES, OBSTACLE_FEATURES]
+
+
+def _networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
+    intent = IntentPredictor.from_checkpoint(
+        default_checkpoint("intent", config.scenes, config.checkpoints)
+    )
+    motion = MotionPolicy.from_checkpoint(
+        default_checkpoint("motion", config.scenes, config.checkpoints)
+    )
+    return intent, motion
+
+
+def arbitration_path(config: ModeConfig, name: str) -> Any:
+    """The arbitration checkpoint of ``learned`` or ``learned@R``."""
+    if config.checkpoints.get("arbitration"):
+        return default_checkpoint("arbitration", config.scenes, config.checkpoints)
+    m = _ROUND.match(name)
+    if m is None:
+        return default_checkpoint("arbitration", config.scenes)
+    path = checkpoint_dir() / f"arbitration_{config.scenes}_r{int(m.group(1))}.pt"
+    if not path.exists():
+        raise CheckpointError(f"{name}: no checkpoint {path}; run `sa-arm aggregate` first")
+    return path
+
+
+def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPredictor) -> None:
+    """Refuse an arbiter trained with another intent grid or motion obstacle encoding."""
+    grid = trained_with.get("intent_grid")
+    if grid is not None and int(grid) != int(intent.grid):
+        raise CheckpointError(
+            f"{path}: arbiter trained with a {grid} x {grid} intent grid, the intent model in "
+            f"use has {intent.grid} x {intent.grid}"
+        )
+    enc = trained_with.get("motion_encoding")
+    if enc is not None and list(enc) != motion_encoding():
+        raise CheckpointError(
+            f"{path}: arbiter trained with motion obstacle encoding {enc}, this package uses "
+            f"{motion_encoding()}"
+        )
+    if intent.grid != INTENT_GRID:
+        raise CheckpointError(f"intent grid {intent.grid} differs from the package's {INTENT_GRID}")
+
+
+def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
+    intent, motion = _networks(config)
+    return SharedAssistance(intent, motion, HANDCRAFTED[name])
+
+
+def _learned(config: ModeConfig, name: str) -> SharedAssistance:
+    intent, motion = _networks(config)
+    path = arbitration_path(config, name)
+    net, trained_with = ArbitrationNet.load(path)
+    check_trained_with(path, trained_with, intent)
+    return SharedAssistance(intent, motion, net, blend=trained_with.get("blend", "geometric"))
+
+
+for _name in HANDCRAFTED:
+    register_mode(_name, _handcrafted)
+register_mode("learned", _learned)
