@@ -200,7 +200,7 @@ def _quadratic_init(res: Residuals, via: list[tuple[int, np.ndarray]], w_via: fl
     T = res.T
     zero = np.zeros((T - 1, 2))
     terms = res.cost_terms(res.padded(zero))
-    for k in ("r_speed", "r_accel", "r_lo", "r_hi", "r_clear", "un", "an"):
+    for k in ("r_speed", "r_accel", "r_lo", "r_hi", "r_clear", "r_prefer", "un", "an"):
         if k in terms:
             terms[k] = np.zeros_like(terms[k])
     terms["x"] = np.full_like(terms["x"], 0.5 * WORKSPACE_SIZE[0])

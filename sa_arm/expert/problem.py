@@ -17,6 +17,9 @@ Residuals (Gauss-Newton minimises half their squared sum):
   represent (with ``w_goal = 0`` the problem is pure minimum acceleration);
 - limits (hinges): ``w_limit * max(0, |u_t| - v_max)`` and ``w_limit * max(0, |a_t| - a_max)``;
   bounding the command also bounds the velocity (a convex combination of command and velocity);
+- preferred clearance (soft hinge): ``w_prefer * max(0, prefer - sdf_k(x_t))``: keeps the
+  path a few centimetres off obstacles where that costs little, so that a policy imitating it
+  is not one small error away from contact;
 - clearance (hinge): ``w_clear * max(0, margin - sdf_k(x_t))`` for every obstacle ``k``, with the
   analytic gradient of the disc / box signed distance;
 - workspace (hinge): ``w_limit * max(0, lo - x_t, x_t - hi)`` per coordinate.
@@ -58,6 +61,8 @@ class ProblemConfig:
         w_accel_limit: Weight of acceleration excess [1 / (m/s^2)] (``w_limit * DT``: an
             excess of ``a`` costs as much as a speed excess of ``a * DT``).
         w_clear: Weight of clearance deficit [1 / m].
+        w_prefer: Weight of the deficit to the preferred clearance [1 / m].
+        prefer: Preferred clearance from obstacles (a soft target) [m].
         margin: Clearance every waypoint keeps from every obstacle [m].
         margin_slack: Extra clearance the hinge aims for, so that the soft hinge leaves the
             hard margin satisfied [m].
@@ -72,6 +77,8 @@ class ProblemConfig:
     w_limit: float = 300.0
     w_accel_limit: float = 15.0
     w_clear: float = 3000.0
+    w_prefer: float = 100.0
+    prefer: float = 0.04
     margin: float = 0.01
     margin_slack: float = 0.002
     limit_slack: float = 0.97
@@ -211,6 +218,7 @@ class Residuals:
             out["d"] = d
             out["g"] = g
             out["r_clear"] = c.w_clear * np.maximum(c.margin + c.margin_slack - d, 0.0)
+            out["r_prefer"] = c.w_prefer * np.maximum(c.prefer - d, 0.0)
         return out
 
     @staticmethod
@@ -273,6 +281,10 @@ class Residuals:
             g = terms["g"] * (terms["d"] < c.margin + c.margin_slack + CLEAR_BAND)[..., None]
             diag += c.w_clear**2 * np.einsum("tki,tkj->tij", g, g)
             grad[2:-2] -= c.w_clear * np.einsum("tk,tki->ti", r, g)
+            r = terms["r_prefer"]
+            g = terms["g"] * (r > 0)[..., None]
+            diag += c.w_prefer**2 * np.einsum("tki,tkj->tij", g, g)
+            grad[2:-2] -= c.w_prefer * np.einsum("tk,tki->ti", r, g)
         lo = 4
         ab[BANDWIDTH, lo : lo + 2 * (T - 1) : 2] += diag[:, 0, 0]
         ab[BANDWIDTH, lo + 1 : lo + 2 * (T - 1) : 2] += diag[:, 1, 1]
