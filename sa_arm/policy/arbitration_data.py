@@ -75,7 +75,10 @@ def run_intent(
     place = np.repeat(np.asarray(scene["place"], dtype=float)[None], len(pos), axis=0)
     obstacles = np.repeat(_obstacles(scene)[None], len(pos), axis=0)
     sides = np.repeat(np.asarray(scene["object_sides"], dtype=float)[None], len(pos), axis=0)
-    feats = intent_features(pos, steps["velocity"], steps["a_u"], objects, place, held, obstacles)
+    start = np.repeat(pos[:1], len(pos), axis=0)
+    feats = intent_features(
+        pos, steps["velocity"], steps["a_u"], objects, place, held, obstacles, start
+    )
     goals = np.concatenate([objects, place[:, None]], axis=1)
     with torch.inference_mode():
         heat = (

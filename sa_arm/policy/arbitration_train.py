@@ -135,7 +135,7 @@ def train_arbiter(
         torch.set_num_threads(threads)
     report = {
         "episodes": len(episodes),
-        "train_episodes": int(len(train_idx)),
+        "train_episodes": len(train_idx),
         "valid_episodes": n_valid,
         "labelled_steps": int(sum(int(e.valid.sum()) for e in episodes)),
         "best_valid_loss": best[0],

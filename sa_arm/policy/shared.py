@@ -101,7 +101,7 @@ class SharedAssistance:
             alpha = self.learned.step(feats)
         else:
             assert self.handcrafted is not None
-            conf, margin = window_confidence(self.window)
+            conf, margin = window_confidence(self.window.sum(axis=1))
             conf = np.where(carry, 1.0, conf)
             margin = np.where(carry, 1.0, margin)
             alpha = self.handcrafted.alpha(conf, margin)
@@ -163,7 +163,8 @@ class SharedPolicy(nn.Module):
             ``scores`` (B, T, 4), ``g_star`` (B, T), ``a_r`` and ``a_s`` (B, T, 2), ``alpha``
             (B, T), and the arbitration ``features`` (B, T, F).
         """
-        feats = intent_features(position, velocity, a_u, objects, place, held, obstacles)
+        start = position[..., :1, :].expand_as(position)
+        feats = intent_features(position, velocity, a_u, objects, place, held, obstacles, start)
         goals = torch.cat([objects, place[..., None, :]], dim=-2)
         heat = self.intent.heatmap(feats.float(), goals.float())
         scores = read_scores(heat.to(position.dtype), objects, object_sides)

@@ -1,0 +1,207 @@
+"""The shared policy, hand-crafted arbiters, arbiter training and aggregation (small nets)."""
+
+import numpy as np
+import pytest
+import torch
+
+from sa_arm.policy.arbiters import HANDCRAFTED, ramp
+from sa_arm.policy.arbitration import (
+    ArbitrationNet,
+    arbitration_features,
+    arbitration_features_torch,
+)
+from sa_arm.policy.arbitration_data import LabelledEpisode
+from sa_arm.policy.arbitration_train import ArbiterTraining, train_arbiter
+from sa_arm.policy.intent import IntentNet, IntentNetConfig
+from sa_arm.policy.intent_predictor import IntentPredictor
+from sa_arm.policy.motion import MotionNet, MotionNetConfig, MotionPolicy
+from sa_arm.policy.shared import SharedAssistance, SharedPolicy, window_confidence
+from sa_arm.rollout import make_jobs, run_rollouts
+from sa_arm.scene import sample_scenes
+from sa_arm.study import episode_specs
+
+
+def small_nets(seed=0):
+    torch.manual_seed(seed)
+    intent = IntentNet(IntentNetConfig(hidden=16, channels=(4, 4)))
+    motion = MotionNet(MotionNetConfig(hidden=(32, 32)))
+    arbiter = ArbitrationNet()
+    for m in (intent, motion, arbiter):
+        m.eval()
+    return intent, motion, arbiter
+
+
+def test_ramp_and_handcrafted_rules():
+    np.testing.assert_allclose(ramp([0.2, 0.6, 0.75, 0.9, 1.0], 0.6, 0.9), [0, 0, 0.5, 1, 1])
+    gate = HANDCRAFTED["margin-gate"]
+    np.testing.assert_array_equal(gate.alpha(np.ones(3), np.array([0.39, 0.41, 0.8])), [0, 1, 1])
+    assert HANDCRAFTED["geometric-handcrafted"].blend == "geometric"
+    assert HANDCRAFTED["linear-timid"].blend == "linear"
+    # Timid assists later than aggressive at every confidence.
+    c = np.linspace(0.25, 1, 50)
+    timid = HANDCRAFTED["linear-timid"].alpha(c, c)
+    aggressive = HANDCRAFTED["linear-aggressive"].alpha(c, c)
+    assert np.all(timid <= aggressive)
+
+
+def test_window_confidence():
+    conf, margin = window_confidence(np.array([[3.0, 1.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]))
+    np.testing.assert_allclose(conf, [0.75, 0.25])
+    np.testing.assert_allclose(margin, [0.5, 0.0])
+
+
+def test_feature_twins_agree():
+    rng = np.random.default_rng(1)
+    args = [
+        rng.uniform(0, 0.4, (5, 2)),
+        rng.normal(0, 0.1, (5, 2)),
+        rng.normal(0, 0.1, (5, 2)),
+        rng.normal(0, 0.1, (5, 2)),
+        rng.random((5, 4)),
+        rng.random(5) > 0.5,
+        rng.uniform(0, 0.4, (5, 2)),
+    ]
+    a = arbitration_features(*args)
+    b = arbitration_features_torch(*[torch.as_tensor(x) for x in args]).numpy()
+    np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def test_live_shared_policy_equals_the_differentiable_graph():
+    """The stateful numpy loop and the batched torch module are two implementations of one graph."""
+    intent, motion, arbiter = small_nets()
+    live = SharedAssistance(IntentPredictor(intent), MotionPolicy(motion), arbiter)
+    specs = episode_specs(sample_scenes("obstacles", 2, 5), 2, 0, "train")
+    (ep, _) = run_rollouts(make_jobs("planar", "direct", specs), backend="serial", progress=False)
+    from sa_arm.policy.arbitration_data import object_tracks
+    from sa_arm.scene import Scene
+
+    scene = Scene.from_json(specs[0].scene_json)
+    s = ep.steps
+    T = len(s["time"])
+    objects = object_tracks(scene.to_dict(), s["position"], s["held"].astype(np.int64))
+    from sa_arm.worlds.base import PlanarView
+
+    # Live loop over the recorded states.
+    live.reset(PlanarView.stack([_view(scene, s, objects, 0)]))
+    alphas, a_s = [], []
+    for t in range(T):
+        out = live.step(PlanarView.stack([_view(scene, s, objects, t)]), s["a_u"][t : t + 1])
+        alphas.append(out.alpha[0])
+        a_s.append(out.a_s[0])
+    graph = SharedPolicy(intent, motion, arbiter, window=live.intent.window)
+    tt = lambda x: torch.as_tensor(np.asarray(x)[None], dtype=torch.float64)  # noqa: E731
+    with torch.no_grad():
+        res = graph(
+            tt(s["position"]),
+            tt(s["velocity"]),
+            tt(s["a_u"]),
+            tt(objects),
+            tt(np.repeat(scene.object_sides[None], T, 0)),
+            tt(np.repeat(scene.place[None], T, 0)),
+            torch.as_tensor(s["held"][None].astype(np.int64)),
+            torch.as_tensor(s["phase"][None]),
+            tt(np.repeat(scene.obstacle_array()[None], T, 0)),
+        )
+    np.testing.assert_allclose(res["alpha"][0].numpy(), alphas, atol=2e-4)
+    np.testing.assert_allclose(res["a_s"][0].numpy(), np.array(a_s), atol=2e-4)
+
+
+def _view(scene, s, objects, t):
+    from sa_arm.worlds.base import PlanarView
+
+    return PlanarView(
+        time=np.array(s["time"][t]),
+        position=s["position"][t],
+        velocity=s["velocity"][t],
+        phase=np.array(s["phase"][t]),
+        held=np.array(s["held"][t]),
+        objects=objects[t],
+        object_sides=scene.object_sides,
+        place=scene.place,
+        place_radius=np.array(scene.place_radius),
+        obstacles=scene.obstacle_array(),
+        start=scene.start,
+    )
+
+
+class NaNMotion:
+    window = 5
+
+    def act(self, position, velocity, goal, obstacles, check=True):
+        out = np.full(np.shape(position), 0.1)
+        out[0] = np.nan
+        return out
+
+
+def test_network_nan_falls_back_to_direct_control():
+    intent, _, arbiter = small_nets()
+    live = SharedAssistance(IntentPredictor(intent), NaNMotion(), HANDCRAFTED["linear-aggressive"])
+    from sa_arm.worlds.planar import PlanarWorldBatch
+
+    world = PlanarWorldBatch(sample_scenes("open", 3, 1))
+    view = world.view()
+    live.reset(view)
+    a_u = np.full((3, 2), 0.05)
+    out = live.step(view, a_u)
+    assert out.fallback.tolist() == [True, False, False]
+    np.testing.assert_array_equal(out.a_s[0], a_u[0])
+    assert out.alpha[0] == 0.0
+    assert np.isfinite(out.a_s).all()
+
+
+def test_arbiter_learns_a_known_target():
+    """Target alpha = 1 in the carry phase and 0 in the reach: the net must learn the rule."""
+    rng = np.random.default_rng(0)
+    eps = []
+    for _ in range(24):
+        T = 40
+        feats = rng.normal(size=(T, 19)).astype(np.float32)
+        carry = (np.arange(T) >= rng.integers(10, 30)).astype(np.float32)
+        feats[:, 17] = carry
+        a = rng.normal(size=(T, 2))
+        eps.append(LabelledEpisode(feats, a, a, a, carry.astype(float), np.ones(T, bool)))
+    net, report = train_arbiter(eps, ArbiterTraining(epochs=80, batch=8, lr=1e-2, seed=3))
+    with torch.no_grad():
+        alpha, _ = net(torch.from_numpy(np.stack([e.features for e in eps[:4]])))
+    target = np.stack([e.alpha for e in eps[:4]])
+    assert np.abs(alpha.numpy() - target).mean() < 0.1
+    assert report["best_valid_loss"] < 0.05
+
+
+def test_action_loss_trains_through_the_blend():
+    """a_h = a_r everywhere: the action loss must drive alpha to 1 (turn a_u onto a_r)."""
+    rng = np.random.default_rng(2)
+    eps = []
+    for _ in range(16):
+        T = 30
+        a_u = rng.normal(size=(T, 2)) * 0.1
+        a_r = rng.normal(size=(T, 2)) * 0.1
+        feats = arbitration_features(
+            rng.uniform(0, 0.4, (T, 2)),
+            np.zeros((T, 2)),
+            a_u,
+            a_r,
+            rng.random((T, 4)),
+            np.zeros(T, bool),
+            np.full((T, 2), 0.2),
+        )
+        eps.append(LabelledEpisode(feats, a_u, a_r, a_r, np.ones(T), np.ones(T, bool)))
+    net, _ = train_arbiter(eps, ArbiterTraining(epochs=60, batch=8, lr=1e-2, loss="action"))
+    with torch.no_grad():
+        alpha, _ = net(torch.from_numpy(np.stack([e.features for e in eps])))
+    assert alpha.mean() > 0.9
+
+
+def test_checkpoint_round_trip_and_mismatch(tmp_path):
+    from sa_arm.errors import CheckpointError
+    from sa_arm.policy.shared_modes import check_trained_with
+
+    _, _, arbiter = small_nets()
+    path = tmp_path / "a.pt"
+    arbiter.save(path, "hash", {"intent_grid": 20, "motion_encoding": [3, 6], "blend": "geometric"})
+    net, trained_with = ArbitrationNet.load(path)
+    for a, b in zip(net.state_dict().values(), arbiter.state_dict().values()):
+        assert torch.equal(a, b)
+    intent, _, _ = small_nets()
+    with pytest.raises(CheckpointError, match="20 x 20"):
+        check_trained_with(path, trained_with, IntentPredictor(intent))
