@@ -134,7 +134,7 @@ class NaNMotion:
 
 
 def test_network_nan_falls_back_to_direct_control():
-    intent, _, arbiter = small_nets()
+    intent, _, _ = small_nets()
     live = SharedAssistance(IntentPredictor(intent), NaNMotion(), HANDCRAFTED["linear-aggressive"])
     from sa_arm.worlds.planar import PlanarWorldBatch
 

@@ -120,7 +120,7 @@ def train_arbiter(
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
                 opt.step()
-                total += float(loss) * len(batch["alpha"])
+                total += float(loss.detach()) * len(batch["alpha"])
             net.eval()
             with torch.no_grad():
                 v = float(loss_fn(net, valid, settings.loss, settings.blend)) if valid else total
