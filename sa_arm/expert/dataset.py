@@ -46,7 +46,7 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.constants import DT, MAX_OBSTACLES
 from sa_arm.errors import DataFileError, SceneError
-from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
+from sa_arm.expert.optimizer import SolverConfig, TrajectoryResult, optimize_trajectory
 from sa_arm.expert.problem import ProblemConfig
 from sa_arm.expert.sampling import sample_goal, sample_start
 from sa_arm.geometry import OBSTACLE_FEATURES
@@ -100,7 +100,7 @@ class _Job:
 
 def _run_job(job: _Job) -> dict[str, Any]:
     """Optimize trajectories ``first .. first+count`` of a dataset (a pure function of ``job``)."""
-    rows: dict[str, list[Any]] = {k: [] for k in _PER_TRAJ}
+    rows: dict[str, list[Any]] = {k: [] for k in PER_TRAJECTORY}
     scenes: dict[int, str] = {}
     cache: dict[int, Scene] = {}
     for n in range(job.first, job.first + job.count):
@@ -114,26 +114,40 @@ def _run_job(job: _Job) -> dict[str, Any]:
         goal, k = sample_goal(rng, scene)
         obstacles = scene.obstacle_array()
         r = optimize_trajectory(p0, v0, goal, obstacles, job.solver)
-        viol = r.violation
-        for key, value in (
-            ("positions", r.positions),
-            ("velocities", r.velocities),
-            ("commands", r.commands),
-            ("starts", np.concatenate([p0, v0])),
-            ("goals", goal),
-            ("goal_index", k),
-            ("scene_index", scene_i),
-            ("obstacles", obstacles),
-            ("converged", r.converged),
-            ("cost", r.cost),
-            ("violation", [viol.speed, viol.accel, viol.clearance, viol.workspace]),
-            ("iterations", r.iterations),
-        ):
-            rows[key].append(value)
+        append_row(rows, r, p0, v0, goal, k, scene_i, obstacles)
     return {"rows": rows, "scenes": scenes}
 
 
-_PER_TRAJ: dict[str, str] = {
+def append_row(
+    rows: dict[str, list[Any]],
+    r: TrajectoryResult,
+    p0: np.ndarray,
+    v0: np.ndarray,
+    goal: np.ndarray,
+    goal_index: int,
+    scene_index: int,
+    obstacles: np.ndarray,
+) -> None:
+    """Append one optimized trajectory to per-trajectory column lists (the file layout)."""
+    viol = r.violation
+    for key, value in (
+        ("positions", r.positions),
+        ("velocities", r.velocities),
+        ("commands", r.commands),
+        ("starts", np.concatenate([p0, v0])),
+        ("goals", goal),
+        ("goal_index", goal_index),
+        ("scene_index", scene_index),
+        ("obstacles", obstacles),
+        ("converged", r.converged),
+        ("cost", r.cost),
+        ("violation", [viol.speed, viol.accel, viol.clearance, viol.workspace]),
+        ("iterations", r.iterations),
+    ):
+        rows[key].append(value)
+
+
+PER_TRAJECTORY: dict[str, str] = {
     "positions": "f4",
     "velocities": "f4",
     "commands": "f4",
@@ -173,13 +187,13 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
              cfg.solver)
         for first in range(0, cfg.trajectories, CHUNK)
     ]
-    cols: dict[str, list[Any]] = {k: [] for k in _PER_TRAJ}
+    cols: dict[str, list[Any]] = {k: [] for k in PER_TRAJECTORY}
     scenes: dict[int, str] = {}
     for out in imap_jobs(_run_job, jobs, cfg.backend, cfg.workers, "expert", cfg.progress):
-        for k in _PER_TRAJ:
+        for k in PER_TRAJECTORY:
             cols[k].extend(out["rows"][k])
         scenes.update(out["scenes"])
-    arrays = {k: np.asarray(cols[k], dtype=dt) for k, dt in _PER_TRAJ.items()}
+    arrays = {k: np.asarray(cols[k], dtype=dt) for k, dt in PER_TRAJECTORY.items()}
     order = sorted(scenes)
     remap = {s: i for i, s in enumerate(order)}
     arrays["scene_index"] = np.array([remap[int(s)] for s in arrays["scene_index"]], dtype="i4")
@@ -195,7 +209,7 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
         "n_trajectories": cfg.trajectories,
         "n_converged": int(arrays["converged"].sum()),
     }
-    _write(Path(cfg.out), arrays, [scenes[s] for s in order], attrs)
+    write_expert_file(Path(cfg.out), arrays, [scenes[s] for s in order], attrs)
     return {
         "path": str(cfg.out),
         "trajectories": cfg.trajectories,
@@ -203,7 +217,10 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
     }
 
 
-def _write(path: Path, arrays: dict[str, np.ndarray], scenes: list[str], attrs: dict) -> None:
+def write_expert_file(
+    path: Path, arrays: dict[str, np.ndarray], scenes: list[str], attrs: dict[str, Any]
+) -> None:
+    """Write the layout above atomically (temporary file, then ``os.replace``)."""
     import h5py
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -265,10 +282,10 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
         for key in ("horizon", "dt", "family", "seed", "solver_config", "package_version"):
             if key not in attrs:
                 raise DataFileError(f"{path}: missing attribute {key!r}")
-        missing = [k for k in (*_PER_TRAJ, "scenes") if k not in f]
+        missing = [k for k in (*PER_TRAJECTORY, "scenes") if k not in f]
         if missing:
             raise DataFileError(f"{path}: missing datasets {missing}")
-        arrays = {k: f[k][()] for k in _PER_TRAJ}
+        arrays = {k: f[k][()] for k in PER_TRAJECTORY}
         scenes = [s.decode() if isinstance(s, bytes) else str(s) for s in f["scenes"][()]]
     n = len(arrays["goals"])
     T1 = int(attrs["horizon"]) + 1

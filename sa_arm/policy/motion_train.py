@@ -35,6 +35,8 @@ class MotionTrainConfig:
 
     Attributes:
         data: Expert dataset (HDF5, :mod:`sa_arm.expert.dataset`).
+        extra_data: Further datasets in the same layout aggregated with it (e.g. relabelled
+            on-policy states, :mod:`sa_arm.policy.motion_dagger`).
         out: Output checkpoint path.
         net: Architecture.
         epochs: Passes over the training samples [-].
@@ -48,6 +50,7 @@ class MotionTrainConfig:
     """
 
     data: str = "data/expert_open.h5"
+    extra_data: tuple[str, ...] = ()
     out: str = "assets/checkpoints/motion_open.pt"
     net: MotionNetConfig = dataclasses.field(default_factory=MotionNetConfig)
     epochs: int = 40
@@ -62,6 +65,7 @@ class MotionTrainConfig:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["net"] = self.net.to_dict()
+        d["extra_data"] = list(self.extra_data)
         return d
 
 
@@ -130,7 +134,10 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    s = motion_samples(cfg.data)
+    parts = [motion_samples(path) for path in (cfg.data, *cfg.extra_data)]
+    for i, part in enumerate(parts):
+        part["scene"] = part["scene"] + i * 10_000_000  # scenes of different files differ
+    s = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
     scenes = np.unique(s["scene"])
     n_val = max(1, round(cfg.val_fraction * len(scenes)))
     val_scenes = rng.choice(scenes, size=n_val, replace=False)
@@ -177,7 +184,10 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
         val_loss = float((((pred - val["command"]) / net.out_std) ** 2).mean())
         ang = _angle_error_deg(pred, val["command"])
     Path(cfg.out).parent.mkdir(parents=True, exist_ok=True)
-    net.save(cfg.out, cfg.to_dict(), file_hash(cfg.data))
+    data_hash = file_hash(cfg.data)
+    if cfg.extra_data:
+        data_hash = "+".join([data_hash, *(file_hash(p) for p in cfg.extra_data)])
+    net.save(cfg.out, cfg.to_dict(), data_hash)
     return {
         "checkpoint": str(cfg.out),
         "samples_train": n,
