@@ -131,7 +131,9 @@ def _relabel(job: _Job) -> dict[str, list[Any]]:
         obstacles = scene.obstacle_array()
         p, v = prob["p"], prob["v"]
         speed = float(np.linalg.norm(v))
-        room = float(scene_sdf(p, obstacles)) - speed**2 / (2 * BRAKE_ACCEL) - 0.003
+        room = float(scene_sdf(p, obstacles))
+        if speed > 0.0:
+            room -= speed**2 / (2 * BRAKE_ACCEL) + 0.001
         if room < 0.0:
             continue  # contact can no longer be avoided from here
         solver = job.solver
