@@ -7,8 +7,9 @@ Levenberg-Marquardt style, each solving the banded normal equations with
 :func:`scipy.linalg.solveh_banded` (O(T) per iteration).
 
 Initialisation is the exact solution of the quadratic part (smoothness + goal tracking; one banded
-solve). Around obstacles a few detour initialisations (a via point on either side of each blocking
-obstacle) are tried as well and the best feasible solution is kept. The returned trajectory is
+solve). If that ends infeasible (a clearance local minimum through an obstacle), the solver
+restarts from the shortest free polyline around the obstacles (:mod:`sa_arm.expert.detour`),
+re-timed to the world's limits, and keeps the best feasible solution. The returned trajectory is
 always checked against the hard limits; anything infeasible or unconverged says so in
 :attr:`TrajectoryResult.converged` and :attr:`TrajectoryResult.status`.
 """
