@@ -98,13 +98,83 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
     print(json.dumps(payload, indent=2))
 
 
-def _commands() -> dict[str, tuple[type, Callable[[Any], None]]]:
+def _print_json(payload: Any) -> None:
+    print(json.dumps(payload, indent=2, default=str))
+
+
+def cmd_expert(cfg: Any) -> None:
+    from sa_arm.expert.dataset import generate_expert_dataset
+
+    _print_json(generate_expert_dataset(cfg))
+
+
+def cmd_train(cfg: Any) -> None:
+    from sa_arm.policy.intent_train import IntentTrainConfig, train_intent
+    from sa_arm.policy.motion_train import train_motion
+
+    report = train_intent(cfg) if isinstance(cfg, IntentTrainConfig) else train_motion(cfg)
+    _print_json({k: v for k, v in report.items() if k != "history"})
+
+
+def cmd_evaluate_intent(cfg: Any) -> None:
+    from sa_arm.policy.intent_eval import evaluate_intent
+
+    payload = evaluate_intent(cfg)
+    if cfg.json:
+        _write(cfg.json, payload)
+    for row in payload["results"]:
+        acc = "  ".join(f"{k}: {100 * v:5.1f}%" for k, v in row["accuracy"].items())
+        print(f"{row['model']:22s} {row['scenes']:9s} {acc}  ECE {row['ece']:.3f}")
+
+
+def cmd_aggregate(cfg: Any) -> None:
+    from sa_arm.aggregate import aggregate
+
+    summary = aggregate(cfg)
+    for r in summary["rounds"]:
+        col = r.get("collected", {})
+        print(
+            f"round {r['round']}: episodes {col.get('episodes', '-')}, success "
+            f"{col.get('success_rate', float('nan')):.3f}, completion "
+            f"{col.get('completion_time_mean', float('nan')):.2f} s, "
+            f"{r.get('seconds', 0.0):.1f} s{' (resumed)' if r.get('resumed') else ''}"
+        )
+    print(f"wrote {cfg.out}/aggregate.json", file=sys.stderr)
+
+
+def _train_type() -> Any:
+    from typing import Annotated, Union
+
+    import tyro
+
+    from sa_arm.policy.intent_train import IntentTrainConfig
+    from sa_arm.policy.motion_train import MotionTrainConfig
+
+    return Union[  # noqa: UP007 (tyro reads the subcommand annotations)
+        Annotated[MotionTrainConfig, tyro.conf.subcommand("motion")],
+        Annotated[IntentTrainConfig, tyro.conf.subcommand("intent")],
+    ]
+
+
+@dataclass(frozen=True)
+class TrainHelp:
+    """``sa-arm train {motion,intent} ...``: train the motion or the intent network."""
+
+
+def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
+    from sa_arm.aggregate import AggregateConfig
+    from sa_arm.expert.dataset import ExpertDatasetConfig
     from sa_arm.fitts import FittsConfig
+    from sa_arm.policy.intent_eval import IntentEvalConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
 
     return {
         "collect": (CollectConfig, cmd_collect),
         "evaluate": (EvaluateConfig, cmd_evaluate),
+        "expert": (ExpertDatasetConfig, cmd_expert),
+        "train": (TrainHelp, cmd_train),
+        "evaluate-intent": (IntentEvalConfig, cmd_evaluate_intent),
+        "aggregate": (AggregateConfig, cmd_aggregate),
         "bench": (BenchConfig, cmd_bench),
         "fitts": (FittsConfig, cmd_fitts),
         "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),
@@ -118,6 +188,9 @@ def main(argv: list[str] | None = None) -> int:
     commands = _commands()
     configs = {name: cls for name, (cls, _) in commands.items()}
     args = sys.argv[1:] if argv is None else argv
+    if args[:1] == ["train"]:
+        cfg = tyro.cli(_train_type(), args=args[1:], prog="sa-arm train")
+        return _run("train", commands["train"][1], cfg)
     cfg = tyro.extras.subcommand_cli_from_dict(
         configs,
         args=args,
@@ -125,8 +198,12 @@ def main(argv: list[str] | None = None) -> int:
         description="sa_arm: shared autonomy for robot teleoperation.",
     )
     name = next(n for n, c in configs.items() if isinstance(cfg, c))
+    return _run(name, commands[name][1], cfg)
+
+
+def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
     try:
-        commands[name][1](cfg)
+        fn(cfg)
     except (SaArmError, ValueError, FileNotFoundError) as exc:
         print(f"sa-arm {name}: error: {exc}", file=sys.stderr)
         return 2
