@@ -17,8 +17,13 @@ what a person at the screen sees, and nothing that reveals the target:
 - gripper position ``p`` [m] (where the hand is says which objects are still plausible),
 - gripper velocity ``v`` [m/s] and operator command ``a_u`` [m/s] (the hand motion itself;
   ``a_u`` leads ``v`` by the gripper's response time, so it carries the newest information),
-- objects relative to the gripper ``o_i - p`` (4 x 2) [m]: goal-directedness is a relation
-  between motion and goal, so relative positions let one set of weights serve every layout,
+- objects relative to the gripper ``r_i = o_i - p`` (4 x 2) [m]: goal-directedness is a
+  relation between motion and goal, so relative positions let one set of weights serve every
+  layout; with it, per object, the distance ``d_i = |r_i|`` [m], the direction agreements
+  ``r_i . v / (d_i (|v| + v0))`` and ``r_i . a_u / (d_i (|a_u| + v0))`` (``v0`` =
+  :data:`SPEED_SOFTENING`, so they fade to 0 at rest), and the progress made toward it since the
+  start ``S`` of the episode, ``|o_i - S| - d_i`` [m] (the sufficient statistic of the
+  Boltzmann-rational predictor of Dragan & Srinivasa 2013, given to the LSTM as a feature),
 - place location relative to the gripper ``place - p`` [m] (the goal of the carry phase),
 - a holding flag (``held >= 0``): the goal switches from the target object to the place
   location at the grasp, and the flag is on the screen,
@@ -59,8 +64,11 @@ from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
 KIND = "intent"
 N_CANDIDATES = N_OBJECTS + 1
 """Candidate goals: the four objects and the place location."""
-N_FEATURES = 6 + 2 * N_OBJECTS + 2 + 1 + MAX_OBSTACLES * OBSTACLE_FEATURES
-"""Per-step input width: p, v, a_u, o_i - p (x4), place - p, holding, 3 x obstacle slot."""
+N_FEATURES = 6 + 6 * N_OBJECTS + 2 + 1 + MAX_OBSTACLES * OBSTACLE_FEATURES
+"""Per-step input width: p, v, a_u, 4 x (o_i - p, d_i, cos_v, cos_u, progress), place - p,
+holding, 3 x obstacle slot."""
+SPEED_SOFTENING = 0.02
+"""Speed added to |v| and |a_u| in the direction cosines [m/s], so that they fade to 0 at rest."""
 
 
 @dataclass(frozen=True)
@@ -142,8 +150,8 @@ def check_features(x: Any) -> None:
     shape = tuple(x.shape)
     if not shape or shape[-1] != N_FEATURES:
         raise InvalidCommandError(
-            f"intent features: expected width {N_FEATURES} (p, v, a_u, 4 objects, place, holding, "
-            f"3 obstacle slots), got shape {shape}"
+            f"intent features: expected width {N_FEATURES} (p, v, a_u, 4 x 6 object features, "
+            f"place, holding, 3 obstacle slots), got shape {shape}"
         )
     finite = torch.isfinite(x).all() if isinstance(x, torch.Tensor) else np.isfinite(x).all()
     if not bool(finite):
@@ -151,7 +159,8 @@ def check_features(x: Any) -> None:
 
 
 def intent_features(
-    position: Any, velocity: Any, a_u: Any, objects: Any, place: Any, held: Any, obstacles: Any
+    position: Any, velocity: Any, a_u: Any, objects: Any, place: Any, held: Any, obstacles: Any,
+    start: Any,
 ) -> Any:
     """Raw per-step inputs (..., N_FEATURES); numpy or torch (differentiable) alike.
 
@@ -163,6 +172,7 @@ def intent_features(
         place: Place location (..., 2) [m].
         held: Held object index (...,), -1 if none.
         obstacles: Obstacle encoding (..., 3, 6).
+        start: Gripper position at the first step of the episode (..., 2) [m].
     """
     torch_in = isinstance(position, torch.Tensor)
     cat = torch.cat if torch_in else np.concatenate
@@ -176,7 +186,18 @@ def intent_features(
             f"objects: expected shape (..., {N_OBJECTS}, 2), got {tuple(objects.shape)}"
         )
     p = position[..., None, :]
-    rel_obj = (objects - p).reshape(*objects.shape[:-2], 2 * N_OBJECTS)
+    norm = (lambda a: torch.linalg.vector_norm(a, dim=-1)) if torch_in else (
+        lambda a: np.sqrt((a * a).sum(-1)))
+    r = objects - p
+    d = norm(r)
+    inv = 1.0 / (d + 1e-3)
+    v0 = SPEED_SOFTENING
+    cos_v = (r * velocity[..., None, :]).sum(-1) * inv / (norm(velocity)[..., None] + v0)
+    cos_u = (r * a_u[..., None, :]).sum(-1) * inv / (norm(a_u)[..., None] + v0)
+    progress = norm(objects - start[..., None, :]) - d
+    stack = torch.stack if torch_in else np.stack
+    per_obj = stack([r[..., 0], r[..., 1], d, cos_v, cos_u, progress], -1)
+    rel_obj = per_obj.reshape(*objects.shape[:-2], 6 * N_OBJECTS)
     present = obstacles[..., 0:1]
     obs = cat(
         [present, obstacles[..., 1:2] * present, (obstacles[..., 2:4] - p) * present,
@@ -201,7 +222,7 @@ def axis_masks(centres: Any, sides: Any, grid: int = INTENT_GRID) -> tuple[Any, 
     torch_in = isinstance(centres, torch.Tensor)
     cc = cell_centres(grid)
     if torch_in:
-        cc = torch.as_tensor(cc, dtype=centres.dtype)
+        cc = torch.tensor(cc, dtype=centres.dtype)
     half = sides[..., None] / 2.0
     mx = abs(cc[0] - centres[..., 0:1]) <= half
     my = abs(cc[1] - centres[..., 1:2]) <= half

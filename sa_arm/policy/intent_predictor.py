@@ -169,6 +169,7 @@ class IntentPredictor:
         self.h = np.zeros((self.n, self.hidden))
         self.c = np.zeros((self.n, self.hidden))
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
+        self.start = np.zeros((self.n, 2))
         self.t = 0
 
     def step(
@@ -183,7 +184,7 @@ class IntentPredictor:
         object_sides: Any | None = None,
         return_heatmap: bool = False,
     ) -> IntentStep:
-        """Advance every episode by one step.
+        """Advance every episode by one step (the first step after :meth:`reset` is the start).
 
         Args:
             position: Gripper positions (N, 2) [m].
@@ -209,14 +210,16 @@ class IntentPredictor:
         else:
             obs = np.asarray(obstacles, dtype=float).reshape(n, MAX_OBSTACLES, OBSTACLE_FEATURES)
         hl = np.full(n, -1) if held is None else np.asarray(held).reshape(n)
+        if self.t == 0:
+            self.start = p.copy()
+        place_ = np.asarray(place, float).reshape(n, 2)
         x = intent_features(
             p, np.asarray(velocity, float).reshape(n, 2), np.asarray(a_u, float).reshape(n, 2),
-            obj, np.asarray(place, float).reshape(n, 2), hl, obs,
+            obj, place_, hl, obs, self.start,
         )
         check_features(x)
         sides = (np.full((n, N_OBJECTS), DEFAULT_SIDE) if object_sides is None
                  else np.asarray(object_sides, float).reshape(n, N_OBJECTS))
-        place_ = x[:, 14:16] + p
         heat = self._advance(x, obj, place_)
         mx, my = axis_masks(obj, sides, self.grid)
         scores = ((mx @ heat) * my).sum(-1)

@@ -7,6 +7,8 @@ and grasp, the place location from the carry on),
 ``-sum_ij q(i, j) log softmax(logits)_ij`` averaged over valid steps. A blob rather than the one
 cell under the goal: a prediction one cell off is then penalised less than one on another
 object, and most of its mass still lies under the object, where :func:`read_scores` reads it.
+A second term (weight ``score_weight``) trains the read-out itself: in reach steps,
+``-log(c_target / sum_i c_i)`` of the object scores.
 
 **Augmentation.** Object slots (and obstacle slots) are permuted per sequence each epoch: the
 slot order means nothing, and the spatial target does not depend on it.
@@ -32,7 +34,6 @@ from sa_arm.policy.intent import (
     N_OBJECTS,
     IntentNet,
     IntentNetConfig,
-    cell_centres,
     intent_features,
     predict_goal,
     read_scores,
@@ -58,6 +59,7 @@ class IntentTrainConfig:
         decode_fraction: Fraction of each batch's valid steps decoded into heatmaps and scored
             (a random subset; the LSTM runs over every step). Neighbouring steps are nearly
             the same sample, so this saves decoder time at little cost [-].
+        score_weight: Weight of the read-out term of the loss (:func:`heatmap_loss`) [-].
         window: ``k`` of the goal prediction, stored for the predictor [steps].
         val_participants: Training participants held out for validation [-].
         seed: Seed of the split, initialisation, batches and augmentation.
@@ -76,6 +78,7 @@ class IntentTrainConfig:
     weight_decay: float = 1e-5
     target_sigma: float = 1.0
     decode_fraction: float = 0.25
+    score_weight: float = 1.0
     window: int = 5
     val_participants: int = 2
     seed: int = 0
@@ -97,8 +100,13 @@ class _Batch:
         objects = s.objects[rows, :t]
         sides = s.sides[rows]
         obstacles = s.obstacles[rows]
+        goal_index = s.goal_index[rows, :t]
         if gen is not None:  # slot permutation (augmentation)
             perm = np.argsort(gen.random((len(rows), N_OBJECTS)), axis=1)
+            slot_of = np.argsort(perm, axis=1)  # new slot of each old object
+            goal_index = np.where(goal_index < N_OBJECTS,
+                                  np.take_along_axis(slot_of, np.minimum(goal_index, 3), 1),
+                                  goal_index)
             objects = np.take_along_axis(objects, perm[:, None, :, None], axis=2)
             sides = np.take_along_axis(sides, perm, axis=1)
             operm = np.argsort(gen.random(obstacles.shape[:2]), axis=1)
@@ -106,8 +114,9 @@ class _Batch:
         pos = s.position[rows, :t]
         place = np.broadcast_to(s.place[rows, None], pos.shape)
         obs_t = np.broadcast_to(obstacles[:, None], (len(rows), t, *obstacles.shape[1:]))
+        start = np.broadcast_to(pos[:, :1], pos.shape)
         feats = intent_features(pos, s.velocity[rows, :t], s.a_u[rows, :t], objects, place,
-                                s.held[rows, :t], obs_t)
+                                s.held[rows, :t], obs_t, start)
         goals = np.concatenate([objects, place[:, :, None]], axis=2)
         f32 = torch.float32
         self.features = torch.as_tensor(feats, dtype=f32)
@@ -117,6 +126,7 @@ class _Batch:
         self.mask = torch.as_tensor(s.mask[rows, :t])
         self.reach = torch.as_tensor(s.phase[rows, :t] == int(Phase.REACH)) & self.mask
         self.goal_position = torch.as_tensor(s.goal_position[rows, :t], dtype=f32)
+        self.goal_index = torch.as_tensor(goal_index)
 
 
 def target_axes(goal: torch.Tensor, sigma_cells: float, net: IntentNet) -> tuple[Any, Any]:
@@ -129,19 +139,30 @@ def target_axes(goal: torch.Tensor, sigma_cells: float, net: IntentNet) -> tuple
 
 
 def heatmap_loss(
-    net: IntentNet, batch: _Batch, sigma_cells: float, keep: torch.Tensor | None = None
+    net: IntentNet, batch: _Batch, sigma_cells: float, keep: torch.Tensor | None = None,
+    score_weight: float = 0.0,
 ) -> torch.Tensor:
     """Cross-entropy of the heatmap to the Gaussian goal blob over the valid steps.
 
     Args:
         keep: Optional (B, T) subset of the steps to score (``decode_fraction``).
+        score_weight: Weight of the read-out term: in reach steps, the negative log of the
+            target's normalised score ``-log(c_target / sum_i c_i)``.
     """
     hidden, _ = net.encode(batch.features)
     m = batch.mask if keep is None else batch.mask & keep
     logits = net.decode(hidden[m], batch.goals[m])
     logp = torch.log_softmax(logits.flatten(-2), -1).view_as(logits)
     tx, ty = target_axes(batch.goal_position[m], sigma_cells, net)
-    return -torch.einsum("nij,ni,nj->n", logp, tx, ty).mean()
+    loss = -torch.einsum("nij,ni,nj->n", logp, tx, ty).mean()
+    if score_weight > 0:
+        reach = batch.reach[m]
+        if reach.any():
+            c = read_scores(logp[reach].exp(), batch.objects[m][reach], batch.sides[m][reach])
+            ct = c.gather(-1, batch.goal_index[m][reach, None])[:, 0]
+            nll = torch.log(c.sum(-1) + 4e-6) - torch.log(ct + 1e-6)
+            loss = loss + score_weight * nll.mean()
+    return loss
 
 
 @torch.no_grad()
@@ -217,7 +238,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         for b in range(steps_per_epoch):
             batch = _Batch(train, order[b * cfg.batch_size : (b + 1) * cfg.batch_size], gen)
             keep = torch.rand(batch.mask.shape, generator=tgen) < cfg.decode_fraction
-            loss = heatmap_loss(net, batch, cfg.target_sigma, keep)
+            loss = heatmap_loss(net, batch, cfg.target_sigma, keep, cfg.score_weight)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
@@ -243,4 +264,4 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     }
 
 
-__all__ = ["IntentTrainConfig", "cell_centres", "evaluate_sequences", "train_intent"]
+__all__ = ["IntentNetConfig", "IntentTrainConfig", "evaluate_sequences", "train_intent"]

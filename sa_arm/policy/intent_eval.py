@@ -1,0 +1,180 @@
+"""``evaluate-intent``: goal prediction of the intent networks and the baselines, side by side.
+
+Held-out participants run direct-control episodes on the shipped evaluation scenes
+(:func:`sa_arm.scene.eval_scene_set`, seeds disjoint from the training data); every model then
+reads the same recorded sequences. Reported per model and scene family (see
+:mod:`sa_arm.policy.intent_metrics`): top-1 accuracy of ``g*`` at 10/25/50/75/90 % of the reach
+observed, the calibration error of the normalised scores, and the fraction of the reach at which
+the prediction last changes.
+
+The Bayesian baseline's rationality ``beta`` is fitted on *training* participants' episodes on
+training scenes of the same family (``fit_episodes`` of them, run here), never on the
+held-out ones. As in the paper, the model trained on ``open`` is also evaluated on
+``obstacles``, beside the model trained on obstacle data.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sa_arm import __version__
+from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_scores
+from sa_arm.policy.intent_data import IntentSequences, from_episodes
+from sa_arm.policy.intent_metrics import FRACTIONS, intent_metrics
+from sa_arm.policy.intent_predictor import IntentPredictor
+
+SHIPPED = ("intent.pt", "intent_obstacles.pt")
+"""Checkpoints under ``assets/checkpoints`` evaluated by default."""
+EVAL_SEED = 1
+"""Run seed of the evaluation episodes (the training data was collected with seed 0)."""
+FIT_SCENE_SEED = 101
+"""Scene seed of the episodes ``beta`` is fitted on (training scenes use seed 1)."""
+
+
+@dataclass(frozen=True)
+class IntentEvalConfig:
+    """``sa-arm evaluate-intent``: intent networks against the baselines.
+
+    Attributes:
+        json: Output path (None: do not write).
+        scenes: Scene family, or several comma-separated (``open,obstacles``).
+        participants: Participant split of the evaluation episodes.
+        episodes: Evaluation episodes per family.
+        seed: Run seed of the evaluation episodes.
+        checkpoints: Intent checkpoints, comma-separated (default: the shipped two).
+        window: ``k`` of ``g*`` [steps] (default: each checkpoint's; baselines use 5).
+        fit_episodes: Training-participant episodes ``beta`` is fitted on.
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes.
+        progress: Show progress.
+    """
+
+    json: str | None = "results/intent.json"
+    scenes: str = "open"
+    participants: str = "heldout"
+    episodes: int = 200
+    seed: int = EVAL_SEED
+    checkpoints: str | None = None
+    window: int | None = None
+    fit_episodes: int = 200
+    backend: str = "process"
+    workers: int | None = None
+    progress: bool = True
+
+
+def shipped_checkpoints() -> list[str]:
+    """Paths of the shipped intent checkpoints that exist."""
+    root = files("sa_arm.assets").joinpath("checkpoints")
+    return [str(root.joinpath(n)) for n in SHIPPED if Path(str(root.joinpath(n))).is_file()]
+
+
+def direct_sequences(
+    family: str, episodes: int, seed: int, split: str, scenes: list[Any] | None = None,
+    backend: str = "process", workers: int | None = None, progress: bool = True,
+) -> IntentSequences:
+    """Run and record direct-control episodes; returns their sequences."""
+    from sa_arm.rollout import iter_rollouts, make_jobs
+    from sa_arm.scene import eval_scene_set
+    from sa_arm.study import episode_specs
+
+    scenes = scenes if scenes is not None else eval_scene_set(family)
+    specs = episode_specs(scenes, episodes, seed, split)
+    jobs = make_jobs("planar", "direct", specs, record=True)
+    results = list(iter_rollouts(jobs, backend, workers, f"direct {family}", progress))
+    return from_episodes(
+        [r.steps for r in results],
+        [json.loads(r.attrs["scene"]) for r in results],
+        [r.attrs["participant"] for r in results],
+    )
+
+
+def predictor_scores(predictor: IntentPredictor, s: IntentSequences) -> np.ndarray:
+    """Run a stateful predictor over every step of the sequences: scores (B, T, 4)."""
+    b, t = s.position.shape[:2]
+    predictor.reset(b)
+    out = np.zeros((b, t, 4))
+    for k in range(t):
+        out[:, k] = predictor.step(
+            s.position[:, k], s.velocity[:, k], s.a_u[:, k], s.objects[:, k], s.place,
+            s.obstacles, s.held[:, k], s.sides,
+        ).scores
+    return out
+
+
+def _row(model: str, family: str, metrics: dict[str, Any], **extra: Any) -> dict[str, Any]:
+    return {"model": model, "scenes": family, **metrics, **extra}
+
+
+def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
+    """The result rows of one scene family."""
+    from sa_arm.scene import check_family, eval_scene_set, sample_scenes
+
+    check_family(family)
+    s = direct_sequences(family, cfg.episodes, cfg.seed, cfg.participants,
+                         backend=cfg.backend, workers=cfg.workers, progress=cfg.progress)
+    fit = direct_sequences(
+        family, cfg.fit_episodes, cfg.seed, "train",
+        scenes=sample_scenes(family, cfg.fit_episodes, FIT_SCENE_SEED),
+        backend=cfg.backend, workers=cfg.workers, progress=cfg.progress,
+    )
+    beta = fit_beta(fit.position, fit.objects, fit.target, fit.reach_lengths)["beta"]
+    rows = []
+    paths = cfg.checkpoints.split(",") if cfg.checkpoints else shipped_checkpoints()
+    n = len(s)
+    any_scene = eval_scene_set(family)[0]
+    for path in paths:
+        pred = IntentPredictor.from_checkpoint(path.strip(), cfg.window)
+        pred.check_scene(any_scene)
+        t0 = time.perf_counter()
+        scores = predictor_scores(pred, s)
+        m = intent_metrics(scores, s.target, s.reach_lengths, pred.window)
+        rows.append(_row(pred.name, family, m, episodes=n, window=pred.window,
+                         checkpoint=str(path), seconds=round(time.perf_counter() - t0, 2)))
+    k = cfg.window or 5
+    bayes = bayes_scores(s.position, s.objects, beta)
+    rows.append(_row("bayes", family, intent_metrics(bayes, s.target, s.reach_lengths, k),
+                     episodes=n, window=k, beta=beta))
+    nearest = nearest_scores(s.position, s.velocity, s.objects)
+    rows.append(_row("nearest", family, intent_metrics(nearest, s.target, s.reach_lengths, k),
+                     episodes=n, window=k))
+    return rows
+
+
+def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
+    """Evaluate every model on every family of ``cfg.scenes``; writes ``cfg.json`` if given.
+
+    Returns:
+        ``{"results": [{"model", "scenes", "accuracy": {"0.1", ...}, "ece",
+        "last_change_fraction", ...}, ...], "config": {...}}``.
+    """
+    from sa_arm.evaluation import write_json
+    from sa_arm.operators.population import participants
+
+    participants(cfg.participants)  # validates the split name
+    families = [f.strip() for f in cfg.scenes.split(",") if f.strip()]
+    rows = [r for fam in families for r in evaluate_family(cfg, fam)]
+    payload = {
+        "results": rows,
+        "config": {**cfg.__dict__, "fractions": list(FRACTIONS), "sa_arm_version": __version__},
+    }
+    if cfg.json:
+        write_json(cfg.json, payload)
+    return payload
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """A markdown table of ``evaluate-intent`` rows."""
+    head = "| model | scenes | " + " | ".join(f"acc@{f}" for f in FRACTIONS)
+    lines = [head + " | ECE | last change |", "|" + "---|" * (len(FRACTIONS) + 4)]
+    for r in rows:
+        acc = " | ".join(f"{100 * r['accuracy'][str(f)]:.1f} %" for f in FRACTIONS)
+        lines.append(f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
+                     f"{r['last_change_fraction']:.2f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,182 @@
+"""Intent inference: read-out, goal window, confidence, stateful == batched, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.policy.intent import (
+    N_FEATURES,
+    IntentNet,
+    IntentNetConfig,
+    cell_centres,
+    intent_features,
+    predict_goal,
+    read_scores,
+)
+from sa_arm.policy.intent_predictor import IntentPredictor, _TapDeconv
+
+G = 28
+
+
+def test_cell_centres_tile_the_workspace() -> None:
+    c = cell_centres()
+    assert c.shape == (2, G)
+    assert c[0, 0] == pytest.approx(0.2 / G)  # half a cell of 0.4 / 28 m
+    assert c[0, -1] == pytest.approx(0.4 - 0.2 / G)
+
+
+def test_read_out_sums_cells_under_each_object() -> None:
+    # An object of side 0.03 m centred at (0.2, 0.2) covers cells 13, 14 along both axes
+    # (centres 0.1929 and 0.2071 m are within 0.015 m; 0.1786 and 0.2214 m are not).
+    heat = np.zeros((G, G))
+    heat[13, 13], heat[14, 14], heat[12, 13], heat[3, 3] = 0.1, 0.2, 0.3, 0.4
+    objects = np.array([[0.2, 0.2], [0.05, 0.05], [0.35, 0.35], [0.05, 0.35]])
+    sides = np.array([0.03, 0.03, 0.03, 0.03])
+    scores = read_scores(heat, objects, sides)
+    # cell (3, 3) has centre (0.05, 0.05): under object 1
+    np.testing.assert_allclose(scores, [0.3, 0.4, 0.0, 0.0])
+    uniform = np.full((G, G), 1.0 / G**2)
+    # objects centred on a cell centre (0.05 m = cell 3) cover 3 x 3 cells (0.0357 .. 0.0643 m)
+    np.testing.assert_allclose(read_scores(uniform, objects, sides), np.array([4, 9, 9, 9]) / G**2)
+    t = read_scores(torch.as_tensor(heat), torch.as_tensor(objects), torch.as_tensor(sides))
+    np.testing.assert_allclose(t.numpy(), [0.3, 0.4, 0.0, 0.0])
+
+
+def test_goal_is_argmax_of_window_sums_with_confidence() -> None:
+    scores = np.array([[0.5, 0.1, 0.0, 0.0],
+                       [0.5, 0.1, 0.0, 0.0],
+                       [0.1, 0.6, 0.0, 0.0],
+                       [0.1, 0.6, 0.0, 0.2]])
+    g, conf = predict_goal(scores, k=2)
+    # window sums: t0 (0.5, 0.1), t1 (1.0, 0.2), t2 (0.6, 0.7), t3 (0.2, 1.2, 0, 0.2)
+    np.testing.assert_array_equal(g, [0, 0, 1, 1])
+    np.testing.assert_allclose(conf, [0.5 / 0.6, 1.0 / 1.2, 0.7 / 1.3, 1.2 / 1.6])
+    g1, _ = predict_goal(scores, k=1)
+    np.testing.assert_array_equal(g1, [0, 0, 1, 1])
+    g4, _ = predict_goal(scores, k=4)  # t3: (1.2, 1.4, 0, 0.2)
+    np.testing.assert_array_equal(g4, [0, 0, 0, 1])
+
+
+def _random_net(hidden: int = 16, seed: int = 0, **kw: object) -> IntentNet:
+    torch.manual_seed(seed)
+    net = IntentNet(IntentNetConfig(hidden=hidden, channels=(4, 3), **kw)).double()
+    with torch.no_grad():
+        for p in net.parameters():
+            p.normal_(0.0, 0.3)
+        net.in_std.fill_(0.1)
+    return net.eval()
+
+
+def _sequence(b: int, t: int, seed: int = 1) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    obstacles = np.zeros((b, t, 3, 6))
+    obstacles[:, :, 0] = [1.0, 1.0, 0.2, 0.18, 0.05, 0.02]
+    return {
+        "position": rng.uniform(0, 0.4, (b, t, 2)),
+        "velocity": rng.normal(0, 0.1, (b, t, 2)),
+        "a_u": rng.normal(0, 0.1, (b, t, 2)),
+        "objects": np.repeat(rng.uniform(0, 0.4, (b, 1, 4, 2)), t, 1),
+        "place": np.repeat(rng.uniform(0, 0.4, (b, 1, 2)), t, 1),
+        "held": np.where(np.arange(t) < t // 2, -1, 2)[None].repeat(b, 0),
+        "obstacles": obstacles,
+    }
+
+
+@pytest.mark.parametrize("scene_skip", [True, False])
+def test_stateful_numpy_step_equals_batched_torch_forward(scene_skip: bool) -> None:
+    net = _random_net(scene_skip=scene_skip)
+    b, t = 3, 7
+    q = _sequence(b, t)
+    start = np.broadcast_to(q["position"][:, :1], q["position"].shape)
+    x = intent_features(q["position"], q["velocity"], q["a_u"], q["objects"], q["place"],
+                        q["held"], q["obstacles"], start)
+    goals = np.concatenate([q["objects"], q["place"][:, :, None]], 2)
+    with torch.no_grad():
+        batched = net.heatmap(torch.as_tensor(x), torch.as_tensor(goals)).numpy()
+        # the torch module itself, stepped with its state, gives the same maps
+        state, stepped = None, []
+        for k in range(t):
+            xk, gk = torch.as_tensor(x[:, k : k + 1]), torch.as_tensor(goals[:, k : k + 1])
+            logits, state = net(xk, gk, state)
+            stepped.append(torch.softmax(logits.flatten(-2), -1).view(b, G, G).numpy())
+    np.testing.assert_allclose(np.stack(stepped, 1), batched, atol=1e-12)
+    pred = IntentPredictor(net, window=3)
+    pred.reset(b)
+    for k in range(t):
+        out = pred.step(q["position"][:, k], q["velocity"][:, k], q["a_u"][:, k],
+                        q["objects"][:, k], q["place"][:, k], q["obstacles"][:, k], q["held"][:, k],
+                        np.full((b, 4), 0.04), return_heatmap=True)
+        np.testing.assert_allclose(out.heatmap, batched[:, k], atol=1e-12)
+        assert out.heatmap.sum(axis=(1, 2)) == pytest.approx(np.ones(b))
+    assert out.scores.shape == (b, 4) and out.g_star.shape == (b,)
+
+
+def test_tap_deconv_equals_torch_conv_transpose() -> None:
+    conv = torch.nn.ConvTranspose2d(5, 3, 4, stride=2, padding=1).double()
+    x = torch.randn(2, 5, 6, 6, dtype=torch.float64)
+    want = conv(x).detach().numpy()
+    fast = _TapDeconv(conv.weight.detach().numpy(), conv.bias.detach().numpy(), 6)
+    np.testing.assert_allclose(fast(x.numpy()), want, atol=1e-12)
+    np.testing.assert_allclose(fast(x.numpy()[:1]), want[:1], atol=1e-12)
+
+
+def test_features_of_a_worked_case() -> None:
+    p = np.array([0.1, 0.1])
+    obj = np.array([[0.1, 0.3], [0.3, 0.1], [0.1, 0.0], [0.2, 0.2]])
+    v = np.array([0.0, 0.2])  # straight toward object 0
+    x = intent_features(p, v, v, obj, np.array([0.3, 0.05]), np.array(-1), np.zeros((3, 6)),
+                        np.array([0.1, 0.05]))
+    assert x.shape == (N_FEATURES,)
+    o0 = x[6:12]  # r, d, cos_v, cos_u, progress of object 0
+    np.testing.assert_allclose(o0[:3], [0.0, 0.2, 0.2])
+    assert o0[3] == pytest.approx(0.2 / (0.2 + 1e-3) * 0.2 / 0.22)  # toward, speed-softened
+    assert o0[5] == pytest.approx(0.25 - 0.2)  # progress since start (0.1, 0.05)
+    assert x[6 + 6 + 3] == pytest.approx(0.0)  # object 1 is at right angles
+
+
+def test_bad_inputs_are_named() -> None:
+    net = _random_net()
+    with pytest.raises(InvalidCommandError, match=f"width {N_FEATURES}"):
+        net.encode(torch.zeros(1, 2, N_FEATURES - 1, dtype=torch.float64))
+    bad = torch.zeros(1, 2, N_FEATURES, dtype=torch.float64)
+    bad[0, 1, 3] = math.nan
+    with pytest.raises(InvalidCommandError, match="NaN"):
+        net.encode(bad)
+    pred = IntentPredictor(net)
+    pred.reset(1)
+    args = [np.zeros((1, 2))] * 3 + [np.zeros((1, 4, 2)), np.zeros((1, 2))]
+    args[0] = np.array([[math.nan, 0.1]])
+    with pytest.raises(InvalidCommandError, match="NaN"):
+        pred.step(*args)
+    with pytest.raises(InvalidCommandError, match="rows"):
+        pred.step(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 4, 2)),
+                  np.zeros((2, 2)))
+    with pytest.raises(InvalidCommandError, match="obstacles"):
+        intent_features(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((4, 2)), np.zeros(2),
+                        np.array(-1), np.zeros((4, 6)), np.zeros(2))
+
+
+def test_checkpoint_of_another_grid_or_workspace_is_refused(tmp_path) -> None:
+    ok = tmp_path / "ok.pt"
+    _random_net().float().save(ok, {"window": 4}, "", name="intent_test")
+    pred = IntentPredictor.from_checkpoint(ok)
+    assert pred.name == "intent_test" and pred.window == 4
+    other_grid = tmp_path / "grid.pt"
+    _random_net(grid=20).save(other_grid, {}, "")
+    with pytest.raises(CheckpointError, match="20 x 20"):
+        IntentNet.load(other_grid)
+    other_ws = tmp_path / "ws.pt"
+    _random_net(workspace=(0.5, 0.4)).save(other_ws, {}, "")
+    with pytest.raises(CheckpointError, match=r"\(0.5, 0.4\)"):
+        IntentNet.load(other_ws)
+
+    class WideScene:
+        workspace = (0.6, 0.6)
+
+    with pytest.raises(CheckpointError, match=r"\(0.6, 0.6\)"):
+        pred.check_scene(WideScene())

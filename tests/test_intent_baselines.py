@@ -1,0 +1,79 @@
+"""Baseline goal predictors and the reach-phase metrics, on worked cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_scores
+from sa_arm.policy.intent_metrics import (
+    expected_calibration_error,
+    fraction_step,
+    intent_metrics,
+)
+
+CROSS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+
+
+def test_bayes_posterior_is_exp_beta_progress() -> None:
+    # From S = (0, 0) to Q = (0.1, 0): progress toward (1, 0) is 1 - 0.9 = 0.1, toward (-1, 0)
+    # it is 1 - 1.1 = -0.1, toward (0, +-1) it is 1 - sqrt(1.01).
+    pos = np.array([[[0.0, 0.0], [0.1, 0.0]]])
+    post = bayes_scores(pos, CROSS[None], beta=10.0)
+    side = 10.0 * (1.0 - math.sqrt(1.01))
+    want = np.exp([1.0, side, -1.0, side])
+    np.testing.assert_allclose(post[0, 1], want / want.sum())
+    np.testing.assert_allclose(post[0, 0], 0.25)  # no motion yet: the uniform prior
+    assert post[0, 1, 0] / post[0, 1, 2] == pytest.approx(math.exp(2.0))
+
+
+def test_bayes_ignores_the_path_taken_only_its_endpoints() -> None:
+    # Path cost cancels between goals: a detour to the same Q gives the same posterior.
+    straight = np.array([[[0.0, 0.0], [0.05, 0.0], [0.1, 0.0]]])
+    detour = np.array([[[0.0, 0.0], [0.0, 0.3], [0.1, 0.0]]])
+    np.testing.assert_allclose(bayes_scores(straight, CROSS[None], 20.0)[0, 2],
+                               bayes_scores(detour, CROSS[None], 20.0)[0, 2])
+
+
+def test_fit_beta_prefers_rational_when_motion_is_straight() -> None:
+    t = np.linspace(0.0, 0.9, 10)
+    pos = np.stack([t, 0 * t], -1)[None].repeat(2, 0)
+    fit = fit_beta(pos, CROSS[None].repeat(2, 0), np.array([0, 0]), np.array([10, 10]),
+                   betas=(1.0, 10.0, 100.0))
+    assert fit["beta"] == 100.0  # straight at the target: the sharper the better
+
+
+def test_nearest_object_along_the_ray() -> None:
+    objects = np.array([[[0.1, 0.05], [0.2, 0.01], [-0.1, 0.0], [0.1, -0.03]]])
+    pos = np.zeros((1, 1, 2))
+    moving = nearest_scores(pos, np.array([[[0.1, 0.0]]]), objects)
+    # perpendicular distances 0.05, 0.01, (behind), 0.03 m: object 1 passes closest
+    assert int(moving[0, 0].argmax()) == 1
+    assert moving[0, 0, 2] < moving[0, 0, 0]  # behind is never preferred
+    np.testing.assert_allclose(moving.sum(-1), 1.0)
+    still = nearest_scores(pos, np.zeros((1, 1, 2)), objects)
+    np.testing.assert_allclose(still, 0.25)
+
+
+def test_fraction_step_and_metrics_by_hand() -> None:
+    assert fraction_step(0.5, 10) == 4  # steps 0..4 seen: half of 10
+    assert fraction_step(0.1, 10) == 0
+    assert fraction_step(0.9, 10) == 8
+    assert fraction_step(0.25, 10) == 2  # ceil(2.5) - 1
+    # one episode, reach of 4 steps, target 1: g* = 0, 1, 1, 0 (k = 1)
+    onehot = np.eye(4)[[0, 1, 1, 0, 1]][None] * 0.5 + 0.125
+    m = intent_metrics(onehot, np.array([1]), np.array([4]), window=1)
+    # f = 0.5 -> step 1 (right); 0.9 -> step 3 (wrong); last change at step 3 -> 4 / 4
+    assert m["accuracy"]["0.5"] == 1.0 and m["accuracy"]["0.9"] == 0.0
+    assert m["last_change_fraction"] == pytest.approx(1.0)
+    # confidences all 0.625; 2 of 4 right -> ECE = |0.5 - 0.625|
+    assert m["ece"] == pytest.approx(0.125)
+
+
+def test_ece_bins() -> None:
+    conf = np.array([0.95, 0.95, 0.35, 0.35])
+    ok = np.array([1, 1, 0, 1])
+    # bin 9: acc 1, conf 0.95; bin 3: acc 0.5, conf 0.35 -> 0.5 * 0.05 + 0.5 * 0.15
+    assert expected_calibration_error(conf, ok) == pytest.approx(0.1)
