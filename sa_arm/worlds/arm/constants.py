@@ -139,9 +139,11 @@ BLOCK_HEIGHT: float = 0.04
 """Height of every block [m]."""
 BLOCK_DENSITY: float = 600.0
 """Block density [kg/m^3] (wood): a 4 cm block weighs about 38 g."""
-OBSTACLE_HEIGHT: float = 0.15
-"""Height of the obstacle columns above the table [m]: they stop the fingers and a held block
-at hover height, while the gripper body (>= 0.20 m above the table at hover) passes over."""
+OBSTACLE_HEIGHT: float = 0.11
+"""Height of the obstacle columns above the table [m]. They stop the fingers (lowest 5 mm below
+the gripper frame) and a held block at hover height, like the planar world's obstacles stop the
+point gripper, while the gripper body (its base capsule >= 0.124 m above the table even at grasp
+height) always passes over them: only the finger paddles and the held block can meet them."""
 PLACE_MARKER_HEIGHT: float = 0.001
 """Thickness of the place-location marker disc [m] (visual only)."""
 
@@ -193,6 +195,10 @@ FINGER_KV: float = 20.0
 FINGER_ARMATURE: float = 0.05
 """Reflected inertia of each finger slide [kg]."""
 
+IK_VELOCITY_FRACTION: float = 0.97
+"""Fraction of the URDF joint velocity limits given to mink's VelocityLimit: the physical
+joints track the commanded velocity with up to ~1 % overshoot, and must stay within the URDF
+limits themselves."""
 IK_POSITION_COST: float = 1.0
 """FrameTask position cost [cost / m]."""
 IK_ORIENTATION_COST: float = 0.5

@@ -12,9 +12,10 @@ One control tick (period ``dt`` [s], 2 ms by default):
    edge; the target is finally clamped to the rectangle.
 3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
    pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
-   ConfigurationLimit, VelocityLimit (URDF velocity limits) and a CollisionAvoidanceLimit
-   (:class:`~sa_arm.worlds.arm.collision_limit.DisplacementCollisionLimit`: gripper and hand vs.
-   table and obstacles, the held-block proxy vs. obstacles), solver daqp.
+   ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
+   CollisionAvoidanceLimit (:class:`~sa_arm.worlds.arm.collision_limit.
+   DisplacementCollisionLimit`: gripper and hand vs. table and obstacles, the held-block proxy
+   vs. obstacles), solver daqp.
    ``q_cmd += v dt``.
    The IK target is the smoothed target, but at most
    :data:`~sa_arm.worlds.arm.constants.IK_STEP_LIMIT` from the commanded frame.
@@ -52,6 +53,7 @@ from sa_arm.worlds.arm.constants import (
     IK_POSITION_COST,
     IK_POSTURE_COST,
     IK_STEP_LIMIT,
+    IK_VELOCITY_FRACTION,
     READY_POSTURE,
     VERTICAL_ACCEL,
     VERTICAL_SPEED,
@@ -118,7 +120,9 @@ class TaskSpaceController:
             pairs.append(([HELD_PROXY], obstacles))
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(ik_model),
-            mink.VelocityLimit(ik_model, dict(zip(ARM_JOINTS, lim.velocity.tolist()))),
+            mink.VelocityLimit(
+                ik_model, dict(zip(ARM_JOINTS, (IK_VELOCITY_FRACTION * lim.velocity).tolist()))
+            ),
             DisplacementCollisionLimit(
                 ik_model,
                 pairs,
@@ -128,6 +132,10 @@ class TaskSpaceController:
             ),
         ]
         self._proxy = ik_model.geom(HELD_PROXY).id
+        # The proxy and the paddles are re-posed at run time: their frames must be computed
+        # from geom_pos / geom_quat, not copied from the body (MuJoCo's "sameframe" shortcut).
+        for name in (HELD_PROXY, *GRIPPER_GEOMS[:2]):
+            ik_model.geom_sameframe[ik_model.geom(name).id] = 0
         self._site = ik_model.site(EE_FRAME).id
         # Finger paddles: the IK model welds them fully open; keep their closed positions and
         # the finger axis (site y, in the fused wrist body) to follow the physical opening.
@@ -135,6 +143,9 @@ class TaskSpaceController:
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, ik_model.site_quat[self._site])
         self._finger_axis = R.reshape(3, 3)[:, 1]
+        self._site_pos = ik_model.site_pos[self._site].copy()
+        self._site_rot = R.reshape(3, 3).copy()
+        self._quat_buf = np.zeros(4)
         stroke = float(finger_limits().upper[0])
         self._pad_closed = ik_model.geom_pos[self._pads].copy()
         self._pad_closed[0] -= self._finger_axis * stroke
@@ -168,7 +179,22 @@ class TaskSpaceController:
 
     def set_held(self, held: bool) -> None:
         """Switch the held-block proxy in (at the gripper frame) or out (parked far away)."""
-        self.model.geom_pos[self._proxy] = (0.0, 0.0, 0.0) if held else PROXY_PARKED_POS
+        if held:
+            self.set_held_pose(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+        else:
+            self.model.geom_pos[self._proxy] = self._site_pos + self._site_rot @ PROXY_PARKED_POS
+
+    def set_held_pose(self, position: np.ndarray, quaternion: np.ndarray) -> None:
+        """Pose the held-block proxy like the physical block, relative to the gripper frame.
+
+        Args:
+            position: Block centre in the gripper frame (3,) [m].
+            quaternion: Block orientation in the gripper frame (w, x, y, z).
+        """
+        m = self.model
+        m.geom_pos[self._proxy] = self._site_pos + self._site_rot @ position
+        mujoco.mju_mulQuat(self._quat_buf, m.site_quat[self._site], quaternion)
+        m.geom_quat[self._proxy] = self._quat_buf
 
     def set_finger_opening(self, q: float) -> None:
         """Place the IK model's finger paddles at opening ``q`` [m] (0 closed) of each finger."""

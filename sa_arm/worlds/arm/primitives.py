@@ -5,7 +5,8 @@ While the operator steers in the plane, the height is held at
 (the world's phase is GRASP or PLACE and planar commands are ignored); when it finishes, planar
 control returns to the operator (CARRY) or the episode ends (SUCCESS).
 
-- Grasp: brake and centre over the block (at most its grasp radius away), open, descend to
+- Grasp: brake and centre over the block (at most its grasp radius away), open to the block's
+  side plus 6 mm a side, descend to
   :data:`~sa_arm.worlds.arm.constants.GRASP_HEIGHT`, close, verify the grasp (both paddles touch
   the block and the gap equals its side), lift back to hover height and verify the block came
   along. The grasp is physical: friction between the paddles and the block, squeezed with the
@@ -32,7 +33,7 @@ from sa_arm.worlds.arm.constants import (
     TABLE_TOP_Z,
 )
 from sa_arm.worlds.arm.controller import TaskSpaceController
-from sa_arm.worlds.arm.gripper import Gripper
+from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET, Gripper
 
 ALIGN_SPEED = 0.15
 """Speed limit of the centring move over the block [m/s]."""
@@ -40,6 +41,9 @@ SETTLE_TIME = 0.03
 """Wait after a move's target has arrived, for the arm to catch up [s]."""
 CLOSE_TIME = 0.15
 """Minimum time given to the fingers to close or open [s]."""
+GRASP_CLEARANCE = 0.006
+"""Gap left on each side of the block by the opened fingers before closing [m] (opening no
+wider keeps the paddles clear of obstacles next to the block)."""
 STAGE_TIMEOUT = 2.0
 """Longest any stage may take [s]."""
 GAP_TOLERANCE = 0.004
@@ -106,7 +110,7 @@ def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
     low = TABLE_TOP_Z + GRASP_HEIGHT
     xy = ctx.block_position(k)[:2]
     yield from _move(ctx, np.array([xy[0], xy[1], hover]), ALIGN_SPEED)
-    g.open()
+    g.set_opening((ctx.sides[k] + 2 * GRASP_CLEARANCE) / 2 - PAD_INNER_OFFSET)
     yield from _wait(ctx, g.at_command, CLOSE_TIME)
     xy = ctx.block_position(k)[:2]
     yield from _move(ctx, np.array([xy[0], xy[1], low]))

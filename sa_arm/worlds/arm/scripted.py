@@ -39,13 +39,13 @@ WAYPOINT_REACHED = 0.01
 """Distance at which the follower moves on to the next waypoint [m]."""
 
 
-def footprint(held_side: float | None) -> np.ndarray:
-    """Planar half extents (x, y) of the gripper at hover height [m], with the margin."""
+def footprint(held_side: float | None, margin: float = MARGIN) -> np.ndarray:
+    """Planar half extents (x, y) of the gripper at hover height [m], plus ``margin`` [m]."""
     if held_side is None:
         half = np.array([PAD_HALF_WIDTH, PAD_INNER_OFFSET + PAD_THICKNESS])
     else:
         half = np.array([max(PAD_HALF_WIDTH, held_side / 2), held_side / 2 + PAD_THICKNESS])
-    return half + MARGIN
+    return half + margin
 
 
 def free_grid(scene: Scene, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,12 +80,25 @@ def _line_free(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool
     return bool(free[ii, jj].all())
 
 
-def plan(scene: Scene, start: np.ndarray, goal: np.ndarray, half: np.ndarray) -> list[np.ndarray]:
-    """Waypoints [m] from ``start`` to ``goal`` (8-connected Dijkstra, line-of-sight shortcut).
+def plan(
+    scene: Scene, start: np.ndarray, goal: np.ndarray, held_side: float | None
+) -> list[np.ndarray]:
+    """Waypoints [m] from ``start`` to ``goal`` for the footprint of :func:`footprint`.
 
-    Cells inside the start's and goal's own footprint are treated as free, so a start pressed
-    against the margin can leave it. Returns ``[goal]`` when no path exists.
+    Tries the full :data:`MARGIN`, then half of it, then none (a goal may lie closer to an
+    obstacle than the margin allows); returns ``[goal]`` when no path exists even then.
     """
+    for margin in (MARGIN, MARGIN / 2, 0.0):
+        path = _plan(scene, start, goal, footprint(held_side, margin))
+        if path is not None:
+            return path
+    return [np.asarray(goal, dtype=float)]
+
+
+def _plan(
+    scene: Scene, start: np.ndarray, goal: np.ndarray, half: np.ndarray
+) -> list[np.ndarray] | None:
+    """8-connected Dijkstra on the free grid, shortened by line of sight; None if no path."""
     grid, free = free_grid(scene, half)
     free = free.copy()
     s, g = _cell(start, free.shape), _cell(goal, free.shape)
@@ -112,7 +125,7 @@ def plan(scene: Scene, start: np.ndarray, goal: np.ndarray, half: np.ndarray) ->
                     parent[n] = c
                     heapq.heappush(heap, (nd, n))
     if not np.isfinite(dist[g]):
-        return [np.asarray(goal, dtype=float)]
+        return None
     cells = [g]
     while cells[-1] != s:
         cells.append(parent[cells[-1]])
@@ -162,7 +175,7 @@ class ScriptedOperator:
         key = (self.leg, phase)
         p = np.asarray(view.position)
         if self._planned_for != key:
-            self.waypoints = plan(self.scene, p, goal, footprint(held))
+            self.waypoints = plan(self.scene, p, goal, held)
             self._planned_for = key
         self.waypoints[-1] = goal
         while len(self.waypoints) > 1 and np.linalg.norm(self.waypoints[0] - p) < WAYPOINT_REACHED:

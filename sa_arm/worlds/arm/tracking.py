@@ -82,7 +82,8 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         ``{"scenes", "success_rate", "outcomes", "ee_rms_error_m", "ee_rms_error_worst_scene_m",
         "ee_max_error_m", "height_max_deviation_m", "joint_limit_violations",
         "velocity_limit_violations", "command_velocity_limit_violations", "penetrations",
-        "ik_failed_ticks", "mean_episode_time_s", "failures"}``.
+        "ik_failed_ticks", "mean_episode_time_s", "failures"}``; ``failures`` lists each scene
+        that did not succeed or had a violation or an IK failure, with its figures.
     """
     world = ArmWorld(record=True)
     outcomes: dict[str, int] = {}
@@ -104,6 +105,11 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         if outcome != Outcome.SUCCESS:
             failures.append({"family": family, "seed": scene_seed, "outcome": outcome.name})
         m = episode_metrics(records)
+        issues = [k for k in totals if m[k]]
+        if issues:
+            failures.append({"family": family, "seed": scene_seed, "outcome": outcome.name,
+                             **{k: m[k] for k in issues},
+                             "ee_max_error_m": m["ee_max_error_m"]})
         sq += m["ee_sq_error_sum"]
         ticks += m["moving_ticks"]
         if m["moving_ticks"]:

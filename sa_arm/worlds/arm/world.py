@@ -112,6 +112,7 @@ class ArmWorld:
         self._site = model.site(EE_FRAME).id
         self._qacc = np.zeros(model.nv)
         self._tau = np.zeros(model.nv)
+        self._rel_quat = np.zeros(4)
         self._block_body = np.array([model.body(f"block_{i}").id for i in range(4)])
         self._block_geom = np.array([model.geom(f"block_{i}").id for i in range(4)])
         self._arm_geom = np.array([model.geom_contype[i] == 4 for i in range(model.ngeom)])
@@ -193,6 +194,8 @@ class ArmWorld:
         """One control tick: ruckig + mink, joint targets, ``substeps`` physics steps."""
         c = self.controller
         c.set_finger_opening(self.data.qpos[self.gripper.qadr[0]])
+        if self.phase == Phase.CARRY:
+            self._sync_held_proxy()
         qd_prev = c.qd_cmd
         report = c.tick()
         # Inverse-dynamics feed-forward: tau = M(q) qdd_cmd + bias - passive (Coriolis and
@@ -208,6 +211,15 @@ class ArmWorld:
         if self.record:
             self._record(report)
         return report
+
+    def _sync_held_proxy(self) -> None:
+        """Give the IK's held-block proxy the physical block's pose in the gripper frame."""
+        d = self.data
+        R = d.site_xmat[self._site].reshape(3, 3)
+        body = self._block_body[self.held]
+        rel = R.T @ (d.xpos[body] - d.site_xpos[self._site])
+        mujoco.mju_mat2Quat(self._rel_quat, (R.T @ d.xmat[body].reshape(3, 3)).ravel())
+        self.controller.set_held_pose(rel, self._rel_quat)
 
     def _record(self, report: TickReport) -> None:
         d = self.data
