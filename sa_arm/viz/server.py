@@ -103,16 +103,9 @@ class MeshcatServer:
         """A new :class:`meshcat.Visualizer` (own ZeroMQ socket) on this server."""
         if self.process is None:
             raise ViewerError("the meshcat server is closed")
-        window = ViewerWindow.__new__(ViewerWindow)  # meshcat's __init__ prints the URL
-        window.server_proc = None
-        window.zmq_url = self.zmq_url
-        window.web_url = self.web_url
-        window.connect_zmq()
-        window.zmq_socket.setsockopt(zmq.RCVTIMEO, REPLY_TIMEOUT_MS)
-        window.zmq_socket.setsockopt(zmq.SNDTIMEO, REPLY_TIMEOUT_MS)
-        window.zmq_socket.setsockopt(zmq.LINGER, 0)
-        self._windows.append(window)
-        return meshcat.Visualizer(window=window)
+        vis = connect(self.zmq_url, self.web_url)
+        self._windows.append(vis.window)
+        return vis
 
     @property
     def pid(self) -> int | None:
@@ -168,3 +161,16 @@ def _terminate(proc: subprocess.Popen[bytes]) -> None:
     proc.wait()
     if proc.stdout is not None:
         proc.stdout.close()
+
+
+def connect(zmq_url: str, web_url: str = "") -> meshcat.Visualizer:
+    """A :class:`meshcat.Visualizer` on a running server (replies time out, never hang)."""
+    window = ViewerWindow.__new__(ViewerWindow)  # meshcat's __init__ prints the URL
+    window.server_proc = None
+    window.zmq_url = zmq_url
+    window.web_url = web_url
+    window.connect_zmq()
+    window.zmq_socket.setsockopt(zmq.RCVTIMEO, REPLY_TIMEOUT_MS)
+    window.zmq_socket.setsockopt(zmq.SNDTIMEO, REPLY_TIMEOUT_MS)
+    window.zmq_socket.setsockopt(zmq.LINGER, 0)
+    return meshcat.Visualizer(window=window)
