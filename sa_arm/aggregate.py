@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from sa_arm import __version__
 from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
 from sa_arm.data import EpisodeFile, EpisodeWriter
@@ -113,6 +115,7 @@ class Aggregation:
 
     def __init__(self, cfg: AggregateConfig, progress: bool = True) -> None:
         check_family(cfg.scenes)
+        torch.set_num_threads(1)  # small recurrent nets: threads only contend
         self.cfg = cfg
         self.progress = progress
         self.out = Path(cfg.out)

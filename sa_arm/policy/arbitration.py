@@ -193,18 +193,46 @@ class ArbitrationNet(nn.Module):
 
 
 class StatefulArbiter:
-    """Batch-N, one-step-at-a-time inference of an :class:`ArbitrationNet` (no autograd)."""
+    """Batch-N, one-step-at-a-time inference of an :class:`ArbitrationNet` in numpy.
+
+    The LSTM cell and the head are evaluated from the network's weights in float64, with no
+    torch call per step (a torch call per step costs far more than the arithmetic, and its
+    thread pool competes with the rollout workers). It is the same function as the network
+    run over the whole sequence (tested).
+    """
 
     def __init__(self, net: ArbitrationNet) -> None:
         self.net = net
-        self.state: tuple[torch.Tensor, torch.Tensor] | None = None
+        sd = {k: v.detach().double().numpy() for k, v in net.state_dict().items()}
+        self._wx = sd["lstm.weight_ih_l0"].T.copy()
+        self._wh = sd["lstm.weight_hh_l0"].T.copy()
+        self._b = sd["lstm.bias_ih_l0"] + sd["lstm.bias_hh_l0"]
+        self._w1, self._b1 = sd["head.0.weight"].T.copy(), sd["head.0.bias"]
+        self._w2, self._b2 = sd["head.2.weight"].T.copy(), sd["head.2.bias"]
+        self.hidden = net.cfg.hidden
+        self.h: np.ndarray | None = None
+        self.c: np.ndarray | None = None
 
     def reset(self) -> None:
-        self.state = None
+        self.h = self.c = None
 
     def step(self, features: np.ndarray) -> np.ndarray:
         """Alpha (N,) for one step of features (N, F)."""
-        with torch.inference_mode():
-            x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))[:, None, :]
-            alpha, self.state = self.net(x, self.state)
-        return alpha[:, 0].double().numpy()
+        x = np.asarray(features, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.net.cfg.features:
+            raise InvalidCommandError(
+                f"arbitration features: expected (N, {self.net.cfg.features}), got {x.shape}"
+            )
+        if self.h is None or self.h.shape[0] != len(x):
+            self.h = np.zeros((len(x), self.hidden))
+            self.c = np.zeros((len(x), self.hidden))
+        hd = self.hidden
+        z = x @ self._wx + self.h @ self._wh + self._b
+        i = 1.0 / (1.0 + np.exp(-z[:, :hd]))
+        f = 1.0 / (1.0 + np.exp(-z[:, hd : 2 * hd]))
+        g = np.tanh(z[:, 2 * hd : 3 * hd])
+        o = 1.0 / (1.0 + np.exp(-z[:, 3 * hd :]))
+        self.c = f * self.c + i * g
+        self.h = o * np.tanh(self.c)
+        y = np.maximum(self.h @ self._w1 + self._b1, 0.0) @ self._w2 + self._b2
+        return 1.0 / (1.0 + np.exp(-y[:, 0]))
