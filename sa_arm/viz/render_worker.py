@@ -1,42 +1,33 @@
-"""Rendering off the control loop: a spawned process applies frames to the meshcat server.
+"""Rendering off the control loop: a worker process applies frames to the meshcat server.
 
 The control loop only builds a :class:`~sa_arm.viz.frame.Frame` (a few dozen 4x4 matrices) and
-hands it over a pipe; the worker process does the meshcat round trips (about 0.3 ms per node).
-When the worker is still busy with earlier frames, :meth:`RenderWorker.submit` drops the new one
-instead of waiting, so a slow server or browser never stalls the control loop.
+writes it, pickled, to the worker's stdin; the worker (``python -m sa_arm.viz.render_worker
+ZMQ_URL``) does the meshcat round trips (about 0.3 ms per node) and acknowledges each frame with
+one byte on its stdout. When the worker is still busy with earlier frames,
+:meth:`RenderWorker.submit` drops the new one instead of waiting, so a slow server or browser
+never stalls the control loop. The worker exits at the end of its input, i.e. also when the
+control process dies.
 """
 
 from __future__ import annotations
 
 import contextlib
-import multiprocessing as mp
-from typing import Any
+import os
+import pickle
+import struct
+import subprocess
+import sys
+import time
 
 from sa_arm.viz.frame import Frame, apply
 
 MAX_IN_FLIGHT = 2
 """Frames handed over but not yet applied, beyond which new frames are dropped."""
+START_TIMEOUT = 30.0
+"""Time [s] the worker has to connect to the server."""
 JOIN_TIMEOUT = 5.0
-"""Time [s] the worker has to finish after it is told to stop, before it is terminated."""
-
-
-def _run(zmq_url: str, conn: Any, done: Any) -> None:
-    from sa_arm.viz.server import connect
-
-    vis = connect(zmq_url)
-    try:
-        while True:
-            try:
-                frame = conn.recv()
-            except EOFError:  # the control process is gone
-                return
-            if frame is None:
-                return
-            apply(vis, frame)
-            with done.get_lock():
-                done.value += 1
-    finally:
-        vis.window.zmq_socket.close(linger=0)
+"""Time [s] the worker has to finish after its input is closed, before it is killed."""
+_HEADER = struct.Struct("<Q")
 
 
 class RenderWorker:
@@ -48,40 +39,90 @@ class RenderWorker:
     """
 
     def __init__(self, zmq_url: str) -> None:
-        ctx = mp.get_context("spawn")  # a fresh interpreter: no inherited ZeroMQ context
-        recv, self._send = ctx.Pipe(duplex=False)
-        self._done = ctx.Value("q", 0)
-        self.process = ctx.Process(target=_run, args=(zmq_url, recv, self._done), daemon=True,
-                                   name="sa-arm-render")
-        self.process.start()
-        recv.close()
+        self.process: subprocess.Popen[bytes] | None = subprocess.Popen(
+            [sys.executable, "-m", "sa_arm.viz.render_worker", zmq_url],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        )
+        assert self.process.stdout is not None
+        self._ack = self.process.stdout.fileno()
         self.submitted = 0
         self.dropped = 0
+        self.applied = 0
+        deadline = time.monotonic() + START_TIMEOUT
+        while not os.read(self._ack, 1):  # b"R" when connected; b"" if it died
+            if time.monotonic() > deadline or self.process.poll() is not None:
+                self.close()
+                raise RuntimeError("the render worker did not start")
+        os.set_blocking(self._ack, False)
 
-    @property
-    def applied(self) -> int:
-        return int(self._done.value)
+    def _poll_acks(self) -> None:
+        with contextlib.suppress(BlockingIOError):
+            self.applied += len(os.read(self._ack, 4096))
 
     def submit(self, frame: Frame) -> bool:
         """Hand ``frame`` over unless the worker is behind; returns whether it was sent."""
-        if self.submitted - self.applied >= MAX_IN_FLIGHT or not self.process.is_alive():
+        self._poll_acks()
+        proc = self.process
+        busy = self.submitted - self.applied >= MAX_IN_FLIGHT
+        if proc is None or proc.poll() is not None or busy:
             self.dropped += 1
             return False
-        self._send.send(frame)
+        data = pickle.dumps(frame, protocol=pickle.HIGHEST_PROTOCOL)
+        assert proc.stdin is not None
+        proc.stdin.write(_HEADER.pack(len(data)) + data)
+        proc.stdin.flush()
         self.submitted += 1
         return True
 
     def close(self) -> None:
-        """Let the worker finish its frames, then stop it (terminate it if it does not)."""
-        if self.process.pid is None:
+        """Close the worker's input (it finishes its frames and exits); kill it if it hangs."""
+        proc, self.process = self.process, None
+        if proc is None:
             return
-        with contextlib.suppress(BrokenPipeError, OSError):
-            self._send.send(None)
-        self._send.close()
-        self.process.join(JOIN_TIMEOUT)
-        if self.process.is_alive():
-            self.process.terminate()
-            self.process.join(JOIN_TIMEOUT)
-        if self.process.is_alive():
-            self.process.kill()
-            self.process.join()
+        try:
+            if proc.stdin is not None:
+                proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            proc.wait(JOIN_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        if proc.stdout is not None:
+            proc.stdout.close()
+
+
+def _read_exact(stream: object, n: int) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        chunk = stream.read(n - len(buf))  # type: ignore[attr-defined]
+        if not chunk:
+            return b""
+        buf += chunk
+    return buf
+
+
+def main(argv: list[str] | None = None) -> None:
+    from sa_arm.viz.server import connect
+
+    args = sys.argv[1:] if argv is None else argv
+    vis = connect(args[0])
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    stdout.write(b"R")
+    stdout.flush()
+    try:
+        while True:
+            header = _read_exact(stdin, _HEADER.size)
+            if not header:
+                return
+            frame = pickle.loads(_read_exact(stdin, _HEADER.unpack(header)[0]))
+            apply(vis, frame)
+            stdout.write(b".")
+            stdout.flush()
+    finally:
+        vis.window.zmq_socket.close(linger=0)
+
+
+if __name__ == "__main__":
+    main()

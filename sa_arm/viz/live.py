@@ -1,0 +1,251 @@
+"""``sa-arm view``: a live episode in meshcat, rendered off the control loop.
+
+One shared-control episode runs in the chosen world (a simulated participant in direct control
+by default, or the scripted operator), paced to real time. At most ``fps`` times per second of
+wall time the loop builds a :class:`~sa_arm.viz.frame.Frame` from the world's state (MuJoCo
+``xpos/xmat`` and ``geom_xpos/geom_xmat`` on the arm) and hands it to a
+:class:`~sa_arm.viz.render_worker.RenderWorker` process, which does the meshcat round trips; a
+frame the worker has no time for is dropped, never waited for. The server and the worker are
+always shut down (``try``/``finally``).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sa_arm.constants import MAX_STEPS
+from sa_arm.errors import UnknownNameError
+from sa_arm.modes import ModeConfig, build_mode
+from sa_arm.operators.base import Operator, validate_command
+from sa_arm.scene import Scene, check_family, sample_scene
+from sa_arm.viz.constants import FPS, HEATMAP_RATE
+from sa_arm.viz.frame import SHAPE, Frame
+from sa_arm.viz.overlay import OverlayState
+from sa_arm.worlds.base import PlanarView
+
+OPERATORS = ("participant", "scripted")
+TRAIL_PERIOD = 0.5
+"""Wall time [s] between redraws of the live alpha trail."""
+
+
+@dataclass(frozen=True)
+class ViewConfig:
+    """``sa-arm view``: run one live episode and watch it in meshcat (the URL is printed).
+
+    Attributes:
+        world: ``planar`` or ``arm``.
+        scenes: Scene family of the sampled scene (``open`` or ``obstacles``).
+        scene_seed: Seed of the scene.
+        operator: ``participant`` (a simulated participant) or ``scripted``.
+        participant: Name of the simulated participant (e.g. ``H01``).
+        mode: Shared-control mode.
+        seed: Seed of the operator's randomness.
+        realtime: Pace the episode to wall-clock time (else as fast as possible).
+        fps: Rendering rate [1/s] (frames are dropped, never waited for).
+        collision: Also draw the compiled MuJoCo geoms of the robot (arm).
+        debug_target: Colour the operator's hidden target (debugging only).
+        wait: Wait for a browser to connect before starting the episode.
+        hold: Seconds to keep the server up after the episode (negative: until Ctrl-C).
+        max_steps: Episode time limit [steps].
+    """
+
+    world: str = "planar"
+    scenes: str = "open"
+    scene_seed: int = 0
+    operator: str = "participant"
+    participant: str = "H01"
+    mode: str = "direct"
+    seed: int = 0
+    realtime: bool = True
+    fps: float = FPS
+    collision: bool = False
+    debug_target: bool = False
+    wait: bool = False
+    hold: float = 5.0
+    max_steps: int = MAX_STEPS
+
+
+class ScriptedAdapter:
+    """The arm's scripted operator (:mod:`sa_arm.worlds.arm.scripted`) as an Operator."""
+
+    def reset(self, scene: Scene) -> None:
+        from sa_arm.worlds.arm.scripted import ScriptedOperator
+
+        self._op = ScriptedOperator(scene)
+
+    def act(self, view: PlanarView) -> tuple[np.ndarray, bool]:
+        return self._op.act(view)
+
+
+def make_operator(kind: str, participant: str, seed: int) -> Operator:
+    if kind == "participant":
+        from sa_arm.operators.participant import SimulatedParticipant
+        from sa_arm.operators.population import participant as lookup
+
+        return SimulatedParticipant(lookup(participant), seed)
+    if kind == "scripted":
+        return ScriptedAdapter()
+    raise UnknownNameError("operator", kind, OPERATORS)
+
+
+def make_world(name: str, max_steps: int) -> Any:
+    if name == "planar":
+        from sa_arm.worlds.planar import PlanarWorld
+
+        return PlanarWorld(max_steps)
+    if name == "arm":
+        from sa_arm.worlds.arm.world import ArmWorld
+
+        return ArmWorld(max_steps=max_steps)
+    raise UnknownNameError("world", name, ("planar", "arm"))
+
+
+class LiveScene:
+    """A viewer of a running world: builds frames from its state (no meshcat calls)."""
+
+    def __init__(self, world: Any, scene: Scene, collision: bool, debug_target: bool) -> None:
+        from sa_arm.worlds.arm.constants import TABLE_TOP_Z
+
+        self.world = world
+        self.arm = hasattr(world, "data")
+        self._table_z = TABLE_TOP_Z
+        if self.arm:
+            from sa_arm.viz.arm_viewer import ArmViewer
+
+            self.viewer: Any = ArmViewer(world.model, scene, collision, debug_target)
+        else:
+            from sa_arm.viz.planar_viewer import PlanarViewer
+
+            self.viewer = PlanarViewer(scene, debug_target)
+        self.trail: list[np.ndarray] = []
+        self.alphas: list[float] = []
+
+    def setup(self, vis: Any) -> None:
+        if self.arm:
+            self.viewer.setup(vis, self.world.data)
+        else:
+            self.viewer.setup(vis)
+
+    def state(self, view: PlanarView, a_u: np.ndarray, out: Any) -> OverlayState:
+        height = 0.02
+        if self.arm:
+            height = float(self.world.ee_position()[2] - self._table_z)
+        scores = None if out.scores is None else np.asarray(out.scores)[0]
+        return OverlayState(view.position, height, a_u, out.a_r[0], out.a_s[0],
+                            float(out.alpha[0]), view.objects, view.object_sides, scores)
+
+    def frame(self, state: OverlayState) -> Frame:
+        if self.arm:
+            return self.viewer.frame(self.world.data, state)
+        return self.viewer.frame(state)
+
+    def extras(self, out: Any) -> Frame:
+        """Heatmap texture (if the mode gives one) and the alpha trail so far."""
+        f = Frame()
+        ov = self.viewer.overlay
+        heatmap = getattr(out, "heatmap", None)
+        if heatmap is not None:
+            f.object(ov.node(f"heatmap/{SHAPE}"), ov.heatmap_object(np.asarray(heatmap)[0]))
+            f.transform(ov.node(f"heatmap/{SHAPE}"), ov.heatmap_pose())
+        if len(self.trail) > 1:
+            f.object(ov.node(f"trail/{SHAPE}"),
+                     ov.trail_object(np.array(self.trail), np.array(self.alphas)))
+        return f
+
+
+def run_episode(world: Any, scene: Scene, operator: Operator, mode: str,
+                render: Callable[[LiveScene, PlanarView, np.ndarray, Any], None] | None,
+                live: LiveScene | None, realtime: bool) -> dict[str, Any]:
+    """One shared-control episode; ``render(live, view, a_u, out)`` after every decision."""
+    view = world.reset(scene)
+    if live is not None:
+        live.world = world
+    operator.reset(scene)
+    assist = build_mode(mode, ModeConfig(scenes=scene.family))
+    assist.reset(PlanarView.stack([view]), targets=np.array([scene.target]))
+    start = time.perf_counter()
+    steps, result = 0, None
+    while True:
+        cmd = operator.act(view)
+        checked = validate_command(cmd[0], cmd[1])
+        out = assist.step(PlanarView.stack([view]), checked.velocity[None, :])
+        press = checked.grasp or bool(out.grasp is not None and out.grasp[0])
+        result = world.step(out.a_s[0], press)
+        steps += 1
+        if render is not None and live is not None:
+            render(live, result.view, checked.velocity, out)
+        view = result.view
+        if result.done:
+            break
+        if realtime:
+            lag = start + steps * world.dt - time.perf_counter()
+            if lag > 0:
+                time.sleep(lag)
+    return {"steps": steps, "outcome": result.outcome.name.lower(),
+            "wall_s": time.perf_counter() - start}
+
+
+class Throttle:
+    """Builds and submits frames at most ``fps`` times per wall-clock second."""
+
+    def __init__(self, worker: Any, fps: float) -> None:
+        self.worker = worker
+        self.period = 1.0 / fps
+        self.next = 0.0
+        self.next_extra = 0.0
+        self.frames = 0
+
+    def __call__(self, live: LiveScene, view: PlanarView, a_u: np.ndarray, out: Any) -> None:
+        now = time.perf_counter()
+        live.trail.append(np.asarray(view.position, dtype=float))
+        live.alphas.append(float(out.alpha[0]))
+        if now < self.next:
+            return
+        self.next = now + self.period
+        frame = live.frame(live.state(view, a_u, out))
+        if now >= self.next_extra:
+            self.next_extra = now + min(TRAIL_PERIOD, 1.0 / HEATMAP_RATE)
+            frame.extend(live.extras(out))
+        self.frames += self.worker.submit(frame)
+
+
+def view(cfg: ViewConfig) -> dict[str, Any]:
+    """Run the live episode of ``cfg`` (see :class:`ViewConfig`); returns a summary."""
+    from sa_arm.viz.render_worker import RenderWorker
+    from sa_arm.viz.server import MeshcatServer
+
+    check_family(cfg.scenes)
+    scene = sample_scene(cfg.scenes, cfg.scene_seed)
+    operator = make_operator(cfg.operator, cfg.participant, cfg.seed)
+    world = make_world(cfg.world, cfg.max_steps)
+    world.reset(scene)
+    server = MeshcatServer()
+    worker = None
+    try:
+        vis = server.visualizer()
+        print(f"meshcat live view at {server.web_url}", file=sys.stderr)
+        live = LiveScene(world, scene, cfg.collision, cfg.debug_target)
+        live.setup(vis)
+        if cfg.wait:
+            vis.wait()
+        worker = RenderWorker(server.zmq_url)
+        throttle = Throttle(worker, cfg.fps)
+        info = run_episode(world, scene, operator, cfg.mode, throttle, live, cfg.realtime)
+        info.update(world=cfg.world, url=server.web_url, frames=throttle.frames,
+                    dropped=worker.dropped)
+        worker.close()
+        if cfg.hold:
+            from sa_arm.viz.replay import _hold
+
+            _hold(cfg.hold)
+        return info
+    finally:
+        if worker is not None:
+            worker.close()
+        server.close()
