@@ -161,28 +161,28 @@ class Aggregation:
     def collect(self, r: int, n: int) -> dict[str, Any]:
         """Run the missing episodes of round ``r``; returns their summary (all n episodes)."""
         specs = round_specs(self.cfg, r, n)
+        mode = "direct" if r == 0 else "learned"
+        checkpoints = {"intent": str(self.intent_path), "motion": str(self.motion_path)}
+        if r > 0:
+            checkpoints["arbitration"] = str(self.checkpoint(r - 1))
+        # Jobs are cut from the whole round, so a resumed round runs the same batches as an
+        # uninterrupted one (network arithmetic depends on the batch); only missing episodes
+        # are written.
+        jobs = make_jobs(
+            "planar", mode, specs, OperatorSpec(), ModeConfig(self.cfg.scenes, checkpoints)
+        )
         with EpisodeWriter(self.episodes_path, self.env_args, commit_every=n) as writer:
-            todo = [s for s in specs if not writer.has(_key(r, s.index))]
-            if todo:
-                mode = "direct" if r == 0 else "learned"
-                checkpoints = {"intent": str(self.intent_path), "motion": str(self.motion_path)}
-                if r > 0:
-                    checkpoints["arbitration"] = str(self.checkpoint(r - 1))
-                jobs = make_jobs(
-                    "planar",
-                    mode,
-                    todo,
-                    OperatorSpec(),
-                    ModeConfig(self.cfg.scenes, checkpoints),
-                    chunk_size=n,
-                )
-                for res in iter_rollouts(
-                    jobs, self.cfg.backend, self.cfg.workers, f"round {r}", self.progress
-                ):
-                    ep = to_episode(res)
-                    ep.attrs["key"] = _key(r, res.attrs["index"])
-                    ep.attrs["round"] = r
-                    writer.append(ep)
+            jobs = [j for j in jobs if any(not writer.has(_key(r, s.index)) for s in j.episodes)]
+            for res in iter_rollouts(
+                jobs, self.cfg.backend, self.cfg.workers, f"round {r}", self.progress
+            ):
+                key = _key(r, res.attrs["index"])
+                if writer.has(key):
+                    continue
+                ep = to_episode(res)
+                ep.attrs["key"] = key
+                ep.attrs["round"] = r
+                writer.append(ep)
         return self._round_stats(r, n)
 
     def _round_stats(self, r: int, n: int) -> dict[str, Any]:

@@ -114,17 +114,23 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     with EpisodeWriter(cfg.out, env_args) as writer:
         done = writer.existing_keys("key")
-        todo = [s for s in specs if f"{cfg.mode}/{s.index}/{s.seed}" not in done]
+        key = lambda s: f"{cfg.mode}/{s.index}/{s.seed}"  # noqa: E731
+        # Jobs are cut from the whole run, so a resumed run computes the same batches as an
+        # uninterrupted one; only the missing episodes are written.
         jobs = make_jobs(
             cfg.world,
             cfg.mode,
-            todo,
+            specs,
             OperatorSpec(cfg.operator, cfg.corruption),
             ModeConfig(scenes=cfg.scenes),
         )
+        jobs = [j for j in jobs if any(key(s) not in done for s in j.episodes)]
         attrs = []
         for result in iter_rollouts(jobs, cfg.backend, cfg.workers, "collect", progress):
-            writer.append(to_episode(result))
+            ep = to_episode(result)
+            if ep.attrs["key"] in done:
+                continue
+            writer.append(ep)
             attrs.append(result.attrs)
         total = len(writer)
     elapsed = time.perf_counter() - t0
@@ -133,7 +139,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
         "out": cfg.out,
         "episodes_written": len(attrs),
         "episodes_in_file": total,
-        "skipped_existing": len(specs) - len(todo),
+        "skipped_existing": len(specs) - len(attrs),
         "seconds": elapsed,
         "summary": summary,
     }

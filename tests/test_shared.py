@@ -205,3 +205,63 @@ def test_checkpoint_round_trip_and_mismatch(tmp_path):
     intent, _, _ = small_nets()
     with pytest.raises(CheckpointError, match="20 x 20"):
         check_trained_with(path, trained_with, IntentPredictor(intent))
+
+
+def _tiny_checkpoints(tmp_path):
+    intent, motion, _ = small_nets()
+    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
+    intent.save(ip, {}, "test")
+    motion.save(mp, {}, "test")
+    return ip, mp
+
+
+def test_aggregation_resumes_a_killed_round_without_loss_or_duplicates(tmp_path, monkeypatch):
+    import sa_arm.aggregate as agg
+    from sa_arm.data import EpisodeFile
+
+    ip, mp = _tiny_checkpoints(tmp_path)
+    kw = dict(
+        scenes="open",
+        rounds=1,
+        episodes_per_round=3,
+        pretrain_episodes=3,
+        pretrain_epochs=1,
+        round_epochs=1,
+        intent=str(ip),
+        motion=str(mp),
+    )
+    # Uninterrupted reference run.
+    ref = agg.aggregate(agg.AggregateConfig(out=str(tmp_path / "ref"), **kw), progress=False)
+    assert [r["round"] for r in ref["rounds"]] == [0, 1]
+    # A run "killed" after two episodes of round 1 (the collection stops early) ...
+    real_jobs = agg.make_jobs
+
+    def killed(*args, **kwargs):  # the collection dies after two episodes of round 1
+        jobs = real_jobs(*args, **kwargs)
+        if args[1] == "learned":
+            j = jobs[0]
+            jobs = [type(j)(**{**j.__dict__, "episodes": j.episodes[:2]})]
+        return jobs
+
+    monkeypatch.setattr(agg, "make_jobs", killed)
+    run = agg.Aggregation(agg.AggregateConfig(out=str(tmp_path / "run"), **kw), progress=False)
+    run.collect(0, 3)
+    run.train(0, None, 1)
+    run.collect(1, 3)
+    monkeypatch.setattr(agg, "make_jobs", real_jobs)
+    # ... then resumed.
+    agg.aggregate(agg.AggregateConfig(out=str(tmp_path / "run"), **kw), progress=False)
+    with (
+        EpisodeFile(tmp_path / "run" / "episodes.h5") as f,
+        EpisodeFile(tmp_path / "ref" / "episodes.h5") as g,
+    ):
+        keys = sorted(f.episode_attrs(n)["key"] for n in f.names)
+        assert keys == sorted(g.episode_attrs(n)["key"] for n in g.names)
+        assert len(keys) == len(set(keys)) == 6
+        by_key = {g.episode_attrs(n)["key"]: g.load(n) for n in g.names}
+        for n in f.names:
+            ep = f.load(n)
+            np.testing.assert_array_equal(
+                ep.steps["position"], by_key[ep.attrs["key"]].steps["position"]
+            )
+    assert (tmp_path / "run" / "round_1.pt").exists()
