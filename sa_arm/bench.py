@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm import __version__
+from sa_arm.errors import CheckpointError
 
 Figure = dict[str, Any]
 
@@ -111,7 +112,8 @@ PROVIDERS: tuple[str, ...] = (
     "sa_arm.bench:planar_figures",
     "sa_arm.expert.bench:bench_optimizer",
     "sa_arm.expert.bench:bench_motion",
-    "sa_arm.policy.bench:bench_policy",
+    "sa_arm.policy.intent_bench:bench_intent",
+    "sa_arm.policy.shared_bench:bench_shared",
     "sa_arm.worlds.arm.bench:bench_figures",
 )
 
@@ -129,7 +131,10 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
         except (ImportError, AttributeError) as exc:
             skipped[spec] = f"not available: {exc}"
             continue
-        figures.update(fn())
+        try:
+            figures.update(fn())
+        except CheckpointError as exc:
+            skipped[spec] = f"needs a checkpoint: {exc}"
     machine = {
         "python": platform.python_version(),
         "platform": platform.platform(),
