@@ -28,5 +28,6 @@ def bench_shared(repeats: int = 3000) -> dict[str, dict[str, Any]]:
         view = world.view()
         assist.reset(view)
         a_u = np.array([[0.1, 0.05]])
-        out[name] = figure(timed(lambda: assist.step(view, a_u), repeats), "us", batch=1)
+        step = lambda a=assist, v=view, u=a_u: a.step(v, u)  # noqa: E731
+        out[name] = figure(timed(step, repeats), "us", batch=1)
     return out
