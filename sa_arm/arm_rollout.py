@@ -45,7 +45,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
 
     spec = job.episodes[k]
     scene = Scene.from_json(spec.scene_json)
-    world = ArmWorld(max_steps=job.max_steps, **job.world_options)
+    world = ArmWorld(max_steps=job.max_steps, record=True, **job.world_options)
     view = world.reset(scene)
     operators = build_operators([spec], [scene], job.operator)
     assist = build_mode(job.mode, job.mode_config)
@@ -103,8 +103,22 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
                 )
             res.steps[f] = np.nan_to_num(vals)
         res.steps["ik_failed"] = np.array(arm["ik_failed"], dtype=bool)
+    from sa_arm.worlds.arm.tracking import episode_metrics
+
+    metrics = episode_metrics(np.array(world.records)) if world.records else {}
+    moving = metrics.get("moving_ticks", 0)
     res.attrs.update(
         {
+            "tracking_rms_m": float(np.sqrt(metrics["ee_sq_error_sum"] / moving))
+            if moving
+            else 0.0,
+            "tracking_max_m": metrics.get("ee_max_error_m", 0.0),
+            "height_max_deviation_m": metrics.get("height_max_deviation_m", 0.0),
+            "joint_limit_violations": metrics.get("joint_limit_violations", 0),
+            "velocity_limit_violations": metrics.get("velocity_limit_violations", 0),
+            "penetration_ticks": metrics.get("penetrations", 0),
+            "ee_sq_error_sum": metrics.get("ee_sq_error_sum", 0.0),
+            "moving_ticks": moving,
             "primitive_time": primitive_time,
             "ik_failure_steps": ik_failures,
             "clipped_steps": clipped,

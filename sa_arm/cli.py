@@ -98,6 +98,14 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
     print(json.dumps(payload, indent=2))
 
 
+def cmd_transfer(cfg: Any) -> None:
+    from sa_arm.transfer import markdown, transfer
+
+    payload = transfer(cfg)
+    print(markdown(payload["results"]))
+    print(f"wrote {cfg.json}" + (f" and {cfg.markdown}" if cfg.markdown else ""))
+
+
 def _print_json(payload: Any) -> None:
     print(json.dumps(payload, indent=2, default=str))
 
@@ -167,6 +175,7 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
     from sa_arm.fitts import FittsConfig
     from sa_arm.policy.intent_eval import IntentEvalConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
+    from sa_arm.transfer import TransferConfig
 
     return {
         "collect": (CollectConfig, cmd_collect),
@@ -175,6 +184,7 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
         "train": (TrainHelp, cmd_train),
         "evaluate-intent": (IntentEvalConfig, cmd_evaluate_intent),
         "aggregate": (AggregateConfig, cmd_aggregate),
+        "transfer": (TransferConfig, cmd_transfer),
         "bench": (BenchConfig, cmd_bench),
         "fitts": (FittsConfig, cmd_fitts),
         "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),

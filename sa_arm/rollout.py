@@ -204,6 +204,7 @@ class _Recorder:
         self.disagreement_count = np.zeros(n)
         self.alpha_sum = np.zeros(n)
         self.fallback_any = np.zeros(n, dtype=bool)
+        self.primitive_steps = np.zeros(n, dtype=np.int64)
         self.has_scores = False
         self._last_pos: np.ndarray | None = None
         if enabled:
@@ -225,6 +226,9 @@ class _Recorder:
         self.disagreement_sum += np.where(both, angle, 0.0)
         self.disagreement_count += both
         self.alpha_sum += np.where(live, out.alpha, 0.0)
+        self.primitive_steps += live & (
+            (view.phase == int(Phase.GRASP)) | (view.phase == int(Phase.PLACE))
+        )
         self.fallback_any |= live & out.fallback
         if out.scores is not None:
             self.has_scores = True
@@ -289,6 +293,8 @@ class _Recorder:
                 "disagreement_deg_mean": float(self.disagreement_sum[i] / count) if count else 0.0,
                 "alpha_mean": float(self.alpha_sum[i] / max(length, 1)),
                 "fallback": bool(self.fallback_any[i]),
+                "primitive_time": float(self.primitive_steps[i] * DT),
+                "completion_time_planar": float((length - self.primitive_steps[i]) * DT),
                 "num_samples": length,
             }
             out.append(EpisodeResult(steps, attrs))

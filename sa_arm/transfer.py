@@ -1,0 +1,176 @@
+"""``sa-arm transfer``: the same modes on identical episodes in the planar world and on the arm.
+
+For each mode the planar and arm rows (the ``evaluate`` fields) are computed on the same
+scenes, participants and seeds, with the networks trained in 2-D used unchanged on the arm.
+
+- ``success_ratio``: arm success rate / planar success rate.
+- ``completion_time_ratio``: arm / planar mean completion time *without* the grasp and place
+  phases, over the episodes both worlds completed (paired). The vertical primitives of the arm
+  (descend, close, lift) take much longer than the planar world's grasp phase and are traded
+  control on the vertical axis; their time is reported on its own (``primitive_time_mean``).
+- arm tracking: RMS end-effector error to the smoothed target while moving, the largest error
+  and height deviation, and counts of joint-limit, joint-velocity-limit and penetration ticks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sa_arm import __version__
+from sa_arm.evaluation import mean_ci95, summarize, write_json
+from sa_arm.modes import ModeConfig, check_mode
+from sa_arm.operators.population import participants
+from sa_arm.rollout import OperatorSpec, iter_rollouts, make_jobs
+from sa_arm.scene import check_family, eval_scene_set
+from sa_arm.study import episode_specs
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """``sa-arm transfer``: planar against arm on identical episodes.
+
+    Attributes:
+        json: Output path.
+        markdown: Optional markdown table.
+        scenes: Scene family (its shipped evaluation set, mapped onto the table).
+        modes: Comma-separated modes.
+        episodes: Episodes per mode and world.
+        seed: Run seed.
+        participants: Participant split.
+        operator: ``module:factory`` of your own operator model.
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes.
+    """
+
+    json: str = "results/transfer.json"
+    markdown: str | None = "results/transfer.md"
+    scenes: str = "open"
+    modes: str = "direct,geometric-handcrafted,learned"
+    episodes: int = 48
+    seed: int = 0
+    participants: str = "heldout"
+    operator: str | None = None
+    backend: str = "process"
+    workers: int | None = None
+
+
+def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
+    return {a["index"]: a["completion_time_planar"] for a in attrs if a["success"]}
+
+
+def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Tracking and limit figures of arm episodes."""
+    moving = sum(a.get("moving_ticks", 0) for a in attrs)
+    sq = sum(a.get("ee_sq_error_sum", 0.0) for a in attrs)
+    return {
+        "tracking_rms_m": math.sqrt(sq / moving) if moving else math.nan,
+        "tracking_max_m": max((a.get("tracking_max_m", 0.0) for a in attrs), default=math.nan),
+        "height_max_deviation_m": max(
+            (a.get("height_max_deviation_m", 0.0) for a in attrs), default=math.nan
+        ),
+        "joint_limit_violations": int(sum(a.get("joint_limit_violations", 0) for a in attrs)),
+        "velocity_limit_violations": int(sum(a.get("velocity_limit_violations", 0) for a in attrs)),
+        "penetration_ticks": int(sum(a.get("penetration_ticks", 0) for a in attrs)),
+        "ik_failure_steps": int(sum(a.get("ik_failure_steps", 0) for a in attrs)),
+    }
+
+
+def transfer_row(
+    mode: str, planar: list[dict[str, Any]], arm: list[dict[str, Any]], scenes: str
+) -> dict[str, Any]:
+    p_row = summarize(planar, "planar", scenes, mode)
+    a_row = summarize(arm, "arm", scenes, mode)
+    for row, attrs in ((p_row, planar), (a_row, arm)):
+        ok = [a for a in attrs if a["success"]]
+        row["completion_time_excl_primitives_mean"] = (
+            float(np.mean([a["completion_time_planar"] for a in ok])) if ok else math.nan
+        )
+        row["primitive_time_mean"] = (
+            float(np.mean([a["primitive_time"] for a in ok])) if ok else math.nan
+        )
+    a_row.update(arm_tracking(arm))
+    tp, ta = _time_excl_primitives(planar), _time_excl_primitives(arm)
+    common = sorted(set(tp) & set(ta))
+    ratios = [ta[i] / tp[i] for i in common if tp[i] > 0]
+    ratio_mean, ratio_ci = mean_ci95(ratios)
+    p_time = np.mean([tp[i] for i in common]) if common else math.nan
+    a_time = np.mean([ta[i] for i in common]) if common else math.nan
+    return {
+        "mode": mode,
+        "planar": p_row,
+        "arm": a_row,
+        "success_ratio": a_row["success_rate"] / p_row["success_rate"]
+        if p_row["success_rate"]
+        else math.nan,
+        "completion_time_ratio": float(a_time / p_time) if common else math.nan,
+        "completion_time_ratio_paired_mean": ratio_mean,
+        "completion_time_ratio_paired_ci95": ratio_ci,
+        "paired_episodes": len(common),
+    }
+
+
+def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
+    check_family(cfg.scenes)
+    modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
+    participants(cfg.participants)
+    specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
+    rows = []
+    for mode in modes:
+        attrs = {}
+        for world in ("planar", "arm"):
+            jobs = make_jobs(
+                world, mode, specs, OperatorSpec(cfg.operator), ModeConfig(cfg.scenes), record=False
+            )
+            attrs[world] = [
+                r.attrs
+                for r in iter_rollouts(
+                    jobs, cfg.backend, cfg.workers, f"{mode} ({world})", progress
+                )
+            ]
+        rows.append(transfer_row(mode, attrs["planar"], attrs["arm"], cfg.scenes))
+    advantage = {}
+    if "direct" in modes:
+        d = next(r for r in rows if r["mode"] == "direct")
+        for r in rows:
+            if r["mode"] != "direct":
+                advantage[r["mode"]] = {
+                    w: d[w]["completion_time_excl_primitives_mean"]
+                    - r[w]["completion_time_excl_primitives_mean"]
+                    for w in ("planar", "arm")
+                }
+    payload = {
+        "results": rows,
+        "advantage_over_direct_s": advantage,
+        "config": {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__},
+    }
+    write_json(cfg.json, payload)
+    if cfg.markdown:
+        Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(cfg.markdown).write_text(markdown(rows))
+    return payload
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    head = (
+        "| mode | planar success | arm success | ratio | planar time* [s] | arm time* [s] | "
+        "time ratio | arm primitives [s] | alpha planar / arm | disagreement planar / arm [deg] | "
+        "tracking RMS [mm] | limit violations |"
+    )
+    lines = [head, "|" + "---|" * 12]
+    for r in rows:
+        p, a = r["planar"], r["arm"]
+        lines.append(
+            f"| {r['mode']} | {100 * p['success_rate']:.1f} % | {100 * a['success_rate']:.1f} % | "
+            f"{r['success_ratio']:.3f} | {p['completion_time_excl_primitives_mean']:.2f} | "
+            f"{a['completion_time_excl_primitives_mean']:.2f} | {r['completion_time_ratio']:.3f} | "
+            f"{a['primitive_time_mean']:.2f} | {p['alpha_mean']:.2f} / {a['alpha_mean']:.2f} | "
+            f"{p['disagreement_deg_mean']:.1f} / {a['disagreement_deg_mean']:.1f} | "
+            f"{1000 * a['tracking_rms_m']:.2f} | "
+            f"{a['joint_limit_violations'] + a['velocity_limit_violations']} |"
+        )
+    return "\n".join(lines) + "\n\n*time without the grasp and place phases.\n"
