@@ -98,8 +98,11 @@ class ProblemConfig:
 _ACC = np.array([1.0, -2.0, 1.0]) / DT**2
 _CMD = np.array([-1.0 / DT + 1.0 / (DT * RESPONSE_GAIN), 1.0 / DT - 2.0 / (DT * RESPONSE_GAIN),
                  1.0 / (DT * RESPONSE_GAIN)])
-_LO = np.zeros(2)
-_HI = np.asarray(WORKSPACE_SIZE, dtype=float)
+WORKSPACE_SLACK = 0.002
+"""Distance inside the workspace edge the workspace hinge aims for [m] (the soft hinge then
+leaves the hard edge satisfied)."""
+_LO = np.full(2, WORKSPACE_SLACK)
+_HI = np.asarray(WORKSPACE_SIZE, dtype=float) - WORKSPACE_SLACK
 
 
 def stencil(P: np.ndarray, coef: np.ndarray) -> np.ndarray:
