@@ -111,3 +111,17 @@ def test_carrying_and_releasing_outside_the_place_drops(world: ArmWorld) -> None
     _drive_to(world, away, steps=40)
     r = world.step(np.zeros(2), True)
     assert r.done and r.outcome == Outcome.DROPPED
+
+
+def test_control_rate_is_configurable() -> None:
+    with pytest.raises(ValueError, match="control_rate"):
+        ArmWorld(control_rate=333.0)  # 16.65 ticks per decision step
+    slow = ArmWorld(control_rate=200.0, substeps=5)
+    assert slow.ticks_per_step == 10
+    view = slow.reset(sample_scene("open", 18))
+    assert slow.model.opt.timestep == pytest.approx(0.001)
+    start = view.position.copy()
+    for _ in range(10):
+        r = slow.step(np.array([0.1, 0.0]), False)
+    moved = r.view.position - start
+    assert moved[0] > 0.03 and abs(moved[1]) < 0.005  # 0.5 s at 0.1 m/s along planar x
