@@ -18,7 +18,8 @@ from sa_arm.worlds.arm.constants import EE_FRAME, EE_ROTATION, READY_POSTURE
 
 
 class PoseSolution(NamedTuple):
-    """A static IK result: ``q`` [rad] (7,), position error [m], rotation error [rad]."""
+    """A static IK result: ``q`` [rad] (7,), position error [m], rotation error [rad] (both from
+    MuJoCo's forward kinematics of ``q``)."""
 
     q: np.ndarray
     position_error: float
@@ -58,7 +59,9 @@ def solve_pose(
         for _ in range(iterations):
             v = mink.solve_ik(cfg, [task, posture], 0.05, "daqp", damping=1e-5, limits=limits)
             cfg.integrate_inplace(v, 0.05)
-    err = task.compute_error(cfg)
-    return PoseSolution(
-        cfg.q.copy(), float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
-    )
+    site = model.site(EE_FRAME).id
+    pos_err = float(np.linalg.norm(cfg.data.site_xpos[site] - np.asarray(position)))
+    E = np.asarray(EE_ROTATION).T @ cfg.data.site_xmat[site].reshape(3, 3)
+    s = 0.5 * np.linalg.norm([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    rot_err = float(np.arctan2(s, 0.5 * (np.trace(E) - 1.0)))
+    return PoseSolution(cfg.q.copy(), pos_err, rot_err)
