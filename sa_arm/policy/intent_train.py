@@ -35,10 +35,10 @@ from sa_arm.policy.intent import (
     IntentNet,
     IntentNetConfig,
     intent_features,
-    predict_goal,
     read_scores,
 )
 from sa_arm.policy.intent_data import IntentSequences, load_sequences
+from sa_arm.policy.intent_metrics import intent_metrics
 from sa_arm.worlds.base import Phase
 
 
@@ -60,7 +60,8 @@ class IntentTrainConfig:
             (a random subset; the LSTM runs over every step). Neighbouring steps are nearly
             the same sample, so this saves decoder time at little cost [-].
         score_weight: Weight of the read-out term of the loss (:func:`heatmap_loss`) [-].
-        window: ``k`` of the goal prediction, stored for the predictor [steps].
+        window: ``k`` of the goal prediction, stored for the predictor [steps]; 0 chooses it
+            from :data:`WINDOW_CHOICES` by the mean validation accuracy over the reach fractions.
         val_participants: Training participants held out for validation [-].
         seed: Seed of the split, initialisation, batches and augmentation.
         threads: Torch intra-op threads [-].
@@ -72,14 +73,14 @@ class IntentTrainConfig:
     out: str = "assets/checkpoints/intent.pt"
     name: str = "intent"
     net: IntentNetConfig = dataclasses.field(default_factory=IntentNetConfig)
-    epochs: int = 30
-    batch_size: int = 64
-    lr: float = 3e-3
+    epochs: int = 40
+    batch_size: int = 16
+    lr: float = 2e-3
     weight_decay: float = 1e-5
     target_sigma: float = 1.0
     decode_fraction: float = 0.25
     score_weight: float = 1.0
-    window: int = 5
+    window: int = 0
     val_participants: int = 2
     seed: int = 0
     threads: int = 1
@@ -90,6 +91,10 @@ class IntentTrainConfig:
         d = dataclasses.asdict(self)
         d["net"] = self.net.to_dict()
         return d
+
+
+WINDOW_CHOICES: tuple[int, ...] = (1, 3, 5, 10)
+"""Candidate ``k`` [steps] when the window is chosen on validation."""
 
 
 class _Batch:
@@ -166,32 +171,27 @@ def heatmap_loss(
 
 
 @torch.no_grad()
-def evaluate_sequences(
-    net: IntentNet, s: IntentSequences, window: int, batch_size: int = 64
-) -> dict[str, float]:
-    """Validation figures: loss, reach-step top-1 accuracy and accuracy at half the reach."""
+def sequence_scores(net: IntentNet, s: IntentSequences, batch_size: int = 64) -> np.ndarray:
+    """Object scores (B, T, 4) of the network over whole sequences (batched torch forward)."""
     net.eval()
-    losses, correct, total, half = [], 0, 0, []
+    out = np.zeros((len(s), s.position.shape[1], N_OBJECTS))
+    g = net.cfg.grid
     for b in range(0, len(s), batch_size):
         rows = np.arange(b, min(b + batch_size, len(s)))
         batch = _Batch(s, rows, None)
-        losses.append(float(heatmap_loss(net, batch, 1.0)) * len(rows))
         logits, _ = net(batch.features, batch.goals)
-        g = net.cfg.grid
         p = torch.softmax(logits.flatten(-2), -1).unflatten(-1, (g, g))
-        scores = read_scores(p, batch.objects, batch.sides).numpy()
-        g_star, _ = predict_goal(scores, window)
-        for i, r in enumerate(rows):
-            n = int(s.reach_lengths[r])
-            correct += int((g_star[i, :n] == s.target[r]).sum())
-            total += n
-            half.append(g_star[i, max(math.ceil(0.5 * n) - 1, 0)] == s.target[r])
+        out[rows, : p.shape[1]] = read_scores(p, batch.objects, batch.sides).numpy()
+    return out
+
+
+def evaluate_sequences(
+    net: IntentNet, s: IntentSequences, windows: tuple[int, ...] = WINDOW_CHOICES
+) -> dict[str, Any]:
+    """Validation figures per window ``k``: accuracy at the reach fractions, ECE, last change."""
+    scores = sequence_scores(net, s)
     net.train()
-    return {
-        "loss": sum(losses) / len(s),
-        "reach_accuracy": correct / max(total, 1),
-        "accuracy_at_half_reach": float(np.mean(half)),
-    }
+    return {str(k): intent_metrics(scores, s.target, s.reach_lengths, k) for k in windows}
 
 
 def split_participants(s: IntentSequences, n_val: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -249,9 +249,13 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         train_loss = running / steps_per_epoch
         bar.set_postfix(loss=f"{train_loss:.3f}")
     bar.close()
-    val_figs = evaluate_sequences(net, val, cfg.window) if len(val) else {}
+    windows = (cfg.window,) if cfg.window else WINDOW_CHOICES
+    val_figs = evaluate_sequences(net, val, windows) if len(val) else {}
+    window = cfg.window or (max(windows, key=lambda k: np.mean(
+        list(val_figs[str(k)]["accuracy"].values()))) if val_figs else 5)
     net.eval()
-    net.save(cfg.out, cfg.to_dict(), file_hash(cfg.data), name=cfg.name)
+    net.save(cfg.out, {**cfg.to_dict(), "window": int(window)}, file_hash(cfg.data),
+             name=cfg.name)
     return {
         "checkpoint": str(cfg.out),
         "name": cfg.name,
@@ -260,6 +264,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         "epochs": cfg.epochs,
         "seconds": round(time.perf_counter() - t0, 1),
         "train_loss": train_loss,
+        "window": int(window),
         "val": val_figs,
     }
 

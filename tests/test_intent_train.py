@@ -1,0 +1,73 @@
+"""Intent training: a tiny run is deterministic, writes a loadable checkpoint, figures render."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from sa_arm.policy.intent import IntentNet, IntentNetConfig
+from sa_arm.policy.intent_data import load_sequences
+from sa_arm.policy.intent_predictor import IntentPredictor
+from sa_arm.policy.intent_train import (
+    WINDOW_CHOICES,
+    IntentTrainConfig,
+    target_axes,
+    train_intent,
+)
+from sa_arm.worlds.base import Phase
+
+
+@pytest.fixture(scope="module")
+def episodes(tmp_path_factory: pytest.TempPathFactory) -> str:
+    from sa_arm.study import CollectConfig, collect
+
+    path = tmp_path_factory.mktemp("intent") / "direct.h5"
+    collect(CollectConfig(out=str(path), episodes=6, backend="serial"), progress=False)
+    return str(path)
+
+
+def test_sequences_follow_the_goal_of_each_phase(episodes: str) -> None:
+    s = load_sequences(episodes)
+    assert len(s) == 6
+    for i in range(len(s)):
+        n, r = s.lengths[i], s.reach_lengths[i]
+        assert (s.phase[i, :r] == int(Phase.REACH)).all() and s.phase[i, r] != int(Phase.REACH)
+        carry = s.phase[i, :n] >= int(Phase.CARRY)
+        assert (s.goal_index[i, :n][carry] == 4).all()
+        assert (s.goal_index[i, :r] == s.target[i]).all()
+        held = s.held[i, :n] >= 0  # a held object moves with the gripper
+        np.testing.assert_allclose(s.objects[i, :n][held, s.target[i]], s.position[i, :n][held])
+
+
+def test_gaussian_target_is_a_normalised_blob_on_the_goal() -> None:
+    net = IntentNet(IntentNetConfig(hidden=4, channels=(2, 2)))
+    tx, ty = target_axes(torch.tensor([[0.2071, 0.05]]), 1.0, net)
+    assert float(tx.sum()) == pytest.approx(1.0) and float(ty.sum()) == pytest.approx(1.0)
+    assert int(tx.argmax()) == 14 and int(ty.argmax()) == 3  # cell centres 0.2071 and 0.05 m
+
+
+def test_training_is_deterministic_and_checkpoint_loads(episodes: str, tmp_path) -> None:
+    cfg = IntentTrainConfig(data=episodes, out=str(tmp_path / "a.pt"), name="intent_tiny",
+                            net=IntentNetConfig(hidden=8, channels=(2, 2)), epochs=2,
+                            batch_size=4, val_participants=1, progress=False)
+    a = train_intent(cfg)
+    b = train_intent(dataclasses.replace(cfg, out=str(tmp_path / "b.pt")))
+    assert a["episodes_val"] > 0 and np.isfinite(a["train_loss"])
+    na, nb = IntentNet.load(a["checkpoint"]), IntentNet.load(b["checkpoint"])
+    for k, v in na.state_dict().items():
+        torch.testing.assert_close(v, nb.state_dict()[k], rtol=0, atol=0)
+    pred = IntentPredictor.from_checkpoint(a["checkpoint"])
+    assert pred.name == "intent_tiny" and pred.window == a["window"]
+    assert a["window"] in WINDOW_CHOICES  # chosen on validation (cfg.window = 0)
+
+
+def test_heatmap_figure_is_written(episodes: str, tmp_path) -> None:
+    from sa_arm.viz.heatmaps import plot_heatmap_sequence
+
+    s = load_sequences(episodes)
+    net = IntentNet(IntentNetConfig(hidden=8, channels=(2, 2))).eval()
+    out = plot_heatmap_sequence(IntentPredictor(net), s, tmp_path / "fig.png", row=0)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
