@@ -9,7 +9,8 @@ A step runs ``CONTROL_RATE * DT`` control ticks (:meth:`ArmWorld.tick`: ruckig +
 targets + ``PHYSICS_SUBSTEPS`` MuJoCo steps). In REACH and CARRY the planar command (speed-clipped
 to ``MAX_SPEED``, flagged ``clipped``) is the end-effector velocity in the table plane at hover
 height; in GRASP and PLACE the primitives of :mod:`sa_arm.worlds.arm.primitives` run and the
-command is ignored. A grasp that fails verification reopens, lifts and returns to REACH
+command is ignored. Physics that diverges ends the episode with FAULT (``info["fault"]``).
+A grasp that fails verification reopens, lifts and returns to REACH
 (``info["grasp_failed"]``); a held block that slips out during the carry ends the episode DROPPED.
 
 The view is planar: the gripper frame and the blocks projected onto the table through the rigid
@@ -269,6 +270,9 @@ class ArmWorld:
                 info["target_error_max"] = max(info["target_error_max"], report.target_error)
             info["arm_contacts"] = self.arm_contacts()
             self.steps += 1
+            if not np.all(np.isfinite(self.data.qpos)):
+                info["fault"] = "physics diverged (non-finite joint positions)"
+                self._finish(Outcome.FAULT)
             self._check_drop()
             if not self.done and self.steps >= self.max_steps:
                 self._finish(Outcome.TIMEOUT)
