@@ -221,16 +221,35 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         per_mode[mode] = attrs
         rows.append(summarize(attrs, cfg.world, cfg.scenes, mode))
     paired = {}
-    if "learned" in per_mode:
+    learned = [m for m in modes if m == "learned" or m.startswith("learned@")]
+    for lm in learned:
         for mode in modes:
-            if mode != "learned":
-                paired[f"learned-vs-{mode}"] = paired_comparison(
-                    per_mode["learned"], per_mode[mode]
-                )
+            if mode != lm and not (mode.startswith("learned") and lm == "learned"):
+                paired[f"{lm}-vs-{mode}"] = paired_comparison(per_mode[lm], per_mode[mode])
     config = {
         **cfg.__dict__,
         "modes": modes,
         "sa_arm_version": __version__,
         "scene_set": cfg.scenes,
     }
-    return {"results": rows, "paired": paired, "config": config}
+    return {"results": rows, "paired": paired, "episodes": per_episode(per_mode), "config": config}
+
+
+EPISODE_FIELDS = (
+    "index",
+    "participant",
+    "success",
+    "outcome",
+    "completion_time",
+    "path_length",
+    "alpha_mean",
+    "disagreement_deg_mean",
+)
+"""Per-episode attributes kept in evaluation JSON (for box plots and paired tests)."""
+
+
+def per_episode(per_mode: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, list[Any]]]:
+    """Column-wise per-episode attributes of every mode."""
+    return {
+        mode: {k: [a[k] for a in attrs] for k in EPISODE_FIELDS} for mode, attrs in per_mode.items()
+    }
