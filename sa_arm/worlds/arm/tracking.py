@@ -82,8 +82,9 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         ``{"scenes", "success_rate", "outcomes", "ee_rms_error_m", "ee_rms_error_worst_scene_m",
         "ee_max_error_m", "height_max_deviation_m", "joint_limit_violations",
         "velocity_limit_violations", "command_velocity_limit_violations", "penetrations",
-        "ik_failed_ticks", "mean_episode_time_s", "failures"}``; ``failures`` lists each scene
-        that did not succeed or had a violation or an IK failure, with its figures.
+        "ik_failed_ticks", "mean_episode_time_s", "failures", "flagged"}``; ``failures`` lists
+        the scenes that did not succeed, ``flagged`` those with a violation or an IK failure
+        tick, with their figures.
     """
     world = ArmWorld(record=True)
     outcomes: dict[str, int] = {}
@@ -96,6 +97,7 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
     ee_max = height_max = 0.0
     times = []
     failures = []
+    flagged = []
     for i in range(n_scenes):
         family = "obstacles" if i % 2 == 0 else "open"
         scene_seed = seed * 100_003 + i
@@ -107,9 +109,8 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         m = episode_metrics(records)
         issues = [k for k in totals if m[k]]
         if issues:
-            failures.append({"family": family, "seed": scene_seed, "outcome": outcome.name,
-                             **{k: m[k] for k in issues},
-                             "ee_max_error_m": m["ee_max_error_m"]})
+            flagged.append({"family": family, "seed": scene_seed, "outcome": outcome.name,
+                            **{k: m[k] for k in issues}, "ee_max_error_m": m["ee_max_error_m"]})
         sq += m["ee_sq_error_sum"]
         ticks += m["moving_ticks"]
         if m["moving_ticks"]:
@@ -130,4 +131,5 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         **totals,
         "mean_episode_time_s": float(np.mean(times)) if times else 0.0,
         "failures": failures,
+        "flagged": flagged,
     }
