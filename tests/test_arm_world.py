@@ -100,10 +100,15 @@ def test_carrying_and_releasing_outside_the_place_drops(world: ArmWorld) -> None
     world.reset(scene)
     _drive_to(world, scene.target_position)
     r = world.step(np.zeros(2), True)
+    assert int(r.view.phase) == Phase.GRASP
     for _ in range(80):
         if int(r.view.phase) == Phase.CARRY:
             break
-        r = world.step(np.zeros(2), False)
+        # planar commands are ignored while the grasp primitive runs (traded control)
+        r = world.step(np.array([0.3, 0.0]), False)
+        assert r.info["primitive_time"] > 0.0
+        dist = np.linalg.norm(r.view.position - scene.target_position)
+        assert dist < scene.grasp_radii[scene.target]
     assert int(r.view.phase) == Phase.CARRY and int(r.view.held) == scene.target
     # the held block moves with the gripper
     np.testing.assert_allclose(r.view.objects[scene.target], r.view.position, atol=0.01)
