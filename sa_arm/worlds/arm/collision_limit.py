@@ -51,6 +51,9 @@ class DisplacementCollisionLimit(mink.CollisionAvoidanceLimit):
             geom_pairs,
             minimum_distance_from_collisions=minimum_distance_from_collisions,
             collision_detection_distance=collision_detection_distance,
+            # MuJoCo's own early-out in mj_geomDistance beats mink's numpy broad phase for the
+            # ~20 pairs of this model (measured 10.7 vs 16.4 us per evaluation).
+            broadphase=False,
         )
         self.time_constant = float(time_constant)
 
