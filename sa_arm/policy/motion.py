@@ -30,6 +30,7 @@ from sa_arm.constants import MAX_OBSTACLES
 from sa_arm.errors import InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+from sa_arm.policy.motion_shield import shield_np, shield_torch
 
 KIND = "motion"
 N_FEATURES = 6 + MAX_OBSTACLES * OBSTACLE_FEATURES
@@ -43,10 +44,12 @@ class MotionNetConfig:
     Attributes:
         hidden: Widths of the hidden layers [-].
         activation: ``silu`` or ``relu``.
+        shield: Apply the clearance shield (:mod:`sa_arm.policy.motion_shield`) to the output.
     """
 
     hidden: tuple[int, ...] = (128, 128, 128)
     activation: str = "silu"
+    shield: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -55,7 +58,11 @@ class MotionNetConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> MotionNetConfig:
-        return cls(hidden=tuple(int(h) for h in d["hidden"]), activation=str(d["activation"]))
+        return cls(
+            hidden=tuple(int(h) for h in d["hidden"]),
+            activation=str(d["activation"]),
+            shield=bool(d.get("shield", True)),
+        )
 
 
 def check_obstacles(obstacles: Any) -> None:
@@ -119,7 +126,10 @@ class MotionNet(nn.Module):
         obstacles: torch.Tensor,
     ) -> torch.Tensor:
         """Velocity command (..., 2) [m/s]; inputs (..., 2) [m], [m/s], [m] and (..., 3, 6)."""
-        return self.forward_features(motion_features(position, velocity, goal, obstacles))
+        u = self.forward_features(motion_features(position, velocity, goal, obstacles))
+        if self.cfg.shield:
+            u = shield_torch(position, velocity, u, obstacles)
+        return u
 
     # --- checkpoints --------------------------------------------------------------------
     def save(
@@ -175,6 +185,7 @@ class MotionPolicy:
         self._w = [np.ascontiguousarray(w, dtype=np.float32) for w in self._w]
         self._b = [np.ascontiguousarray(b, dtype=np.float32) for b in self._b]
         self._silu = net.cfg.activation == "silu"
+        self.shield = net.cfg.shield
 
     @classmethod
     def from_checkpoint(cls, path: str | os.PathLike[str]) -> MotionPolicy:
@@ -229,7 +240,10 @@ class MotionPolicy:
             x += self._b[i]
             if i < n - 1:
                 x = x * expit(x) if self._silu else np.maximum(x, 0.0)
-        return x.astype(float)
+        u = x.astype(float)
+        if self.shield:
+            u = shield_np(p, v, u, o)
+        return u
 
     @staticmethod
     def _features_one(p: np.ndarray, v: np.ndarray, g: np.ndarray, o: np.ndarray) -> np.ndarray:

@@ -1,0 +1,98 @@
+"""Clearance shield of the motion policy: never command a speed into an obstacle that cannot be
+braked before contact.
+
+An MLP imitating an optimizer that detours left or right of an obstacle averages the two near the
+decision boundary, i.e. heads straight at it. The shield removes, per obstacle, the part of the
+command's inward normal component that the planar world could not brake before the surface:
+with distance ``d`` [m] and outward normal ``n``, the inward speed allowed next step is
+``s = sqrt(2 A max(d - D_MIN, 0))``; through the world's first-order response
+``v' = v + k (u - v)`` that bounds the command's inward component by
+``min(s, v_in + (s - v_in) / k)``. The tangential component is kept, so the gripper slides
+around the obstacle and leaves the ambiguous region. Obstacles farther than :data:`D_ACTIVE` are
+untouched. numpy and torch twins (the torch one is differentiable almost everywhere).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from sa_arm.expert.problem import RESPONSE_GAIN
+
+BRAKE = 1.0
+"""Deceleration the shield plans with [m/s^2] (half the world's limit: margin for the lag)."""
+D_MIN = 0.004
+"""Distance to a surface at which the allowed inward speed reaches zero [m]."""
+D_ACTIVE = 0.06
+"""The shield ignores obstacles farther than this [m]."""
+
+
+def _sdf_grad_np(p: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    rel = p[..., None, :] - obstacles[..., 2:4]
+    size = obstacles[..., 4:6]
+    is_box = obstacles[..., 1] > 0.5
+    rn = np.sqrt(np.sum(rel * rel, axis=-1))
+    d_disc = rn - size[..., 0]
+    g_disc = rel / np.maximum(rn, 1e-9)[..., None]
+    q = np.abs(rel) - size
+    sgn = np.where(rel >= 0, 1.0, -1.0)
+    qp = np.maximum(q, 0.0)
+    qn = np.sqrt(np.sum(qp * qp, axis=-1))
+    d_box = qn + np.minimum(np.max(q, axis=-1), 0.0)
+    x_major = q[..., 0] >= q[..., 1]
+    g_in = sgn * np.stack([x_major, ~x_major], axis=-1)
+    g_box = np.where((qn > 0)[..., None], sgn * qp / np.maximum(qn, 1e-9)[..., None], g_in)
+    d = np.where(is_box, d_box, d_disc)
+    g = np.where(is_box[..., None], g_box, g_disc)
+    return np.where(obstacles[..., 0] > 0.5, d, np.inf), g
+
+
+def shield_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Shielded commands [..., 2] [m/s] (see module docstring); inputs broadcast together."""
+    d, n = _sdf_grad_np(p, obstacles)
+    if not np.any(d < D_ACTIVE):
+        return u
+    u = np.array(u, dtype=float, copy=True)
+    for k in range(obstacles.shape[-2]):
+        nk = n[..., k, :]
+        dk = d[..., k]
+        s = np.sqrt(2.0 * BRAKE * np.maximum(np.minimum(dk, D_ACTIVE) - D_MIN, 0.0))
+        v_in = -np.sum(v * nk, axis=-1)
+        c_max = np.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
+        excess = -np.sum(u * nk, axis=-1) - c_max
+        fix = np.where((dk < D_ACTIVE) & (excess > 0), excess, 0.0)
+        u = u + fix[..., None] * nk
+    return u
+
+
+def shield_torch(
+    p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
+) -> torch.Tensor:
+    """Torch twin of :func:`shield_np`."""
+    rel = p[..., None, :] - obstacles[..., 2:4]
+    size = obstacles[..., 4:6]
+    is_box = obstacles[..., 1:2] > 0.5
+    rn = rel.norm(dim=-1).clamp_min(1e-9)
+    d_disc = rn - size[..., 0]
+    g_disc = rel / rn[..., None]
+    q = rel.abs() - size
+    sgn = torch.where(rel >= 0, 1.0, -1.0)
+    qp = q.clamp_min(0.0)
+    qn = qp.norm(dim=-1)
+    d_box = qn + torch.amax(q, dim=-1).clamp_max(0.0)
+    x_major = (q[..., 0] >= q[..., 1]).to(p.dtype)
+    g_in = sgn * torch.stack([x_major, 1.0 - x_major], dim=-1)
+    g_box = torch.where((qn > 0)[..., None], sgn * qp / qn.clamp_min(1e-9)[..., None], g_in)
+    d = torch.where(is_box[..., 0], d_box, d_disc)
+    n = torch.where(is_box, g_box, g_disc)
+    present = obstacles[..., 0] > 0.5
+    for k in range(obstacles.shape[-2]):
+        nk = n[..., k, :]
+        dk = d[..., k]
+        s = torch.sqrt(2.0 * BRAKE * (dk.clamp_max(D_ACTIVE) - D_MIN).clamp_min(0.0) + 1e-12)
+        v_in = -(v * nk).sum(-1)
+        c_max = torch.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
+        excess = -(u * nk).sum(-1) - c_max
+        active = present[..., k] & (dk < D_ACTIVE) & (excess > 0)
+        u = u + torch.where(active, excess, torch.zeros_like(excess))[..., None] * nk
+    return u
