@@ -55,3 +55,5 @@ def test_torch_twin_matches_numpy():
     ref = shield_np(p, v, u, o)
     got = shield_torch(*(torch.as_tensor(a) for a in (p, v, u, o)))
     np.testing.assert_allclose(got.numpy(), ref, atol=1e-5)  # torch adds 1e-12 under the sqrt
+    one = np.stack([shield_np(p[i], v[i], u[i], obs) for i in range(200)])  # batch-1 path
+    np.testing.assert_allclose(one, ref, atol=1e-12)

@@ -14,6 +14,8 @@ untouched. numpy and torch twins (the torch one is differentiable almost everywh
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -47,8 +49,49 @@ def _sdf_grad_np(p: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.n
     return np.where(obstacles[..., 0] > 0.5, d, np.inf), g
 
 
+def _shield_one(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """:func:`shield_np` for one state (plain floats: a few microseconds)."""
+    px, py = float(p[0]), float(p[1])
+    vx, vy = float(v[0]), float(v[1])
+    ux, uy = float(u[0]), float(u[1])
+    for row in obstacles.tolist():
+        present, is_box, cx, cy, sx, sy = row
+        if present <= 0.5:
+            continue
+        rx, ry = px - cx, py - cy
+        bound = math.hypot(sx, sy) if is_box > 0.5 else sx
+        if math.hypot(rx, ry) - bound >= D_ACTIVE:
+            continue
+        if is_box > 0.5:
+            qx, qy = abs(rx) - sx, abs(ry) - sy
+            gx, gy = math.copysign(1.0, rx), math.copysign(1.0, ry)
+            if qx > 0 or qy > 0:
+                ox, oy = max(qx, 0.0), max(qy, 0.0)
+                d = math.hypot(ox, oy)
+                nx, ny = gx * ox / d, gy * oy / d
+            else:
+                d = max(qx, qy)
+                nx, ny = (gx, 0.0) if qx >= qy else (0.0, gy)
+        else:
+            r = max(math.hypot(rx, ry), 1e-9)
+            d = r - sx
+            nx, ny = rx / r, ry / r
+        if d >= D_ACTIVE:
+            continue
+        s = math.sqrt(2.0 * BRAKE * max(d - D_MIN, 0.0))
+        v_in = -(vx * nx + vy * ny)
+        c_max = min(s, v_in + (s - v_in) / RESPONSE_GAIN)
+        excess = -(ux * nx + uy * ny) - c_max
+        if excess > 0:
+            ux += excess * nx
+            uy += excess * ny
+    return np.array([ux, uy])
+
+
 def shield_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     """Shielded commands [..., 2] [m/s] (see module docstring); inputs broadcast together."""
+    if p.shape == (2,) and v.shape == (2,) and u.shape == (2,) and obstacles.ndim == 2:
+        return _shield_one(p, v, u, obstacles)
     d, n = _sdf_grad_np(p, obstacles)
     if not np.any(d < D_ACTIVE):
         return u
