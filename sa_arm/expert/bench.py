@@ -5,7 +5,8 @@ Figures (each ``{"median", "p99", "unit"}``):
 - ``expert.optimize_ms``: one trajectory (horizon 60 at DT, three obstacles, random start state
   over the workspace, goal an object or the place location) [ms], on this process's core;
 - ``motion.infer_us``: one batch-1 :meth:`MotionPolicy.act` call, numpy in and out [us];
-- ``motion.batch_states_per_s``: states per second of the batched forward pass [1/s].
+- ``motion.batch_states_per_s``: states per second of the batched torch forward pass (batches of
+  4096, one thread) [1/s].
 """
 
 from __future__ import annotations
@@ -58,10 +59,21 @@ def _default_checkpoint() -> Path:
 
 
 def bench_motion(
-    checkpoint: str | None = None, calls: int = 5000, batch: int = 65536, repeats: int = 10
+    checkpoint: str | None = None,
+    calls: int = 5000,
+    batch: int = 4096,
+    repeats: int = 50,
+    threads: int = 1,
 ) -> dict[str, dict[str, Any]]:
-    """Time batch-1 numpy inference and batched inference of the shipped motion policy."""
+    """Time batch-1 numpy inference and batched torch inference of the shipped motion policy.
+
+    Both include the clearance shield. ``threads`` torch threads for the batched pass (on a
+    shared machine one thread was faster than two).
+    """
     import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
 
     from sa_arm.policy.motion import MotionNet, MotionPolicy
 
@@ -90,6 +102,7 @@ def bench_motion(
             t0 = time.perf_counter()
             net(pt, vt, gt, ot)
             rates.append(batch / (time.perf_counter() - t0))
+    torch.set_num_threads(previous)
     return {
         "motion.infer_us": _figure(single, "us"),
         "motion.batch_states_per_s": _figure(rates, "1/s"),
