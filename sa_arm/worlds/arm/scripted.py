@@ -16,6 +16,7 @@ import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.scene import Scene
+from sa_arm.worlds.arm.constants import IK_MIN_DISTANCE
 from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET
 from sa_arm.worlds.base import Phase, PlanarView
 
@@ -23,6 +24,9 @@ RESOLUTION = 0.005
 """Planning grid spacing [m]."""
 MARGIN = 0.012
 """Clearance added around the gripper footprint when planning [m]."""
+MIN_MARGIN = IK_MIN_DISTANCE + 0.001
+"""Smallest planning margin before giving up on clearance [m]: the IK keeps
+``IK_MIN_DISTANCE`` from obstacles, so a path with less would block the arm."""
 PAD_HALF_WIDTH = 0.005
 """Half thickness of a finger paddle across the finger axis (planar x) [m]."""
 PAD_THICKNESS = 0.0135
@@ -35,8 +39,13 @@ ARRIVED = 0.004
 """Distance to the goal at which the script presses grasp [m]."""
 VISITED = 0.006
 """Distance at which a visited (non-target) object counts as visited [m]."""
-WAYPOINT_REACHED = 0.01
+WAYPOINT_REACHED = 0.003
 """Distance at which the follower moves on to the next waypoint [m]."""
+CORNER_SPEED = 0.05
+"""Speed at which a waypoint (a corner of the path) is passed [m/s]."""
+CORNER_DECEL = 1.0
+"""Deceleration towards a corner [m/s^2]: the arm's jerk-limited smoothing would otherwise
+swing wide of a sharp turn at full speed (by up to v^2 / 2a = 2 cm)."""
 
 
 def footprint(held_side: float | None, margin: float = MARGIN) -> np.ndarray:
@@ -85,10 +94,11 @@ def plan(
 ) -> list[np.ndarray]:
     """Waypoints [m] from ``start`` to ``goal`` for the footprint of :func:`footprint`.
 
-    Tries the full :data:`MARGIN`, then half of it, then none (a goal may lie closer to an
-    obstacle than the margin allows); returns ``[goal]`` when no path exists even then.
+    Tries the full :data:`MARGIN`, then smaller margins down to :data:`MIN_MARGIN` (just above
+    the IK's collision margin), then none (a goal may lie closer to an obstacle than the margin
+    allows); returns ``[goal]`` when no path exists even then.
     """
-    for margin in (MARGIN, MARGIN / 2, 0.0):
+    for margin in (MARGIN, (MARGIN + MIN_MARGIN) / 2, MIN_MARGIN, 0.0):
         path = _plan(scene, start, goal, footprint(held_side, margin))
         if path is not None:
             return path
@@ -188,9 +198,12 @@ class ScriptedOperator:
         if press and dist < ARRIVED and float(np.linalg.norm(view.velocity)) < 0.01:
             return np.zeros(2), True
         aim = self.waypoints[0] - p
+        norm_aim = float(np.linalg.norm(aim))
         remaining = float(np.linalg.norm(aim)) + sum(
             float(np.linalg.norm(b - a)) for a, b in zip(self.waypoints, self.waypoints[1:])
         )
         speed = min(self.speed, GAIN * remaining)
+        if len(self.waypoints) > 1:  # a corner ahead
+            speed = min(speed, float(np.sqrt(CORNER_SPEED**2 + 2 * CORNER_DECEL * norm_aim)))
         norm = float(np.linalg.norm(aim))
         return (aim / norm * speed if norm > 1e-9 else np.zeros(2)), False
