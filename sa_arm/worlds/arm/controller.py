@@ -150,7 +150,7 @@ class TaskSpaceController:
         self._pad_closed = ik_model.geom_pos[self._pads].copy()
         self._pad_closed[0] -= self._finger_axis * stroke
         self._pad_closed[1] += self._finger_axis * stroke
-        self._quat = matrix_to_quaternion(np.asarray(EE_ROTATION))
+        self.set_yaw(0.0)
         self._otg = ruckig.Ruckig(3, self.dt)
         self._inp = ruckig.InputParameter(3)
         self._out = ruckig.OutputParameter(3)
@@ -172,6 +172,7 @@ class TaskSpaceController:
         self._hold_target(self.target)
         self.set_velocity(np.zeros(3))
         self.set_held(False)
+        self.set_yaw(0.0)
 
     def frame_position(self) -> np.ndarray:
         """Position of the gripper frame at ``q_cmd`` in the base frame (3,) [m]."""
@@ -195,6 +196,14 @@ class TaskSpaceController:
         m.geom_pos[self._proxy] = self._site_pos + self._site_rot @ position
         mujoco.mju_mulQuat(self._quat_buf, m.site_quat[self._site], quaternion)
         m.geom_quat[self._proxy] = self._quat_buf
+
+    def set_yaw(self, yaw: float) -> None:
+        """Turn the commanded gripper orientation by ``yaw`` [rad] about the base z axis (0: the
+        nominal :data:`~sa_arm.worlds.arm.constants.EE_ROTATION`)."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        self._quat = matrix_to_quaternion(Rz @ np.asarray(EE_ROTATION))
+        self.yaw = float(yaw)
 
     def set_finger_opening(self, q: float) -> None:
         """Place the IK model's finger paddles at opening ``q`` [m] (0 closed) of each finger."""

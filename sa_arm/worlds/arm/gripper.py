@@ -16,6 +16,10 @@ from sa_arm.worlds.arm.constants import FINGER_JOINTS, finger_limits
 PAD_INNER_OFFSET = 0.009
 """Distance of a paddle's inner face from the gripper axis with its finger at 0 [m] (URDF:
 finger origin 1.5 mm off axis, paddle centre 17.25 mm out, half thickness 6.75 mm)."""
+PAD_THICKNESS = 0.0135
+"""Paddle extent along the finger axis [m] (URDF box 0.0135 m)."""
+PAD_HALF_WIDTH = 0.005
+"""Half thickness of a paddle across the finger axis [m] (URDF box 0.01 m)."""
 SETTLED_SPEED = 2e-3
 """Finger speed below which the fingers count as settled [m/s]."""
 

@@ -17,7 +17,8 @@ import numpy as np
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.scene import Scene
 from sa_arm.worlds.arm.constants import IK_MIN_DISTANCE
-from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET
+from sa_arm.worlds.arm.footprint import rectangle_clear
+from sa_arm.worlds.arm.gripper import PAD_HALF_WIDTH, PAD_INNER_OFFSET, PAD_THICKNESS
 from sa_arm.worlds.base import Phase, PlanarView
 
 RESOLUTION = 0.005
@@ -27,10 +28,6 @@ MARGIN = 0.012
 MIN_MARGIN = IK_MIN_DISTANCE + 0.001
 """Smallest planning margin before giving up on clearance [m]: the IK keeps
 ``IK_MIN_DISTANCE`` from obstacles, so a path with less would block the arm."""
-PAD_HALF_WIDTH = 0.005
-"""Half thickness of a finger paddle across the finger axis (planar x) [m]."""
-PAD_THICKNESS = 0.0135
-"""Paddle extent along the finger axis (planar y) [m]."""
 SPEED = 0.3
 """Cruise speed of the script [m/s]."""
 GAIN = 4.0
@@ -64,15 +61,7 @@ def free_grid(scene: Scene, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     xs = np.linspace(0.0, WORKSPACE_SIZE[0], nx)
     ys = np.linspace(0.0, WORKSPACE_SIZE[1], ny)
     grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
-    free = np.ones((nx, ny), dtype=bool)
-    for obs in scene.obstacles:
-        d = np.abs(grid - np.array(obs.center))
-        if hasattr(obs, "radius"):
-            gap = np.maximum(d - half, 0.0)
-            hit = (gap**2).sum(axis=-1) < obs.radius**2  # type: ignore[union-attr]
-        else:
-            hit = np.all(d < half + np.array(obs.half_extents), axis=-1)  # type: ignore[union-attr]
-        free &= ~hit
+    free = rectangle_clear(grid, half, scene.obstacles)
     return grid, free
 
 

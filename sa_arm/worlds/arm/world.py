@@ -133,7 +133,7 @@ class ArmWorld:
         self.controller.reset(start.q)
         self._ctx = PrimitiveContext(
             self.controller, self.gripper, self.data, self._block_body, self._block_geom,
-            scene.object_sides.copy(), self.tick_dt,
+            scene.object_sides.copy(), self.tick_dt, scene.obstacles,
         )
         self._primitive: Primitive | None = None
         self.phase = Phase.REACH
