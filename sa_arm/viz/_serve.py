@@ -26,8 +26,8 @@ from meshcat.servers.zmqserver import (
     ZMQWebSocketBridge,
 )
 
-LOOPBACK = "127.0.0.1"
-"""The only address the server listens on (ZeroMQ and HTTP/websocket)."""
+from sa_arm.viz.constants import LOOPBACK
+
 PARENT_CHECK_PERIOD = 0.5
 """Period [s] at which the server checks that its parent process is alive."""
 

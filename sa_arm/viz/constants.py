@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+LOOPBACK = "127.0.0.1"
+"""The only address meshcat servers started here listen on (ZeroMQ and HTTP/websocket)."""
 ROOT = "sa_arm"
 """Root of every node the viewers draw (meshcat path ``/meshcat/sa_arm``)."""
 

@@ -48,6 +48,8 @@ class ReplayConfig:
         hold: Seconds to keep the live server up after loading (URL printed); default: until
             Ctrl-C without ``--html``, not at all with it. Negative: until Ctrl-C.
         compress: Gzip the commands inside the HTML page (about 3x smaller for the arm).
+        autoplay: Start the animation when the page opens (else press play in the
+            Animations panel).
     """
 
     episodes: Positional[str]
@@ -58,6 +60,7 @@ class ReplayConfig:
     debug_target: bool = False
     hold: float | None = None
     compress: bool = True
+    autoplay: bool = True
 
 
 def load_track(path: str, index: int) -> Track:
@@ -170,7 +173,8 @@ class _Replay:
 
 
 def build_replay(vis: meshcat.Visualizer, track: Track, fps: float = FPS,
-                 collision: bool = False, debug_target: bool = False) -> dict[str, Any]:
+                 collision: bool = False, debug_target: bool = False,
+                 autoplay: bool = True) -> dict[str, Any]:
     """Draw ``track``'s scene on ``vis`` and set its animation; returns ``{"frames", ...}``."""
     replay = _Replay(track, collision, debug_target)
     replay.setup(vis)
@@ -179,7 +183,7 @@ def build_replay(vis: meshcat.Visualizer, track: Track, fps: float = FPS,
     steps = frame_steps(track.time, fps)
     for t in steps:
         rec.add(float(track.time[t]), replay.frame(t))
-    vis.set_animation(rec.animation(vis), play=True, repetitions=1)
+    vis.set_animation(rec.animation(vis), play=autoplay, repetitions=1)
     return {"frames": len(steps), "steps": len(track), "duration_s": float(track.time[-1])}
 
 
@@ -195,7 +199,8 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
     with MeshcatServer() as server:
         vis = server.visualizer()
         info = {"world": track.world,
-                **build_replay(vis, track, cfg.fps, cfg.collision, cfg.debug_target),
+                **build_replay(vis, track, cfg.fps, cfg.collision, cfg.debug_target,
+                                    cfg.autoplay),
                 "url": server.web_url}
         if cfg.html:
             info["html"] = cfg.html

@@ -29,7 +29,7 @@ import zmq
 from meshcat.visualizer import ViewerWindow
 
 from sa_arm.errors import SaArmError
-from sa_arm.viz._serve import LOOPBACK
+from sa_arm.viz.constants import LOOPBACK
 
 STARTUP_TIMEOUT = 30.0
 """Time [s] the server has to print its URLs."""
