@@ -130,3 +130,26 @@ def test_control_rate_is_configurable() -> None:
         r = slow.step(np.array([0.1, 0.0]), False)
     moved = r.view.position - start
     assert moved[0] > 0.03 and abs(moved[1]) < 0.005  # 0.5 s at 0.1 m/s along planar x
+
+
+def test_grasp_turns_when_the_open_fingers_would_meet_an_obstacle(world: ArmWorld) -> None:
+    from sa_arm.scene import Box, Scene
+    from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET, PAD_THICKNESS
+    from sa_arm.worlds.arm.primitives import grasp_yaw
+
+    base = sample_scene("open", 19)
+    k = base.target
+    objects = base.objects.copy()
+    objects[k] = (0.2, 0.30)
+    sides = base.object_sides.copy()
+    sides[k] = 0.049
+    # A box whose top face is 41 mm below the block centre, along the finger axis (planar y).
+    wall = Box((0.2, 0.30 - 0.041 - 0.02), (0.04, 0.02))
+    scene = Scene(objects=objects, object_sides=sides, target=k, place=base.place,
+                  start=base.start, obstacles=(wall,), family="obstacles")
+    world.reset(scene)
+    opening = 0.020833
+    assert PAD_INNER_OFFSET + opening + PAD_THICKNESS > 0.041  # the open fingers would reach it
+    assert abs(grasp_yaw(world._ctx, k, opening)) == pytest.approx(np.pi / 2)
+    world.reset(base)
+    assert grasp_yaw(world._ctx, base.target, opening) == 0.0
