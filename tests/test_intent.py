@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from sa_arm.errors import CheckpointError, InvalidCommandError
+from sa_arm.policy.checkpoint import save_checkpoint
 from sa_arm.policy.intent import (
     N_FEATURES,
     IntentNet,
@@ -132,11 +133,13 @@ def test_features_of_a_worked_case() -> None:
     x = intent_features(p, v, v, obj, np.array([0.3, 0.05]), np.array(-1), np.zeros((3, 6)),
                         np.array([0.1, 0.05]))
     assert x.shape == (N_FEATURES,)
-    o0 = x[6:12]  # r, d, cos_v, cos_u, progress of object 0
+    o0, o1 = x[6:13], x[13:20]  # r, d, cos_v, cos_u, progress, ray distance of objects 0, 1
     np.testing.assert_allclose(o0[:3], [0.0, 0.2, 0.2])
     assert o0[3] == pytest.approx(0.2 / (0.2 + 1e-3) * 0.2 / 0.22)  # toward, speed-softened
     assert o0[5] == pytest.approx(0.25 - 0.2)  # progress since start (0.1, 0.05)
-    assert x[6 + 6 + 3] == pytest.approx(0.0)  # object 1 is at right angles
+    assert o0[6] == pytest.approx(0.0)  # on the ray
+    assert o1[3] == pytest.approx(0.0)  # object 1 is at right angles ...
+    assert o1[6] == pytest.approx(0.2 * 0.2 / 0.22)  # ... 0.2 m off the ray (speed-softened)
 
 
 def test_bad_inputs_are_named() -> None:
@@ -175,8 +178,27 @@ def test_checkpoint_of_another_grid_or_workspace_is_refused(tmp_path) -> None:
     with pytest.raises(CheckpointError, match=r"\(0.5, 0.4\)"):
         IntentNet.load(other_ws)
 
+    net = _random_net()  # a checkpoint of an older feature layout
+    config = {"net": net.cfg.to_dict(), "train": {}, "name": "old", "features": 51}
+    save_checkpoint(tmp_path / "old.pt", "intent", config, net.state_dict())
+    with pytest.raises(CheckpointError, match=f"51 input features.*computes {N_FEATURES}"):
+        IntentNet.load(tmp_path / "old.pt")
+
     class WideScene:
         workspace = (0.6, 0.6)
 
     with pytest.raises(CheckpointError, match=r"\(0.6, 0.6\)"):
         pred.check_scene(WideScene())
+
+
+def test_features_constant_in_training_are_switched_off() -> None:
+    net = _random_net()
+    feats = torch.randn(50, N_FEATURES, dtype=torch.float64)
+    feats[:, 40:] = 0.0  # e.g. the obstacle slots of open-scene data
+    net.set_normalisation(feats)
+    x = feats[None, :3].clone()
+    y = x.clone()
+    y[..., 40:] = torch.rand(1, 3, N_FEATURES - 40, dtype=torch.float64)  # obstacles appear
+    goals = torch.rand(1, 3, 5, 2, dtype=torch.float64) * 0.4
+    with torch.no_grad():
+        torch.testing.assert_close(net(x, goals)[0], net(y, goals)[0])

@@ -23,7 +23,8 @@ what a person at the screen sees, and nothing that reveals the target:
   ``r_i . v / (d_i (|v| + v0))`` and ``r_i . a_u / (d_i (|a_u| + v0))`` (``v0`` =
   :data:`SPEED_SOFTENING`, so they fade to 0 at rest), and the progress made toward it since the
   start ``S`` of the episode, ``|o_i - S| - d_i`` [m] (the sufficient statistic of the
-  Boltzmann-rational predictor of Dragan & Srinivasa 2013, given to the LSTM as a feature),
+  Boltzmann-rational predictor of Dragan & Srinivasa 2013, given to the LSTM as a feature), and
+  the distance of the object from the ray along the motion, ``|r_i x v| / (|v| + v0)`` [m],
 - place location relative to the gripper ``place - p`` [m] (the goal of the carry phase),
 - a holding flag (``held >= 0``): the goal switches from the target object to the place
   location at the grasp, and the flag is on the screen,
@@ -64,9 +65,15 @@ from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
 KIND = "intent"
 N_CANDIDATES = N_OBJECTS + 1
 """Candidate goals: the four objects and the place location."""
-N_FEATURES = 6 + 6 * N_OBJECTS + 2 + 1 + MAX_OBSTACLES * OBSTACLE_FEATURES
-"""Per-step input width: p, v, a_u, 4 x (o_i - p, d_i, cos_v, cos_u, progress), place - p,
-holding, 3 x obstacle slot."""
+PER_OBJECT = 7
+"""Features per object: r_i (2), d_i, cos_v, cos_u, progress, ray distance."""
+N_FEATURES = 6 + PER_OBJECT * N_OBJECTS + 2 + 1 + MAX_OBSTACLES * OBSTACLE_FEATURES
+"""Per-step input width: p, v, a_u, 4 x (r_i, d_i, cos_v, cos_u, progress, ray distance),
+place - p, holding, 3 x obstacle slot."""
+CONSTANT_STD = 1e-6
+"""Input features whose training SD is below this are constant there and switched off
+(normalised to 0), so that a model never relies on an input it has not seen vary (e.g. the
+obstacle slots of a model trained on open scenes)."""
 SPEED_SOFTENING = 0.02
 """Speed added to |v| and |a_u| in the direction cosines [m/s], so that they fade to 0 at rest."""
 
@@ -150,7 +157,8 @@ def check_features(x: Any) -> None:
     shape = tuple(x.shape)
     if not shape or shape[-1] != N_FEATURES:
         raise InvalidCommandError(
-            f"intent features: expected width {N_FEATURES} (p, v, a_u, 4 x 6 object features, "
+            f"intent features: expected width {N_FEATURES} (p, v, a_u, 4 x {PER_OBJECT} object "
+            f"features, "
             f"place, holding, 3 obstacle slots), got shape {shape}"
         )
     finite = torch.isfinite(x).all() if isinstance(x, torch.Tensor) else np.isfinite(x).all()
@@ -195,9 +203,11 @@ def intent_features(
     cos_v = (r * velocity[..., None, :]).sum(-1) * inv / (norm(velocity)[..., None] + v0)
     cos_u = (r * a_u[..., None, :]).sum(-1) * inv / (norm(a_u)[..., None] + v0)
     progress = norm(objects - start[..., None, :]) - d
+    cross = r[..., 0] * velocity[..., None, 1] - r[..., 1] * velocity[..., None, 0]
+    ray = abs(cross) / (norm(velocity)[..., None] + v0)
     stack = torch.stack if torch_in else np.stack
-    per_obj = stack([r[..., 0], r[..., 1], d, cos_v, cos_u, progress], -1)
-    rel_obj = per_obj.reshape(*objects.shape[:-2], 6 * N_OBJECTS)
+    per_obj = stack([r[..., 0], r[..., 1], d, cos_v, cos_u, progress, ray], -1)
+    rel_obj = per_obj.reshape(*objects.shape[:-2], PER_OBJECT * N_OBJECTS)
     present = obstacles[..., 0:1]
     obs = cat(
         [present, obstacles[..., 1:2] * present, (obstacles[..., 2:4] - p) * present,
@@ -300,9 +310,15 @@ class IntentNet(nn.Module):
         self.register_buffer("centres", torch.tensor(cell_centres(cfg.grid, cfg.workspace)))
 
     def set_normalisation(self, features: torch.Tensor) -> None:
-        """Input mean and SD from training features (M, N_FEATURES)."""
+        """Input mean and SD from training features (M, N_FEATURES).
+
+        Features constant in training (SD < :data:`CONSTANT_STD`) get an SD of 1e9: they are
+        normalised to 0 whatever their value later.
+        """
+        std = features.std(0)
         self.in_mean.copy_(features.mean(0))
-        self.in_std.copy_(features.std(0).clamp_min(1e-3))
+        self.in_std.copy_(torch.where(std < CONSTANT_STD, torch.full_like(std, 1e9),
+                                      std.clamp_min(1e-3)))
 
     def encode(
         self, features: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
@@ -358,7 +374,8 @@ class IntentNet(nn.Module):
         name: str = KIND,
     ) -> None:
         """Write this network as an ``intent`` checkpoint (``name`` reported by evaluations)."""
-        config = {"net": self.cfg.to_dict(), "train": train_config, "name": name}
+        config = {"net": self.cfg.to_dict(), "train": train_config, "name": name,
+                  "features": N_FEATURES}
         save_checkpoint(path, KIND, config, self.state_dict(), {}, data_hash)
 
     @classmethod
@@ -375,6 +392,12 @@ class IntentNet(nn.Module):
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise CheckpointError(f"{path}: malformed intent config ({exc!r})") from None
         check_grid(cfg.grid, cfg.workspace, str(path))
+        width = ckpt.config.get("features", N_FEATURES)
+        if width != N_FEATURES:
+            raise CheckpointError(
+                f"{path}: the network reads {width} input features per step, this package "
+                f"computes {N_FEATURES}; retrain it"
+            )
         net = cls(cfg)
         try:
             net.load_state_dict(ckpt.state_dict)

@@ -222,7 +222,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     train_rows, val_rows = split_participants(seqs, cfg.val_participants, cfg.seed)
     train, val = seqs.subset(train_rows), seqs.subset(val_rows)
     net = IntentNet(cfg.net)
-    norm = _Batch(train, np.arange(len(train)), None)
+    norm = _Batch(train, np.arange(len(train)), np.random.default_rng([cfg.seed, 1]))
     net.set_normalisation(norm.features[norm.mask])
     steps_per_epoch = math.ceil(len(train) / cfg.batch_size)
     total = cfg.epochs * steps_per_epoch
