@@ -115,6 +115,13 @@ def test_stateful_numpy_step_equals_batched_torch_forward(scene_skip: bool) -> N
         np.testing.assert_allclose(out.heatmap, batched[:, k], atol=1e-12)
         assert out.heatmap.sum(axis=(1, 2)) == pytest.approx(np.ones(b))
     assert out.scores.shape == (b, 4) and out.g_star.shape == (b,)
+    # the differentiable (B, T) entry point gives the same maps and scores
+    t_ = {k: torch.as_tensor(v) for k, v in q.items()}
+    sides = torch.full((b, t, 4), 0.04, dtype=torch.float64, requires_grad=False)
+    scores, heat, _ = net.infer(t_["position"], t_["velocity"], t_["a_u"], t_["objects"],
+                                t_["place"], t_["held"], t_["obstacles"], sides)
+    np.testing.assert_allclose(heat.detach().numpy(), batched, atol=1e-12)
+    np.testing.assert_allclose(scores[:, -1].detach().numpy(), out.scores, atol=1e-12)
 
 
 def test_tap_deconv_equals_torch_conv_transpose() -> None:

@@ -61,6 +61,14 @@ from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES, N_OBJECTS, WORKSPACE_SI
 from sa_arm.errors import CheckpointError, InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+from sa_arm.policy.intent_readout import (
+    axis_masks,
+    cell_centres,
+    goal_and_confidence,
+    predict_goal,
+    read_scores,
+    window_sums,
+)
 
 KIND = "intent"
 N_CANDIDATES = N_OBJECTS + 1
@@ -135,19 +143,6 @@ def check_grid(grid: int, workspace: Any, where: str = "checkpoint") -> None:
         )
 
 
-def cell_centres(grid: int = INTENT_GRID, workspace: Any = WORKSPACE_SIZE) -> np.ndarray:
-    """Cell centres along x and y, shape (2, grid) [m]."""
-    key = (int(grid), float(workspace[0]), float(workspace[1]))
-    if key not in _CENTRES:
-        k = np.arange(grid) + 0.5
-        _CENTRES[key] = np.stack([k * key[1] / grid, k * key[2] / grid])
-        _CENTRES[key].flags.writeable = False
-    return _CENTRES[key]
-
-
-_CENTRES: dict[tuple[int, float, float], np.ndarray] = {}
-
-
 def check_features(x: Any) -> None:
     """Refuse features of the wrong width or with NaN / inf.
 
@@ -217,71 +212,6 @@ def intent_features(
     holding = (held >= 0)[..., None]
     holding = holding.to(position.dtype) if torch_in else holding.astype(position.dtype)
     return cat([position, velocity, a_u, rel_obj, place - position, holding, obs], -1)
-
-
-def axis_masks(centres: Any, sides: Any, grid: int = INTENT_GRID) -> tuple[Any, Any]:
-    """Cells under each square along x and y: ``|x_i - c_x| <= s / 2`` (separable masks).
-
-    Args:
-        centres: Square centres (..., K, 2) [m].
-        sides: Side lengths (..., K) [m].
-
-    Returns:
-        ``(mx, my)``, each (..., K, grid), 1.0 under the square and 0.0 elsewhere.
-    """
-    torch_in = isinstance(centres, torch.Tensor)
-    cc = cell_centres(grid)
-    if torch_in:
-        cc = torch.tensor(cc, dtype=centres.dtype)
-    half = sides[..., None] / 2.0
-    mx = abs(cc[0] - centres[..., 0:1]) <= half
-    my = abs(cc[1] - centres[..., 1:2]) <= half
-    if torch_in:
-        return mx.to(centres.dtype), my.to(centres.dtype)
-    return mx.astype(float), my.astype(float)
-
-
-def read_scores(heatmap: Any, objects: Any, sides: Any) -> Any:
-    """Per-object scores ``c_i = sum_{cells under object i} p(cell)`` (the paper's ``c``).
-
-    Args:
-        heatmap: Probabilities (..., G, G) (``ij`` indexing).
-        objects: Object centres (..., 4, 2) [m].
-        sides: Object side lengths (..., 4) [m].
-
-    Returns:
-        Scores (..., 4) in [0, 1].
-    """
-    mx, my = axis_masks(objects, sides, heatmap.shape[-1])
-    es = torch.einsum if isinstance(heatmap, torch.Tensor) else np.einsum
-    return es("...ij,...ki,...kj->...k", heatmap, mx, my)
-
-
-def window_sums(scores: Any, k: int) -> Any:
-    """``S_t = sum_{n=max(0, t-k+1)}^{t} c_n`` over a time axis -2 of (..., T, 4) scores."""
-    if isinstance(scores, torch.Tensor):
-        cs = torch.cumsum(scores, dim=-2)
-        lag = torch.zeros_like(cs)
-        lag[..., k:, :] = cs[..., :-k, :]
-        return cs - lag
-    cs = np.cumsum(scores, axis=-2)
-    lag = np.zeros_like(cs)
-    lag[..., k:, :] = cs[..., :-k, :]
-    return cs - lag
-
-
-def goal_and_confidence(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``g* = argmax_i S_i`` and confidence ``max_i S_i / sum_i S_i`` of window sums (..., 4)."""
-    total = window.sum(-1)
-    g = np.argmax(window, axis=-1)
-    top = window.max(-1)
-    conf = np.where(total > 0, top / np.maximum(total, 1e-300), 1.0 / N_OBJECTS)
-    return g, conf
-
-
-def predict_goal(scores: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """``g*_t`` and confidence for every step of score sequences (..., T, 4) (window ``k``)."""
-    return goal_and_confidence(window_sums(np.asarray(scores, dtype=float), k))
 
 
 class IntentNet(nn.Module):
@@ -368,6 +298,41 @@ class IntentNet(nn.Module):
         g = self.cfg.grid
         return torch.softmax(logits.flatten(-2), -1).unflatten(-1, (g, g))
 
+    def infer(
+        self,
+        position: torch.Tensor,
+        velocity: torch.Tensor,
+        a_u: torch.Tensor,
+        objects: torch.Tensor,
+        place: torch.Tensor,
+        held: torch.Tensor,
+        obstacles: torch.Tensor,
+        sides: torch.Tensor,
+        state: tuple[torch.Tensor, torch.Tensor] | None = None,
+        start: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """Differentiable (B, T) inference from raw sequences, for a larger torch graph.
+
+        Args:
+            position, velocity, a_u: (B, T, 2) [m], [m/s], [m/s].
+            objects: (B, T, 4, 2) [m]. place: (B, T, 2) [m]. held: (B, T) (-1: none).
+            obstacles: (B, T, 3, 6). sides: (B, T, 4) [m].
+            state: LSTM state to continue from (None: new episodes).
+            start: (B, 2) episode start [m] (default: ``position[:, 0]``; pass it when
+                continuing a sequence).
+
+        Returns:
+            ``(scores (B, T, 4), heatmap (B, T, G, G), state)``.
+        """
+        s0 = position[:, :1] if start is None else start[:, None]
+        x = intent_features(position, velocity, a_u, objects, place, held, obstacles,
+                            s0.expand_as(position))
+        goals = torch.cat([objects, place[..., None, :]], -2)
+        logits, state = self.forward(x.to(self.in_mean.dtype), goals.to(self.in_mean.dtype), state)
+        g = self.cfg.grid
+        heat = torch.softmax(logits.flatten(-2), -1).unflatten(-1, (g, g))
+        return read_scores(heat, objects.to(heat.dtype), sides.to(heat.dtype)), heat, state
+
     # --- checkpoints --------------------------------------------------------------------
     def save(
         self, path: str | os.PathLike[str], train_config: dict[str, Any], data_hash: str,
@@ -409,3 +374,20 @@ class IntentNet(nn.Module):
         net.window = int(ckpt.config.get("train", {}).get("window", 5))
         net.eval()
         return net
+
+
+__all__ = [
+    "KIND",
+    "N_FEATURES",
+    "IntentNet",
+    "IntentNetConfig",
+    "axis_masks",
+    "cell_centres",
+    "check_features",
+    "check_grid",
+    "goal_and_confidence",
+    "intent_features",
+    "predict_goal",
+    "read_scores",
+    "window_sums",
+]
