@@ -106,6 +106,18 @@ def cmd_transfer(cfg: Any) -> None:
     print(f"wrote {cfg.json}" + (f" and {cfg.markdown}" if cfg.markdown else ""))
 
 
+def cmd_view(cfg: Any) -> None:
+    from sa_arm.viz.live import view
+
+    _print_json(view(cfg))
+
+
+def cmd_replay(cfg: Any) -> None:
+    from sa_arm.viz.replay import replay
+
+    _print_json(replay(cfg))
+
+
 def _print_json(payload: Any) -> None:
     print(json.dumps(payload, indent=2, default=str))
 
@@ -176,6 +188,8 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
     from sa_arm.policy.intent_eval import IntentEvalConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
     from sa_arm.transfer import TransferConfig
+    from sa_arm.viz.live import ViewConfig
+    from sa_arm.viz.replay import ReplayConfig
 
     return {
         "collect": (CollectConfig, cmd_collect),
@@ -185,6 +199,8 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
         "evaluate-intent": (IntentEvalConfig, cmd_evaluate_intent),
         "aggregate": (AggregateConfig, cmd_aggregate),
         "transfer": (TransferConfig, cmd_transfer),
+        "view": (ViewConfig, cmd_view),
+        "replay": (ReplayConfig, cmd_replay),
         "bench": (BenchConfig, cmd_bench),
         "fitts": (FittsConfig, cmd_fitts),
         "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),
