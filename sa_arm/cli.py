@@ -118,6 +118,13 @@ def cmd_replay(cfg: Any) -> None:
     _print_json(replay(cfg))
 
 
+def cmd_report(cfg: Any) -> None:
+    from sa_arm.report import report
+
+    result = report(cfg)
+    print(f"wrote {result['report']}")
+
+
 def _print_json(payload: Any) -> None:
     print(json.dumps(payload, indent=2, default=str))
 
@@ -186,6 +193,7 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
     from sa_arm.expert.dataset import ExpertDatasetConfig
     from sa_arm.fitts import FittsConfig
     from sa_arm.policy.intent_eval import IntentEvalConfig
+    from sa_arm.report import ReportConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
     from sa_arm.transfer import TransferConfig
     from sa_arm.viz.live import ViewConfig
@@ -199,6 +207,7 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
         "evaluate-intent": (IntentEvalConfig, cmd_evaluate_intent),
         "aggregate": (AggregateConfig, cmd_aggregate),
         "transfer": (TransferConfig, cmd_transfer),
+        "report": (ReportConfig, cmd_report),
         "view": (ViewConfig, cmd_view),
         "replay": (ReplayConfig, cmd_replay),
         "bench": (BenchConfig, cmd_bench),

@@ -1,0 +1,283 @@
+"""``sa-arm report``: run (or read) the evaluations and write a markdown report with figures.
+
+Contents (held-out participants throughout; shipped default checkpoints unless overridden):
+
+- E1, the paper's first study: direct against every shared-control mode, ``open`` and
+  ``obstacles``, intent trained on ``open`` only; tables, paired comparisons, Fig. 4 box plots.
+- E2: completion time of the learned arbiter after each aggregation round (Fig. 5).
+- E3: one episode where the intent prediction is wrong for a while: trajectory with
+  a_u / a_r / a_s, and alpha, confidence and grasp over time (Fig. 3).
+- Fig. 2: intent heatmaps over an episode, and the motion policy's quiver with and without
+  obstacles.
+- Intent inference against the baselines, and the transfer to the arm.
+
+With ``--reuse`` the JSON results already in ``out/`` are read instead of recomputed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sa_arm.evaluation import markdown_table, write_json
+
+SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """``sa-arm report``: every experiment, table and figure in one markdown report.
+
+    Attributes:
+        out: Report folder.
+        episodes: Episodes per mode in the planar evaluations (the issue asks >= 200).
+        transfer_episodes: Episodes per mode and world in the transfer section.
+        rounds: Aggregation rounds shown in E2 (learned@0 ... learned@rounds).
+        seed: Run seed.
+        reuse: Read results already in ``out`` instead of recomputing them.
+        transfer: Include the arm transfer section (the slow part).
+        backend: ``process``, ``ray`` or ``serial``.
+        workers: Worker processes.
+    """
+
+    out: str = "report"
+    episodes: int = 200
+    transfer_episodes: int = 24
+    rounds: int = 4
+    seed: int = 0
+    reuse: bool = False
+    transfer: bool = True
+    backend: str = "process"
+    workers: int | None = None
+
+
+def _cached(path: Path, reuse: bool, make: Any) -> dict[str, Any]:
+    if reuse and path.exists():
+        return json.loads(path.read_text())
+    payload = make()
+    write_json(path, payload)
+    return json.loads(path.read_text())
+
+
+def _evaluate(cfg: ReportConfig, scenes: str, modes: list[str]) -> dict[str, Any]:
+    from sa_arm.study import EvaluateConfig, evaluate
+
+    ecfg = EvaluateConfig(
+        json="",
+        scenes=scenes,
+        modes=",".join(modes),
+        episodes=cfg.episodes,
+        seed=cfg.seed,
+        backend=cfg.backend,
+        workers=cfg.workers,
+    )
+    return evaluate(ecfg, progress=False)
+
+
+def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
+    """A successful episode where ``g*`` disagrees with the target longest during the reach."""
+    from sa_arm.modes import ModeConfig
+    from sa_arm.policy.intent import predict_goal
+    from sa_arm.rollout import make_jobs, run_rollouts
+    from sa_arm.scene import eval_scene_set
+    from sa_arm.study import episode_specs, to_episode
+
+    specs = episode_specs(eval_scene_set(scenes), n, seed, "heldout")
+    results = run_rollouts(
+        make_jobs("planar", mode, specs, mode_config=ModeConfig(scenes)),
+        backend="serial",
+        progress=False,
+    )
+    best, best_wrong = None, -1
+    for r in results:
+        s = r.steps
+        if not r.attrs["success"] or "intent_scores" not in s:
+            continue
+        g, _ = predict_goal(s["intent_scores"], 5)
+        reach = s["phase"] == 0
+        wrong = int(np.sum(reach & (g != s["goal_index"])))
+        if wrong > best_wrong:
+            best, best_wrong = r, wrong
+    return (to_episode(best), best_wrong) if best is not None else (None, 0)
+
+
+def report(cfg: ReportConfig) -> dict[str, Any]:
+    """Write ``out/report.md`` and its figures; returns the paths and headline numbers."""
+    from sa_arm.viz.study_figures import completion_boxplots, rounds_figure, transfer_figure
+
+    out = Path(cfg.out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    modes = ["direct", *SHARED_MODES, "learned", "autonomy"]
+    e1 = {
+        s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes))
+        for s in ("open", "obstacles")
+    }
+    rounds = [f"learned@{r}" for r in range(cfg.rounds + 1)]
+    e2 = _cached(
+        out / "e2_rounds.json", cfg.reuse, lambda: _evaluate(cfg, "open", ["direct", *rounds])
+    )
+    figs: dict[str, str] = {}
+    figs["fig4"] = str(
+        completion_boxplots(
+            [("open", e1["open"]), ("obstacles (intent trained on open)", e1["obstacles"])],
+            ["direct", "geometric-handcrafted", "linear-timid", "learned"],
+            out / "figures" / "fig4_completion.png",
+        )
+    )
+    figs["fig5"] = str(rounds_figure(e2, out / "figures" / "fig5_rounds.png"))
+    figs.update(_paper_figures(cfg, out))
+    sections = [
+        "# sa_arm report\n",
+        "Held-out simulated participants; shipped default checkpoints. "
+        "Completion times over successful episodes, 95 % CI (Student t).\n",
+        "## E1: direct against shared control\n",
+    ]
+    for s in ("open", "obstacles"):
+        sections += [
+            f"### {s}\n",
+            markdown_table(e1[s]["results"]),
+            "\nPaired (learned - other), completion time on episodes both completed:\n",
+            _paired(e1[s]["paired"]),
+        ]
+    sections += [
+        f"\n![Fig. 4]({Path(figs['fig4']).relative_to(out)})\n",
+        "## E2: after each aggregation round\n",
+        markdown_table(e2["results"]),
+        f"\n![Fig. 5]({Path(figs['fig5']).relative_to(out)})\n",
+    ]
+    if "fig3" in figs:
+        sections += [
+            "## E3: a wrong prediction\n",
+            figs.get("fig3_note", ""),
+            f"\n![Fig. 3]({Path(figs['fig3']).relative_to(out)})\n",
+        ]
+    for key, title in (
+        ("fig2_heatmaps", "Fig. 2 (top): intent heatmaps"),
+        ("fig2_quiver", "Fig. 2 (bottom): the motion policy"),
+    ):
+        if key in figs:
+            sections.append(f"## {title}\n\n![{title}]({Path(figs[key]).relative_to(out)})\n")
+    intent = _intent_section(cfg, out)
+    sections += intent
+    if cfg.transfer:
+        from sa_arm.transfer import TransferConfig, markdown, transfer
+
+        tcfg = TransferConfig(
+            json=str(out / "transfer.json"),
+            markdown=None,
+            episodes=cfg.transfer_episodes,
+            seed=cfg.seed,
+            backend=cfg.backend,
+            workers=cfg.workers,
+        )
+        tr = _cached(out / "transfer.json", cfg.reuse, lambda: transfer(tcfg, progress=False))
+        figs["transfer"] = str(transfer_figure(tr, out / "figures" / "transfer.png"))
+        sections += [
+            "## Transfer to the arm\n",
+            markdown(tr["results"]),
+            f"\n![transfer]({Path(figs['transfer']).relative_to(out)})\n",
+        ]
+    text = "\n".join(sections)
+    tmp = out / "report.md.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, out / "report.md")
+    return {"report": str(out / "report.md"), "figures": figs}
+
+
+def _paired(paired: dict[str, Any]) -> str:
+    lines = [
+        "| comparison | pairs | difference [s] | 95 % CI | Wilcoxon p |",
+        "|---|---|---|---|---|",
+    ]
+    for name, p in paired.items():
+        lines.append(
+            f"| {name} | {p['pairs']} | {p['difference_mean']:+.2f} | "
+            f"± {p['difference_ci95'] or float('nan'):.2f} | "
+            f"{p['wilcoxon_p'] or float('nan'):.3g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
+    figs: dict[str, str] = {}
+    from sa_arm.policy.defaults import default_checkpoint
+
+    try:
+        from sa_arm.viz.heatmaps import heatmap_figure
+
+        figs["fig2_heatmaps"] = str(
+            heatmap_figure(
+                str(default_checkpoint("intent", "open")), out / "figures" / "fig2_heatmaps.png"
+            )
+        )
+    except Exception as exc:  # a missing optional piece must not sink the report
+        figs["fig2_heatmaps_error"] = repr(exc)
+    try:
+        from sa_arm.policy.motion import MotionPolicy
+        from sa_arm.scene import eval_scene_set
+        from sa_arm.viz.quiver import plot_motion_quiver_pair
+
+        figs["fig2_quiver"] = str(
+            plot_motion_quiver_pair(
+                MotionPolicy.from_checkpoint(default_checkpoint("motion", "open")),
+                MotionPolicy.from_checkpoint(default_checkpoint("motion", "obstacles")),
+                eval_scene_set("open")[0],
+                eval_scene_set("obstacles")[0],
+                out / "figures" / "fig2_quiver.png",
+            )
+        )
+    except Exception as exc:
+        figs["fig2_quiver_error"] = repr(exc)
+    from sa_arm.viz.figures import plot_episode
+
+    for mode in ("learned", "geometric-handcrafted"):
+        ep, wrong = wrong_prediction_episode("obstacles", mode, 40, cfg.seed)
+        if ep is not None and wrong > 0:
+            figs["fig3"] = str(
+                plot_episode(
+                    ep,
+                    out / "figures" / "fig3_wrong_prediction.png",
+                    title=f"{mode}: g* wrong for {wrong} reach steps",
+                )
+            )
+            figs["fig3_note"] = (
+                f"Mode `{mode}`, obstacles; the prediction was wrong for "
+                f"{wrong} steps of the reach.\n"
+            )
+            break
+    return figs
+
+
+def _intent_section(cfg: ReportConfig, out: Path) -> list[str]:
+    try:
+        from sa_arm.policy.intent_eval import IntentEvalConfig, evaluate_intent
+    except ImportError:
+        return []
+    icfg = IntentEvalConfig(
+        json=None,
+        scenes="open,obstacles",
+        episodes=cfg.episodes,
+        backend=cfg.backend,
+        workers=cfg.workers,
+        progress=False,
+    )
+    payload = _cached(out / "intent.json", cfg.reuse, lambda: evaluate_intent(replace(icfg)))
+    lines = [
+        "## Intent inference (held-out participants)\n",
+        "| model | scenes | 10 % | 25 % | 50 % | 75 % | 90 % | ECE | last change |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in payload["results"]:
+        acc = " | ".join(
+            f"{100 * r['accuracy'][k]:.1f}" for k in ("0.1", "0.25", "0.5", "0.75", "0.9")
+        )
+        lines.append(
+            f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
+            f"{r['last_change_fraction']:.2f} |"
+        )
+    return ["\n".join(lines) + "\n"]

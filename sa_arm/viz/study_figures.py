@@ -1,0 +1,104 @@
+"""Figures of the studies: the paper's Fig. 4 and Fig. 5, and the transfer figure (PNG).
+
+All read the JSON payloads of ``sa-arm evaluate`` (with per-episode columns) and
+``sa-arm transfer``; none runs an experiment.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, out: str | os.PathLike[str]) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp.png")
+    fig.tight_layout()
+    fig.savefig(tmp, dpi=120)
+    os.replace(tmp, out)
+    _plt().close(fig)
+    return out
+
+
+def _times(payload: dict[str, Any], mode: str) -> list[float]:
+    ep = payload["episodes"][mode]
+    return [t for t, ok in zip(ep["completion_time"], ep["success"]) if ok]
+
+
+def completion_boxplots(
+    panels: Sequence[tuple[str, dict[str, Any]]], modes: Sequence[str], out: str | os.PathLike[str]
+) -> Path:
+    """Fig. 4: completion-time box plots of ``modes``, one panel per (title, evaluate payload)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), sharey=True)
+    axes = [axes] if len(panels) == 1 else list(axes)
+    for ax, (title, payload) in zip(axes, panels):
+        present = [m for m in modes if m in payload["episodes"]]
+        ax.boxplot([_times(payload, m) for m in present], showfliers=False)
+        ax.set_xticks(range(1, len(present) + 1), present, rotation=20, ha="right")
+        ax.set_title(title)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("completion time [s] (successful episodes)")
+    return _save(fig, out)
+
+
+def rounds_figure(payload: dict[str, Any], out: str | os.PathLike[str]) -> Path:
+    """Fig. 5: completion time (mean, 95 % CI) of ``learned@R`` after each aggregation round."""
+    plt = _plt()
+    rows = {r["mode"]: r for r in payload["results"]}
+    rounds = sorted((int(m.split("@")[1]), r) for m, r in rows.items() if m.startswith("learned@"))
+    fig, ax = plt.subplots(figsize=(5.2, 3.6))
+    xs = [r for r, _ in rounds]
+    ys = [row["completion_time_mean"] for _, row in rounds]
+    es = [row["completion_time_ci95"] or 0.0 for _, row in rounds]
+    ax.errorbar(xs, ys, yerr=es, marker="o", capsize=4, label="learned arbiter")
+    labels = [f"{30 * r} shared\nepisodes" if r else "pretrained\n(direct)" for r in xs]
+    ax.set_xticks(xs, labels)
+    if "direct" in rows:
+        d = rows["direct"]["completion_time_mean"]
+        ax.axhline(d, color="0.4", ls="--", label="direct control")
+    ax.set_ylabel("completion time [s]")
+    ax.set_title("After each aggregation round")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
+def transfer_figure(payload: dict[str, Any], out: str | os.PathLike[str]) -> Path:
+    """Planar against arm per mode: success and completion time without primitives."""
+    plt = _plt()
+    rows = payload["results"]
+    modes = [r["mode"] for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    width = 0.38
+    x = range(len(modes))
+    for k, (key, label) in enumerate(
+        (("success_rate", "success rate"), ("completion_time_excl_primitives_mean", "time* [s]"))
+    ):
+        ax = axes[k]
+        for j, world in enumerate(("planar", "arm")):
+            vals = [r[world][key] for r in rows]
+            vals = [
+                v if v is not None and not (isinstance(v, float) and math.isnan(v)) else 0
+                for v in vals
+            ]
+            ax.bar([i + (j - 0.5) * width for i in x], vals, width, label=world)
+        ax.set_xticks(list(x), modes, rotation=15, ha="right")
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend()
+    axes[1].set_title("*without the grasp and place phases", fontsize=8)
+    return _save(fig, out)
