@@ -3,11 +3,14 @@
 ``arm.tick_us``: one :meth:`~sa_arm.worlds.arm.world.ArmWorld.tick` (ruckig update, mink IK step
 with all limits, joint targets with feed-forward, physics sub-steps) while the gripper moves in the
 plane over an ``obstacles`` scene. ``arm.decision_us``: one :meth:`ArmWorld.step` (25 ticks at
-500 Hz). Measured with ``time.perf_counter_ns`` after a warm-up, garbage collector left on.
+500 Hz). Measured with ``time.perf_counter_ns`` after a warm-up, garbage collector left on; the
+1-minute load average is reported with each figure, since the p99 of a sub-millisecond tick
+mostly measures how busy the other cores are.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -29,7 +32,8 @@ def _world(seed: int) -> ArmWorld:
 def _stats(ns: list[int]) -> dict[str, float]:
     us = np.asarray(ns, dtype=float) / 1e3
     return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
-            "mean_us": float(np.mean(us)), "n": len(ns)}
+            "mean_us": float(np.mean(us)), "n": len(ns),
+            "load_avg_1min": float(os.getloadavg()[0]), "cpus": os.cpu_count() or 0}
 
 
 def bench_tick(n: int = 2000, seed: int = 0) -> dict[str, Any]:
@@ -77,7 +81,8 @@ def bench_figures(n_ticks: int = 2000, n_decisions: int = 200) -> dict[str, dict
     decision = bench_decision(n_decisions)
     return {
         "arm.tick_us": {"median": tick["median_us"], "p99": tick["p99_us"], "unit": "us",
-                        "n": tick["n"], "doc": "ruckig + mink IK + joint targets + 2 mj_step"},
+                        "n": tick["n"], "load_avg_1min": tick["load_avg_1min"],
+                        "doc": "ruckig + mink IK + joint targets + 2 mj_step"},
         "arm.decision_us": {"median": decision["median_us"], "p99": decision["p99_us"],
                             "unit": "us", "n": decision["n"],
                             "doc": "one ArmWorld.step: 25 control ticks at 500 Hz"},
