@@ -23,7 +23,7 @@ from sa_arm.expert.problem import RESPONSE_GAIN
 
 BRAKE = 1.0
 """Deceleration the shield plans with [m/s^2] (half the world's limit: margin for the lag)."""
-D_MIN = 0.004
+D_MIN = 0.008
 """Distance to a surface at which the allowed inward speed reaches zero [m]."""
 D_ACTIVE = 0.06
 """The shield ignores obstacles farther than this [m]."""
