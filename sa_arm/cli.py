@@ -90,6 +90,50 @@ def cmd_fitts(cfg: Any) -> None:
     )
 
 
+@dataclass(frozen=True)
+class ArmTrackingConfig:
+    """``sa-arm arm-tracking``: scripted pick-and-place on the arm: tracking, limits, success.
+
+    Attributes:
+        json: Output path.
+        scenes: Random scenes (alternating obstacles and open).
+        seed: Scene seed.
+    """
+
+    json: str = "results/arm_tracking.json"
+    scenes: int = 100
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class ArmReachabilityConfig:
+    """``sa-arm arm-reachability``: the table rectangle on a grid, gripper down, two heights.
+
+    Attributes:
+        json: Output path.
+        per_side: Grid points per side of the rectangle.
+    """
+
+    json: str = "results/arm_reachability.json"
+    per_side: int = 9
+
+
+def cmd_arm_tracking(cfg: ArmTrackingConfig) -> None:
+    from sa_arm.worlds.arm.tracking import tracking_evaluation
+
+    payload = tracking_evaluation(cfg.scenes, cfg.seed)
+    _write(cfg.json, payload)
+    _print_json({k: v for k, v in payload.items() if not isinstance(v, list)})
+
+
+def cmd_arm_reachability(cfg: ArmReachabilityConfig) -> None:
+    from sa_arm.worlds.arm.reachability import reachability_check
+
+    payload = reachability_check(cfg.per_side)
+    _write(cfg.json, payload)
+    _print_json({k: v for k, v in payload.items() if not isinstance(v, list)})
+
+
 def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
     from sa_arm.worlds.arm.kinematics_check import check_kinematics
 
@@ -213,6 +257,8 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
         "bench": (BenchConfig, cmd_bench),
         "fitts": (FittsConfig, cmd_fitts),
         "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),
+        "arm-tracking": (ArmTrackingConfig, cmd_arm_tracking),
+        "arm-reachability": (ArmReachabilityConfig, cmd_arm_reachability),
     }
 
 
