@@ -23,12 +23,14 @@ from sa_arm.constants import MAX_OBSTACLES, N_OBJECTS
 from sa_arm.errors import CheckpointError, InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.intent import (
+    N_FEATURES,
+    PER_OBJECT,
+    SPEED_SOFTENING,
     IntentNet,
     axis_masks,
     check_features,
     check_grid,
     goal_and_confidence,
-    intent_features,
 )
 
 TAP = {(0, 0): 1, (0, -1): 3, (1, 1): 0, (1, 0): 2}
@@ -75,13 +77,24 @@ class _TapDeconv:
         if len(self.pad) != n:
             self.pad = np.zeros((n, self.c_in, (s + 2) * (s + 2)))
         self.pad.reshape(n, self.c_in, s + 2, s + 2)[:, :, 1:-1, 1:-1] = x
-        z = (self.wt @ self.pad).reshape(n, -1)
         if n == 1:
-            g = z[0][self.idx][:, None]
-        else:
-            g = np.take(z, self.idx, axis=1).transpose(1, 0, 2)
-        y = (g[0] + g[1]) + (g[2] + g[3])
-        return y.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
+            g = (self.wt @ self.pad[0]).reshape(-1)[self.idx][:, None]
+            y = (g[0] + g[1]) + (g[2] + g[3])
+            return y.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
+        # batches: one 2-D product, then 16 shifted slice-adds (no index arrays)
+        p2 = self.pad.shape[-1]
+        z = self.wt @ self.pad.transpose(1, 0, 2).reshape(self.c_in, n * p2)
+        z = z.reshape(self.c_out, 4, 4, n, s + 2, s + 2)
+        out = np.empty((n, self.c_out, s, 2, s, 2))
+        for a in (0, 1):
+            for b in (0, 1):
+                acc = 0.0
+                for (pa, d), ky in TAP.items():
+                    for (pb, e), kx in TAP.items():
+                        if pa == a and pb == b:
+                            acc = acc + z[:, ky, kx, :, 1 + d : 1 + d + s, 1 + e : 1 + e + s]
+                out[:, :, :, a, :, b] = np.moveaxis(acc, 1, 0)
+        return out.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
 
 
 @dataclass
@@ -171,6 +184,8 @@ class IntentPredictor:
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
         self.start = np.zeros((self.n, 2))
         self.t = 0
+        self._mask_key: tuple[bytes, bytes] | None = None
+        self._masks: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
 
     def step(
         self,
@@ -213,15 +228,19 @@ class IntentPredictor:
         if self.t == 0:
             self.start = p.copy()
         place_ = np.asarray(place, float).reshape(n, 2)
-        x = intent_features(
+        x = self._features(
             p, np.asarray(velocity, float).reshape(n, 2), np.asarray(a_u, float).reshape(n, 2),
-            obj, place_, hl, obs, self.start,
+            obj, place_, hl, obs,
         )
-        check_features(x)
+        if not np.isfinite(x).all():
+            check_features(x)  # names the problem
         sides = (np.full((n, N_OBJECTS), DEFAULT_SIDE) if object_sides is None
                  else np.asarray(object_sides, float).reshape(n, N_OBJECTS))
         heat = self._advance(x, obj, place_)
-        mx, my = axis_masks(obj, sides, self.grid)
+        key = (obj.tobytes(), sides.tobytes())
+        if key != self._mask_key:  # objects only move when held
+            self._mask_key, self._masks = key, axis_masks(obj, sides, self.grid)
+        mx, my = self._masks
         scores = ((mx @ heat) * my).sum(-1)
         self._buf[:, self.t % self.window] = scores
         self.t += 1
@@ -232,6 +251,37 @@ class IntentPredictor:
         """:meth:`step` from a batched planar observation (a :class:`PlanarObservation`)."""
         return self.step(obs.position, obs.velocity, a_u, obs.objects, obs.place, obs.obstacles,
                          obs.held, obs.object_sides, return_heatmap)
+
+    def _features(
+        self, p: np.ndarray, v: np.ndarray, u: np.ndarray, obj: np.ndarray, place: np.ndarray,
+        held: np.ndarray, obs: np.ndarray,
+    ) -> np.ndarray:
+        """:func:`intent_features` for (N, ...) rows, written out component by component."""
+        n = len(p)
+        x = np.empty((n, N_FEATURES))
+        x[:, 0:2], x[:, 2:4], x[:, 4:6] = p, v, u
+        rx = obj[:, :, 0] - p[:, 0:1]
+        ry = obj[:, :, 1] - p[:, 1:2]
+        d = np.sqrt(rx * rx + ry * ry)
+        inv = 1.0 / (d + 1e-3)
+        sv = np.sqrt(v[:, 0:1] ** 2 + v[:, 1:2] ** 2) + SPEED_SOFTENING
+        su = np.sqrt(u[:, 0:1] ** 2 + u[:, 1:2] ** 2) + SPEED_SOFTENING
+        sx = obj[:, :, 0] - self.start[:, 0:1]
+        sy = obj[:, :, 1] - self.start[:, 1:2]
+        per = x[:, 6 : 6 + PER_OBJECT * N_OBJECTS].reshape(n, N_OBJECTS, PER_OBJECT)
+        per[:, :, 0], per[:, :, 1], per[:, :, 2] = rx, ry, d
+        per[:, :, 3] = (rx * v[:, 0:1] + ry * v[:, 1:2]) * inv / sv
+        per[:, :, 4] = (rx * u[:, 0:1] + ry * u[:, 1:2]) * inv / su
+        per[:, :, 5] = np.sqrt(sx * sx + sy * sy) - d
+        per[:, :, 6] = np.abs(rx * v[:, 1:2] - ry * v[:, 0:1]) / sv
+        k = 6 + PER_OBJECT * N_OBJECTS
+        x[:, k : k + 2] = place - p
+        x[:, k + 2] = held >= 0
+        present = obs[:, :, 0:1]
+        o = obs * present
+        o[:, :, 2:4] -= p[:, None] * present
+        x[:, k + 3 :] = o.reshape(n, -1)
+        return x
 
     def _advance(self, x: np.ndarray, objects: np.ndarray, place: np.ndarray) -> np.ndarray:
         """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
