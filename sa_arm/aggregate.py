@@ -36,7 +36,7 @@ from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent import IntentNet
 from sa_arm.policy.motion import MotionPolicy
-from sa_arm.policy.shared_modes import motion_encoding
+from sa_arm.policy.shared_modes import arbitration_stem, motion_encoding
 from sa_arm.rollout import EpisodeSpec, OperatorSpec, episode_seed, iter_rollouts, make_jobs
 from sa_arm.scene import check_family, sample_scenes
 from sa_arm.study import to_episode
@@ -205,7 +205,12 @@ class Aggregation:
                 if key not in self._labels:
                     ep = f.load(name)
                     self._labels[key] = label_episode(
-                        ep.steps, ep.attrs["scene"], self.intent, self.motion, self.intent.window
+                        ep.steps,
+                        ep.attrs["scene"],
+                        self.intent,
+                        self.motion,
+                        self.intent.window,
+                        self.cfg.blend,
                     )
                 out.append(self._labels[key])
         return out
@@ -263,16 +268,17 @@ class Aggregation:
     def install(self) -> list[str]:
         """Copy round checkpoints to ``assets/checkpoints`` as the shipped defaults."""
         dest = checkpoint_dir()
+        stem = arbitration_stem(self.cfg.scenes, self.cfg.blend)
         written = []
         for r in range(self.cfg.rounds + 1):
             src = self.checkpoint(r)
             if src.exists():
-                target = dest / f"arbitration_{self.cfg.scenes}_r{r}.pt"
+                target = dest / f"{stem}_r{r}.pt"
                 shutil.copyfile(src, target)
                 written.append(str(target))
         final = self.checkpoint(self.cfg.rounds)
-        shutil.copyfile(final, dest / f"arbitration_{self.cfg.scenes}.pt")
-        written.append(str(dest / f"arbitration_{self.cfg.scenes}.pt"))
+        shutil.copyfile(final, dest / f"{stem}.pt")
+        written.append(str(dest / f"{stem}.pt"))
         self.summary["installed"] = written
         return written
 

@@ -93,3 +93,20 @@ def test_torch_twins_match_and_are_differentiable():
     a = torch.full((3,), 0.5, dtype=torch.float64, requires_grad=True)
     geometric_blend_torch(z, z, a).sum().backward()
     assert torch.isfinite(z.grad).all() and torch.isfinite(a.grad).all()
+
+
+def test_linear_hindsight_alpha_is_the_least_squares_blend():
+    from sa_arm.policy.hindsight import hindsight_alpha_linear
+
+    a_u, a_r = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    for a_h, expected in (
+        ([0.5, 0.5], 0.5),
+        ([0.0, 1.0], 1.0),
+        ([1.0, 0.0], 0.0),
+        ([-1.0, 2.0], 1.0),
+        ([0.9, 0.3], 0.2),
+    ):
+        alpha, valid = hindsight_alpha_linear(a_u, a_r, np.array(a_h))
+        assert valid and alpha == pytest.approx(expected)
+    _, valid = hindsight_alpha_linear(a_u, a_u, np.array([0.0, 1.0]))
+    assert not valid

@@ -27,7 +27,7 @@ import torch
 
 from sa_arm.constants import N_OBJECTS
 from sa_arm.policy.arbitration import arbitration_features
-from sa_arm.policy.hindsight import hindsight_alpha
+from sa_arm.policy.hindsight import hindsight_alpha, hindsight_alpha_linear
 from sa_arm.policy.intent import IntentNet, intent_features, predict_goal, read_scores
 from sa_arm.policy.motion import MotionPolicy
 
@@ -105,8 +105,13 @@ def label_episode(
     intent: IntentNet,
     motion: MotionPolicy,
     window: int,
+    blend: str = "geometric",
 ) -> LabelledEpisode:
-    """Label one recorded episode (see the module docstring)."""
+    """Label one recorded episode (see the module docstring).
+
+    ``blend`` selects the label: Eq. 3 for the geometric blend, its least-squares analogue
+    (:func:`hindsight_alpha_linear`) for the linear one.
+    """
     pos, vel, a_u = steps["position"], steps["velocity"], steps["a_u"]
     phase = steps["phase"]
     held = steps["held"].astype(np.int64)
@@ -119,7 +124,8 @@ def label_episode(
     obstacles = np.repeat(_obstacles(scene)[None], len(pos), axis=0)
     a_r = motion.act(pos, vel, goal, obstacles)
     a_h = motion.act(pos, vel, steps["goal_position"], obstacles)
-    alpha, valid = hindsight_alpha(a_u, a_r, a_h)
+    label = hindsight_alpha if blend == "geometric" else hindsight_alpha_linear
+    alpha, valid = label(a_u, a_r, a_h)
     steerable = (phase == REACH) | (phase == CARRY)
     feats = arbitration_features(pos, vel, a_u, a_r, scores, carry, goal)
     return LabelledEpisode(feats, a_u, a_r, a_h, alpha, valid & steerable)

@@ -67,3 +67,26 @@ def hindsight_alpha(
     nearer_u = np.abs(t_uh) <= np.abs(t_rh)
     alpha = np.where(inside, ratio, np.where(nearer_u, 0.0, 1.0))
     return np.where(valid, alpha, 0.0), valid
+
+
+def hindsight_alpha_linear(
+    a_u: np.ndarray, a_r: np.ndarray, a_h: np.ndarray, min_speed: float = MIN_SPEED
+) -> tuple[np.ndarray, np.ndarray]:
+    """The linear-blend analogue of Eq. 3 (beyond the paper).
+
+    The alpha whose linear blend (Eq. 1) comes closest to the hindsight action,
+    ``argmin_alpha || alpha a_r + (1 - alpha) a_u - a_h ||^2 = ((a_h - a_u) . (a_r - a_u)) /
+    || a_r - a_u ||^2``, clipped to [0, 1]. Undefined (masked) where ``a_r = a_u`` (every alpha
+    gives the same command) or ``a_h`` is zero.
+
+    Returns:
+        ``(alpha, valid)``.
+    """
+    a_u = np.asarray(a_u, dtype=float)
+    a_r = np.asarray(a_r, dtype=float)
+    a_h = np.asarray(a_h, dtype=float)
+    d = a_r - a_u
+    dd = np.sum(d * d, axis=-1)
+    valid = (dd > min_speed**2) & (np.linalg.norm(a_h, axis=-1) > min_speed)
+    alpha = np.sum((a_h - a_u) * d, axis=-1) / np.where(valid, dd, 1.0)
+    return np.where(valid, np.clip(alpha, 0.0, 1.0), 0.0), valid

@@ -2,9 +2,11 @@
 
 - ``linear-timid``, ``linear-aggressive``, ``margin-gate``, ``geometric-handcrafted``: the
   hand-crafted arbiters of :mod:`sa_arm.policy.arbiters`.
-- ``learned``: the learned arbiter of the final aggregation round
+- ``learned``: the learned arbiter (geometric blend, the paper's) of the final aggregation round
   (``arbitration_<scenes>.pt``); ``learned@R``: the model after round ``R``
   (``arbitration_<scenes>_r<R>.pt``; ``R = 0`` is the model pretrained on direct control).
+- ``learned-linear``, ``learned-linear@R``: the same, trained for the linear blend (beyond the
+  paper; ``arbitration_<scenes>_linear[_r<R>].pt``).
 
 Each uses the default intent and motion checkpoints of the scene family (see
 :mod:`sa_arm.policy.defaults`), or the ``--intent`` / ``--motion`` / ``--arbitration`` overrides.
@@ -30,7 +32,7 @@ from sa_arm.policy.motion import MotionPolicy
 from sa_arm.policy.shared import SharedAssistance
 
 log = logging.getLogger(__name__)
-_ROUND = re.compile(r"^learned@(\d+)$")
+_ROUND = re.compile(r"^(learned(?:-linear)?)@(\d+)$")
 
 
 def motion_encoding() -> list[int]:
@@ -48,16 +50,23 @@ def _networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
     return intent, motion
 
 
+def arbitration_stem(scenes: str, blend: str) -> str:
+    """File stem of the shipped arbiters: ``arbitration_<scenes>[_linear]``."""
+    return f"arbitration_{scenes}" + ("_linear" if blend == "linear" else "")
+
+
 def arbitration_path(config: ModeConfig, name: str) -> Any:
-    """The arbitration checkpoint of ``learned`` or ``learned@R``."""
+    """The arbitration checkpoint of ``learned[-linear]`` or ``learned[-linear]@R``."""
     if config.checkpoints.get("arbitration"):
         return default_checkpoint("arbitration", config.scenes, config.checkpoints)
     m = _ROUND.match(name)
-    if m is None:
-        return default_checkpoint("arbitration", config.scenes)
-    path = checkpoint_dir() / f"arbitration_{config.scenes}_r{int(m.group(1))}.pt"
+    base = m.group(1) if m else name
+    stem = arbitration_stem(config.scenes, "linear" if base == "learned-linear" else "geometric")
+    path = checkpoint_dir() / (f"{stem}_r{int(m.group(2))}.pt" if m else f"{stem}.pt")
     if not path.exists():
-        raise CheckpointError(f"{name}: no checkpoint {path}; run `sa-arm aggregate` first")
+        raise CheckpointError(
+            f"{name}: no checkpoint {path}; run `sa-arm aggregate --install` (see training/)"
+        )
     return path
 
 
@@ -95,3 +104,4 @@ def _learned(config: ModeConfig, name: str) -> SharedAssistance:
 for _name in HANDCRAFTED:
     register_mode(_name, _handcrafted)
 register_mode("learned", _learned)
+register_mode("learned-linear", _learned)
