@@ -64,7 +64,7 @@ class IntentTrainConfig:
             from :data:`WINDOW_CHOICES` by the mean validation accuracy over the reach fractions.
         val_participants: Training participants held out for validation [-].
         seed: Seed of the split, initialisation, batches and augmentation.
-        threads: Torch intra-op threads [-].
+        threads: Torch intra-op threads (1: the 2 cores are shared; 2 oversubscribe under load) [-].
         max_episodes: Use only the first episodes (0: all) (small test runs).
         progress: Show a progress bar.
     """
