@@ -11,7 +11,7 @@ text says maximum, so it is argmax).
 centre ``((i + 1/2) W / G, (j + 1/2) H / G)`` [m] for a workspace ``W x H`` and ``G = 28``. The
 heatmap is a distribution: ``p = softmax(logits)`` over all ``G^2`` cells.
 
-**Inputs** (:func:`intent_features`, ``N_FEATURES = 35`` per step), chosen so that the LSTM sees
+**Inputs** (:func:`intent_features`, ``N_FEATURES = 55`` per step), chosen so that the LSTM sees
 what a person at the screen sees, and nothing that reveals the target:
 
 - gripper position ``p`` [m] (where the hand is says which objects are still plausible),
@@ -43,8 +43,14 @@ decoder (an ablation).
 **Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
 whose centres lie inside object ``i``'s square of side ``s_i``.
 **Goal** (:func:`predict_goal`): ``g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}`` (window cut at the
-episode start). **Confidence**: ``max_i S_i / sum_i S_i`` with ``S`` the window sums, the
-normalised window score of ``g*`` in [1/4, 1].
+episode start; ``k`` is chosen on validation data at training and stored in the checkpoint).
+**Confidence**: ``max_i S_i / sum_i S_i`` with ``S`` the window sums, the normalised window
+score of ``g*`` in [1/4, 1] (meaningful in the reach; in the carry the goal is the place).
+
+**Use.** :meth:`IntentNet.infer` runs raw (B, T) sequences differentiably inside a larger torch
+graph (stateful: pass ``state`` back); :class:`sa_arm.policy.intent_predictor.IntentPredictor`
+is the fast numpy, stateful, batched step of live loops. Inputs constant in training are
+switched off (:data:`CONSTANT_STD`), so the ``open`` model ignores obstacles it never saw.
 """
 
 from __future__ import annotations
