@@ -71,3 +71,25 @@ def test_heatmap_figure_is_written(episodes: str, tmp_path) -> None:
     net = IntentNet(IntentNetConfig(hidden=8, channels=(2, 2))).eval()
     out = plot_heatmap_sequence(IntentPredictor(net), s, tmp_path / "fig.png", row=0)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_evaluate_intent_writes_the_contract(tmp_path) -> None:
+    import json
+
+    from sa_arm.policy.intent_eval import IntentEvalConfig, evaluate_intent
+
+    ckpt = tmp_path / "tiny.pt"
+    IntentNet(IntentNetConfig(hidden=8, channels=(2, 2))).save(ckpt, {"window": 3}, "",
+                                                                 name="intent_tiny")
+    out = tmp_path / "intent.json"
+    cfg = IntentEvalConfig(json=str(out), episodes=4, fit_episodes=4, checkpoints=str(ckpt),
+                           backend="serial", progress=False)
+    evaluate_intent(cfg)
+    rows = json.loads(out.read_text())["results"]
+    assert [r["model"] for r in rows] == ["intent_tiny", "bayes", "nearest"]
+    for r in rows:
+        assert r["scenes"] == "open"
+        assert set(r["accuracy"]) == {"0.1", "0.25", "0.5", "0.75", "0.9"}
+        assert all(0.0 <= a <= 1.0 for a in r["accuracy"].values())
+        assert 0.0 <= r["ece"] <= 1.0 and 0.0 <= r["last_change_fraction"] <= 1.0
+    assert rows[0]["window"] == 3

@@ -9,7 +9,9 @@ the prediction last changes.
 
 The Bayesian baseline's rationality ``beta`` is fitted on *training* participants' episodes on
 training scenes of the same family (``fit_episodes`` of them, run here), never on the
-held-out ones. As in the paper, the model trained on ``open`` is also evaluated on
+held-out ones; on the same episodes each baseline's window ``k`` is chosen from
+:data:`sa_arm.policy.intent_train.WINDOW_CHOICES`, as the network's is on its validation split.
+As in the paper, the model trained on ``open`` is also evaluated on
 ``obstacles``, beside the model trained on obstacle data.
 """
 
@@ -29,6 +31,7 @@ from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_score
 from sa_arm.policy.intent_data import IntentSequences, from_episodes
 from sa_arm.policy.intent_metrics import FRACTIONS, intent_metrics
 from sa_arm.policy.intent_predictor import IntentPredictor
+from sa_arm.policy.intent_train import WINDOW_CHOICES
 
 SHIPPED = ("intent.pt", "intent_obstacles.pt")
 """Checkpoints under ``assets/checkpoints`` evaluated by default."""
@@ -49,7 +52,8 @@ class IntentEvalConfig:
         episodes: Evaluation episodes per family.
         seed: Run seed of the evaluation episodes.
         checkpoints: Intent checkpoints, comma-separated (default: the shipped two).
-        window: ``k`` of ``g*`` [steps] (default: each checkpoint's; baselines use 5).
+        window: ``k`` of ``g*`` for every model [steps] (default: each checkpoint's stored one;
+            each baseline's chosen on the training-participant episodes).
         fit_episodes: Training-participant episodes ``beta`` is fitted on.
         backend: ``process``, ``ray`` or ``serial``.
         workers: Worker processes.
@@ -137,14 +141,25 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
         m = intent_metrics(scores, s.target, s.reach_lengths, pred.window)
         rows.append(_row(pred.name, family, m, episodes=n, window=pred.window,
                          checkpoint=str(path), seconds=round(time.perf_counter() - t0, 2)))
-    k = cfg.window or 5
-    bayes = bayes_scores(s.position, s.objects, beta)
-    rows.append(_row("bayes", family, intent_metrics(bayes, s.target, s.reach_lengths, k),
-                     episodes=n, window=k, beta=beta))
-    nearest = nearest_scores(s.position, s.velocity, s.objects)
-    rows.append(_row("nearest", family, intent_metrics(nearest, s.target, s.reach_lengths, k),
-                     episodes=n, window=k))
+    baselines = {
+        "bayes": lambda q: bayes_scores(q.position, q.objects, beta),
+        "nearest": lambda q: nearest_scores(q.position, q.velocity, q.objects),
+    }
+    for name, scores_of in baselines.items():
+        k = cfg.window or best_window(scores_of(fit), fit)
+        m = intent_metrics(scores_of(s), s.target, s.reach_lengths, k)
+        extra = {"beta": beta} if name == "bayes" else {}
+        rows.append(_row(name, family, m, episodes=n, window=k, **extra))
     return rows
+
+
+def best_window(scores: np.ndarray, s: IntentSequences) -> int:
+    """The ``k`` of :data:`WINDOW_CHOICES` of best mean accuracy over the reach fractions."""
+    def mean_acc(k: int) -> float:
+        return float(np.mean(list(intent_metrics(scores, s.target, s.reach_lengths, k)
+                                  ["accuracy"].values())))
+
+    return max(WINDOW_CHOICES, key=mean_acc)
 
 
 def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
