@@ -28,7 +28,7 @@ from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
 from sa_arm.data import EpisodeFile, EpisodeWriter
 from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
-from sa_arm.operators.population import SPLITS, participant, participants
+from sa_arm.operators.population import participants_of
 from sa_arm.policy.arbitration import ArbitrationNet
 from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode
 from sa_arm.policy.arbitration_train import ArbiterTraining, train_arbiter
@@ -89,9 +89,7 @@ class AggregateConfig:
 
 
 def _people(name: str) -> list[str]:
-    if name in SPLITS:
-        return [p.name for p in participants(name)]
-    return [participant(name).name]
+    return [p.name for p in participants_of(name)]
 
 
 def round_specs(cfg: AggregateConfig, r: int, n: int) -> list[EpisodeSpec]:

@@ -21,7 +21,7 @@ from sa_arm.constants import DT, MAX_STEPS
 from sa_arm.data import Episode, EpisodeWriter
 from sa_arm.evaluation import paired_comparison, summarize
 from sa_arm.modes import ModeConfig, check_mode
-from sa_arm.operators.population import participants
+from sa_arm.operators.population import participants_of
 from sa_arm.rollout import (
     EpisodeResult,
     EpisodeSpec,
@@ -40,7 +40,7 @@ def episode_specs(
     scenes: Sequence[Scene], n: int, seed: int, split: str = "heldout"
 ) -> list[EpisodeSpec]:
     """The ``n`` episodes of a run (see the module docstring)."""
-    people = participants(split)
+    people = participants_of(split)
     return [
         EpisodeSpec(
             index=i,
@@ -156,7 +156,8 @@ class EvaluateConfig:
         modes: Comma-separated mode names.
         episodes: Episodes per mode.
         seed: Run seed.
-        participants: Participant split (``heldout`` for every reported figure).
+        participants: Participant split (``heldout`` for every reported figure), or one
+            participant's name (e.g. ``H03``).
         operator: ``module:factory`` of your own operator model (``factory(seed)``).
         corruption: ``laggy:P`` or ``noisy:EPS``.
         backend: ``process``, ``ray`` or ``serial``.
@@ -203,7 +204,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
     if not modes:
         raise ValueError("--modes: give at least one mode")
-    participants(cfg.participants)  # validates the split name
+    participants_of(cfg.participants)  # validates the split or participant name
     scenes = eval_scene_set(cfg.scenes)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}

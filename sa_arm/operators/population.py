@@ -56,3 +56,10 @@ def participant(name: str) -> ParticipantParams:
     if name not in people:
         raise UnknownNameError("participant", name, people)
     return people[name]
+
+
+def participants_of(split_or_name: str) -> list[ParticipantParams]:
+    """A split's participants, or a single participant given by name (e.g. ``H03``)."""
+    if split_or_name in SPLITS:
+        return participants(split_or_name)
+    return [participant(split_or_name)]
