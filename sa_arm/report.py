@@ -87,6 +87,10 @@ def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
     from sa_arm.scene import eval_scene_set
     from sa_arm.study import episode_specs, to_episode
 
+    from sa_arm.policy.defaults import default_checkpoint
+    from sa_arm.policy.intent import IntentNet
+
+    window = IntentNet.load(default_checkpoint("intent", scenes)).window
     specs = episode_specs(eval_scene_set(scenes), n, seed, "heldout")
     results = run_rollouts(
         make_jobs("planar", mode, specs, mode_config=ModeConfig(scenes)),
@@ -98,7 +102,7 @@ def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
         s = r.steps
         if not r.attrs["success"] or "intent_scores" not in s:
             continue
-        g, _ = predict_goal(s["intent_scores"], 5)
+        g, _ = predict_goal(s["intent_scores"], window)
         reach = s["phase"] == 0
         wrong = int(np.sum(reach & (g != s["goal_index"])))
         if wrong > best_wrong:
@@ -112,12 +116,12 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
 
     out = Path(cfg.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    modes = ["direct", *SHARED_MODES, "learned", "autonomy"]
+    modes = ["direct", *SHARED_MODES, "learned", "learned-linear", "autonomy"]
     e1 = {
         s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes))
         for s in ("open", "obstacles")
     }
-    rounds = [f"learned@{r}" for r in range(cfg.rounds + 1)]
+    rounds = [f"{m}@{r}" for m in ("learned", "learned-linear") for r in range(cfg.rounds + 1)]
     e2 = _cached(
         out / "e2_rounds.json", cfg.reuse, lambda: _evaluate(cfg, "open", ["direct", *rounds])
     )
@@ -125,7 +129,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     figs["fig4"] = str(
         completion_boxplots(
             [("open", e1["open"]), ("obstacles (intent trained on open)", e1["obstacles"])],
-            ["direct", "geometric-handcrafted", "linear-timid", "learned"],
+            ["direct", "geometric-handcrafted", "linear-aggressive", "learned", "learned-linear"],
             out / "figures" / "fig4_completion.png",
         )
     )
