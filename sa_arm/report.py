@@ -82,13 +82,11 @@ def _evaluate(cfg: ReportConfig, scenes: str, modes: list[str]) -> dict[str, Any
 def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
     """A successful episode where ``g*`` disagrees with the target longest during the reach."""
     from sa_arm.modes import ModeConfig
-    from sa_arm.policy.intent import predict_goal
+    from sa_arm.policy.defaults import default_checkpoint
+    from sa_arm.policy.intent import IntentNet, predict_goal
     from sa_arm.rollout import make_jobs, run_rollouts
     from sa_arm.scene import eval_scene_set
     from sa_arm.study import episode_specs, to_episode
-
-    from sa_arm.policy.defaults import default_checkpoint
-    from sa_arm.policy.intent import IntentNet
 
     window = IntentNet.load(default_checkpoint("intent", scenes)).window
     specs = episode_specs(eval_scene_set(scenes), n, seed, "heldout")

@@ -50,8 +50,8 @@ class TransferConfig:
     json: str = "results/transfer.json"
     markdown: str | None = "results/transfer.md"
     scenes: str = "open"
-    modes: str = "direct,geometric-handcrafted,learned"
-    episodes: int = 48
+    modes: str = "direct,linear-aggressive,learned,learned-linear"
+    episodes: int = 40
     seed: int = 0
     participants: str = "heldout"
     operator: str | None = None

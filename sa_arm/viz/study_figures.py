@@ -59,12 +59,20 @@ def rounds_figure(payload: dict[str, Any], out: str | os.PathLike[str]) -> Path:
     """Fig. 5: completion time (mean, 95 % CI) of ``learned@R`` after each aggregation round."""
     plt = _plt()
     rows = {r["mode"]: r for r in payload["results"]}
-    rounds = sorted((int(m.split("@")[1]), r) for m, r in rows.items() if m.startswith("learned@"))
-    fig, ax = plt.subplots(figsize=(5.2, 3.6))
-    xs = [r for r, _ in rounds]
-    ys = [row["completion_time_mean"] for _, row in rounds]
-    es = [row["completion_time_ci95"] or 0.0 for _, row in rounds]
-    ax.errorbar(xs, ys, yerr=es, marker="o", capsize=4, label="learned arbiter")
+    fig, ax = plt.subplots(figsize=(5.6, 3.8))
+    xs: list[int] = []
+    for base, label in (("learned", "learned (geometric)"), ("learned-linear", "learned-linear")):
+        rounds = sorted(
+            (int(m.split("@")[1]), r)
+            for m, r in rows.items()
+            if "@" in m and m.split("@")[0] == base
+        )
+        if not rounds:
+            continue
+        xs = [r for r, _ in rounds]
+        ys = [row["completion_time_mean"] for _, row in rounds]
+        es = [row["completion_time_ci95"] or 0.0 for _, row in rounds]
+        ax.errorbar(xs, ys, yerr=es, marker="o", capsize=4, label=label)
     labels = [f"{30 * r} shared\nepisodes" if r else "pretrained\n(direct)" for r in xs]
     ax.set_xticks(xs, labels)
     if "direct" in rows:
