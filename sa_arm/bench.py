@@ -115,6 +115,7 @@ PROVIDERS: tuple[str, ...] = (
     "sa_arm.policy.intent_bench:bench_intent",
     "sa_arm.policy.shared_bench:bench_shared",
     "sa_arm.worlds.arm.bench:bench_figures",
+    "sa_arm.arm_bench:bench_shared_arm",
     "sa_arm.viz.bench:bench_view",
 )
 
