@@ -222,10 +222,10 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         per_mode[mode] = attrs
         rows.append(summarize(attrs, cfg.world, cfg.scenes, mode))
     paired = {}
-    learned = [m for m in modes if m == "learned" or m.startswith("learned@")]
+    learned = [m for m in modes if m.startswith("learned")]
     for lm in learned:
         for mode in modes:
-            if mode != lm and not (mode.startswith("learned") and lm == "learned"):
+            if not mode.startswith("learned"):
                 paired[f"{lm}-vs-{mode}"] = paired_comparison(per_mode[lm], per_mode[mode])
     config = {
         **cfg.__dict__,
