@@ -119,7 +119,10 @@ def write_json(path: str | os.PathLike[str], payload: dict[str, Any]) -> None:
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """A markdown table of results rows."""
-    head = "| world | scenes | mode | episodes | success | time [s] (95% CI) | path [m] | disagreement [deg] | alpha |"
+    head = (
+        "| world | scenes | mode | episodes | success | time [s] (95% CI) | path [m] | "
+        "disagreement [deg] | alpha |"
+    )
     lines = [head, "|" + "---|" * 9]
     for r in rows:
         ci = r["completion_time_ci95"]
@@ -127,6 +130,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['world']} | {r['scenes']} | {r['mode']} | {r['episodes']} | "
             f"{100 * r['success_rate']:.1f} % | {r['completion_time_mean']:.2f}{ci_s} | "
-            f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | {r['alpha_mean']:.2f} |"
+            f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | "
+            f"{r['alpha_mean']:.2f} |"
         )
     return "\n".join(lines) + "\n"

@@ -163,7 +163,7 @@ def test_gym_env_registered():
     import sa_arm  # noqa: F401  (registers the environments)
 
     env = gym.make("sa_arm/PlanarPickPlace-v0")
-    obs, info = env.reset(seed=1)
+    obs, _ = env.reset(seed=1)
     obs2, _ = env.reset(seed=1)
     np.testing.assert_array_equal(obs, obs2)
     obs, reward, _terminated, _truncated, _info = env.step(

@@ -83,7 +83,8 @@ class PlanarView:
     @staticmethod
     def stack(views: list[PlanarView]) -> PlanarView:
         """A batched view of unbatched ``views`` (one row each)."""
-        return PlanarView(**{k: np.stack([v.__dict__[k] for v in views]) for k in views[0].__dict__})
+        fields = views[0].__dict__
+        return PlanarView(**{k: np.stack([v.__dict__[k] for v in views]) for k in fields})
 
     @property
     def goal_positions(self) -> np.ndarray:
