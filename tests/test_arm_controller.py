@@ -85,8 +85,12 @@ def test_blocked_target_flags_ik_failure_and_holds(world: ArmWorld) -> None:
     # A wide column right in front of the start.
     start = np.array([0.2, 0.05])
     scene = Scene(
-        objects=base.objects, object_sides=base.object_sides, target=base.target,
-        place=np.array([0.35, 0.05]), start=start, obstacles=(Disc((0.2, 0.16), 0.05),),
+        objects=base.objects,
+        object_sides=base.object_sides,
+        target=base.target,
+        place=np.array([0.35, 0.05]),
+        start=start,
+        obstacles=(Disc((0.2, 0.16), 0.05),),
         family="obstacles",
     )
     world.reset(scene)

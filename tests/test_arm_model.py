@@ -106,7 +106,10 @@ def test_forward_kinematics_match_pinocchio(model: mujoco.MjModel) -> None:
 def test_check_kinematics_meets_targets() -> None:
     out = check_kinematics(n_configurations=100, seed=3)
     assert set(out) == {
-        "configurations", "max_position_error_m", "max_rotation_error_rad", "max_jacobian_error"
+        "configurations",
+        "max_position_error_m",
+        "max_rotation_error_rad",
+        "max_jacobian_error",
     }
     assert out["configurations"] == 100
     assert out["max_position_error_m"] <= 1e-6

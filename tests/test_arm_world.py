@@ -145,8 +145,15 @@ def test_grasp_turns_when_the_open_fingers_would_meet_an_obstacle(world: ArmWorl
     sides[k] = 0.049
     # A box whose top face is 41 mm below the block centre, along the finger axis (planar y).
     wall = Box((0.2, 0.30 - 0.041 - 0.02), (0.04, 0.02))
-    scene = Scene(objects=objects, object_sides=sides, target=k, place=base.place,
-                  start=base.start, obstacles=(wall,), family="obstacles")
+    scene = Scene(
+        objects=objects,
+        object_sides=sides,
+        target=k,
+        place=base.place,
+        start=base.start,
+        obstacles=(wall,),
+        family="obstacles",
+    )
     world.reset(scene)
     opening = 0.020833
     assert PAD_INNER_OFFSET + opening + PAD_THICKNESS > 0.041  # the open fingers would reach it

@@ -13,8 +13,13 @@ from sa_arm.policy.checkpoint import FORMAT, FORMAT_VERSION, load_checkpoint, sa
 
 
 def _save(path, **kw):
-    args = dict(kind="motion", config={"hidden": [4, 4]}, state_dict={"w": torch.ones(2, 3)},
-                extras={"mean": torch.zeros(3)}, data_hash="abc")
+    args = dict(
+        kind="motion",
+        config={"hidden": [4, 4]},
+        state_dict={"w": torch.ones(2, 3)},
+        extras={"mean": torch.zeros(3)},
+        data_hash="abc",
+    )
     args.update(kw)
     save_checkpoint(path, **args)
 
@@ -44,9 +49,16 @@ def test_wrong_config_value_is_named(tmp_path):
 
 
 def _raw(path, **over):
-    payload = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": "motion",
-               "package_version": __version__, "config": "{}", "data_hash": "",
-               "state_dict": {}, "extras": {}}
+    payload = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "kind": "motion",
+        "package_version": __version__,
+        "config": "{}",
+        "data_hash": "",
+        "state_dict": {},
+        "extras": {},
+    }
     payload.update(over)
     torch.save(payload, path)
 

@@ -15,8 +15,15 @@ from sa_arm.scene import Scene
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     out = tmp_path_factory.mktemp("expert") / "obs.h5"
-    cfg = ExpertDatasetConfig(scenes="obstacles", trajectories=12, out=str(out), seed=3,
-                              per_scene=4, backend="serial", progress=False)
+    cfg = ExpertDatasetConfig(
+        scenes="obstacles",
+        trajectories=12,
+        out=str(out),
+        seed=3,
+        per_scene=4,
+        backend="serial",
+        progress=False,
+    )
     summary = generate_expert_dataset(cfg)
     return out, summary
 
@@ -47,8 +54,16 @@ def test_starts_cover_the_workspace_not_only_home(small):
 
 def test_same_seed_same_data_any_backend(small, tmp_path):
     out, _ = small
-    cfg = ExpertDatasetConfig(scenes="obstacles", trajectories=12, out=str(tmp_path / "b.h5"),
-                              seed=3, per_scene=4, backend="process", workers=2, progress=False)
+    cfg = ExpertDatasetConfig(
+        scenes="obstacles",
+        trajectories=12,
+        out=str(tmp_path / "b.h5"),
+        seed=3,
+        per_scene=4,
+        backend="process",
+        workers=2,
+        progress=False,
+    )
     generate_expert_dataset(cfg)
     a = load_expert_dataset(out).arrays
     b = load_expert_dataset(tmp_path / "b.h5").arrays
@@ -58,8 +73,11 @@ def test_same_seed_same_data_any_backend(small, tmp_path):
 
 def test_eval_seed_is_refused(tmp_path):
     with pytest.raises(SceneError, match="evaluation"):
-        generate_expert_dataset(ExpertDatasetConfig(out=str(tmp_path / "x.h5"), seed=7000,
-                                                    trajectories=1, progress=False))
+        generate_expert_dataset(
+            ExpertDatasetConfig(
+                out=str(tmp_path / "x.h5"), seed=7000, trajectories=1, progress=False
+            )
+        )
 
 
 def test_reader_names_what_is_wrong(small, tmp_path):

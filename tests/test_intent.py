@@ -49,10 +49,9 @@ def test_read_out_sums_cells_under_each_object() -> None:
 
 
 def test_goal_is_argmax_of_window_sums_with_confidence() -> None:
-    scores = np.array([[0.5, 0.1, 0.0, 0.0],
-                       [0.5, 0.1, 0.0, 0.0],
-                       [0.1, 0.6, 0.0, 0.0],
-                       [0.1, 0.6, 0.0, 0.2]])
+    scores = np.array(
+        [[0.5, 0.1, 0.0, 0.0], [0.5, 0.1, 0.0, 0.0], [0.1, 0.6, 0.0, 0.0], [0.1, 0.6, 0.0, 0.2]]
+    )
     g, conf = predict_goal(scores, k=2)
     # window sums: t0 (0.5, 0.1), t1 (1.0, 0.2), t2 (0.6, 0.7), t3 (0.2, 1.2, 0, 0.2)
     np.testing.assert_array_equal(g, [0, 0, 1, 1])
@@ -94,8 +93,16 @@ def test_stateful_numpy_step_equals_batched_torch_forward(scene_skip: bool) -> N
     b, t = 3, 7
     q = _sequence(b, t)
     start = np.broadcast_to(q["position"][:, :1], q["position"].shape)
-    x = intent_features(q["position"], q["velocity"], q["a_u"], q["objects"], q["place"],
-                        q["held"], q["obstacles"], start)
+    x = intent_features(
+        q["position"],
+        q["velocity"],
+        q["a_u"],
+        q["objects"],
+        q["place"],
+        q["held"],
+        q["obstacles"],
+        start,
+    )
     goals = np.concatenate([q["objects"], q["place"][:, :, None]], 2)
     with torch.no_grad():
         batched = net.heatmap(torch.as_tensor(x), torch.as_tensor(goals)).numpy()
@@ -109,17 +116,33 @@ def test_stateful_numpy_step_equals_batched_torch_forward(scene_skip: bool) -> N
     pred = IntentPredictor(net, window=3)
     pred.reset(b)
     for k in range(t):
-        out = pred.step(q["position"][:, k], q["velocity"][:, k], q["a_u"][:, k],
-                        q["objects"][:, k], q["place"][:, k], q["obstacles"][:, k], q["held"][:, k],
-                        np.full((b, 4), 0.04), return_heatmap=True)
+        out = pred.step(
+            q["position"][:, k],
+            q["velocity"][:, k],
+            q["a_u"][:, k],
+            q["objects"][:, k],
+            q["place"][:, k],
+            q["obstacles"][:, k],
+            q["held"][:, k],
+            np.full((b, 4), 0.04),
+            return_heatmap=True,
+        )
         np.testing.assert_allclose(out.heatmap, batched[:, k], atol=1e-12)
         assert out.heatmap.sum(axis=(1, 2)) == pytest.approx(np.ones(b))
     assert out.scores.shape == (b, 4) and out.g_star.shape == (b,)
     # the differentiable (B, T) entry point gives the same maps and scores
     t_ = {k: torch.as_tensor(v) for k, v in q.items()}
     sides = torch.full((b, t, 4), 0.04, dtype=torch.float64, requires_grad=False)
-    scores, heat, _ = net.infer(t_["position"], t_["velocity"], t_["a_u"], t_["objects"],
-                                t_["place"], t_["held"], t_["obstacles"], sides)
+    scores, heat, _ = net.infer(
+        t_["position"],
+        t_["velocity"],
+        t_["a_u"],
+        t_["objects"],
+        t_["place"],
+        t_["held"],
+        t_["obstacles"],
+        sides,
+    )
     np.testing.assert_allclose(heat.detach().numpy(), batched, atol=1e-12)
     np.testing.assert_allclose(scores[:, -1].detach().numpy(), out.scores, atol=1e-12)
 
@@ -137,8 +160,9 @@ def test_features_of_a_worked_case() -> None:
     p = np.array([0.1, 0.1])
     obj = np.array([[0.1, 0.3], [0.3, 0.1], [0.1, 0.0], [0.2, 0.2]])
     v = np.array([0.0, 0.2])  # straight toward object 0
-    x = intent_features(p, v, v, obj, np.array([0.3, 0.05]), np.array(-1), np.zeros((3, 6)),
-                        np.array([0.1, 0.05]))
+    x = intent_features(
+        p, v, v, obj, np.array([0.3, 0.05]), np.array(-1), np.zeros((3, 6)), np.array([0.1, 0.05])
+    )
     assert x.shape == (N_FEATURES,)
     o0, o1 = x[6:13], x[13:20]  # r, d, cos_v, cos_u, progress, ray distance of objects 0, 1
     np.testing.assert_allclose(o0[:3], [0.0, 0.2, 0.2])
@@ -164,11 +188,24 @@ def test_bad_inputs_are_named() -> None:
     with pytest.raises(InvalidCommandError, match="NaN"):
         pred.step(*args)
     with pytest.raises(InvalidCommandError, match="rows"):
-        pred.step(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 4, 2)),
-                  np.zeros((2, 2)))
+        pred.step(
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            np.zeros((2, 4, 2)),
+            np.zeros((2, 2)),
+        )
     with pytest.raises(InvalidCommandError, match="obstacles"):
-        intent_features(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((4, 2)), np.zeros(2),
-                        np.array(-1), np.zeros((4, 6)), np.zeros(2))
+        intent_features(
+            np.zeros(2),
+            np.zeros(2),
+            np.zeros(2),
+            np.zeros((4, 2)),
+            np.zeros(2),
+            np.array(-1),
+            np.zeros((4, 6)),
+            np.zeros(2),
+        )
 
 
 def test_checkpoint_of_another_grid_or_workspace_is_refused(tmp_path) -> None:

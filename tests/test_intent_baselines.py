@@ -33,15 +33,22 @@ def test_bayes_ignores_the_path_taken_only_its_endpoints() -> None:
     # Path cost cancels between goals: a detour to the same Q gives the same posterior.
     straight = np.array([[[0.0, 0.0], [0.05, 0.0], [0.1, 0.0]]])
     detour = np.array([[[0.0, 0.0], [0.0, 0.3], [0.1, 0.0]]])
-    np.testing.assert_allclose(bayes_scores(straight, CROSS[None], 20.0)[0, 2],
-                               bayes_scores(detour, CROSS[None], 20.0)[0, 2])
+    np.testing.assert_allclose(
+        bayes_scores(straight, CROSS[None], 20.0)[0, 2],
+        bayes_scores(detour, CROSS[None], 20.0)[0, 2],
+    )
 
 
 def test_fit_beta_prefers_rational_when_motion_is_straight() -> None:
     t = np.linspace(0.0, 0.9, 10)
     pos = np.stack([t, 0 * t], -1)[None].repeat(2, 0)
-    fit = fit_beta(pos, CROSS[None].repeat(2, 0), np.array([0, 0]), np.array([10, 10]),
-                   betas=(1.0, 10.0, 100.0))
+    fit = fit_beta(
+        pos,
+        CROSS[None].repeat(2, 0),
+        np.array([0, 0]),
+        np.array([10, 10]),
+        betas=(1.0, 10.0, 100.0),
+    )
     assert fit["beta"] == 100.0  # straight at the target: the sharper the better
 
 

@@ -50,9 +50,16 @@ def test_gaussian_target_is_a_normalised_blob_on_the_goal() -> None:
 
 
 def test_training_is_deterministic_and_checkpoint_loads(episodes: str, tmp_path) -> None:
-    cfg = IntentTrainConfig(data=episodes, out=str(tmp_path / "a.pt"), name="intent_tiny",
-                            net=IntentNetConfig(hidden=8, channels=(2, 2)), epochs=2,
-                            batch_size=4, val_participants=1, progress=False)
+    cfg = IntentTrainConfig(
+        data=episodes,
+        out=str(tmp_path / "a.pt"),
+        name="intent_tiny",
+        net=IntentNetConfig(hidden=8, channels=(2, 2)),
+        epochs=2,
+        batch_size=4,
+        val_participants=1,
+        progress=False,
+    )
     a = train_intent(cfg)
     b = train_intent(dataclasses.replace(cfg, out=str(tmp_path / "b.pt")))
     assert a["episodes_val"] > 0 and np.isfinite(a["train_loss"])
@@ -79,11 +86,18 @@ def test_evaluate_intent_writes_the_contract(tmp_path) -> None:
     from sa_arm.policy.intent_eval import IntentEvalConfig, evaluate_intent
 
     ckpt = tmp_path / "tiny.pt"
-    IntentNet(IntentNetConfig(hidden=8, channels=(2, 2))).save(ckpt, {"window": 3}, "",
-                                                                 name="intent_tiny")
+    IntentNet(IntentNetConfig(hidden=8, channels=(2, 2))).save(
+        ckpt, {"window": 3}, "", name="intent_tiny"
+    )
     out = tmp_path / "intent.json"
-    cfg = IntentEvalConfig(json=str(out), episodes=4, fit_episodes=4, checkpoints=str(ckpt),
-                           backend="serial", progress=False)
+    cfg = IntentEvalConfig(
+        json=str(out),
+        episodes=4,
+        fit_episodes=4,
+        checkpoints=str(ckpt),
+        backend="serial",
+        progress=False,
+    )
     evaluate_intent(cfg)
     rows = json.loads(out.read_text())["results"]
     assert [r["model"] for r in rows] == ["intent_tiny", "bayes", "nearest"]

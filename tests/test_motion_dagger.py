@@ -16,8 +16,15 @@ def test_aggregated_states_are_relabelled_and_readable(tmp_path):
     ckpt = tmp_path / "m.pt"
     MotionNet(MotionNetConfig(hidden=(8,))).save(ckpt, {}, "")
     out = tmp_path / "agg.h5"
-    cfg = MotionAggregateConfig(checkpoint=str(ckpt), out=str(out), episodes=4,
-                                states_per_episode=2, steps=10, backend="serial", progress=False)
+    cfg = MotionAggregateConfig(
+        checkpoint=str(ckpt),
+        out=str(out),
+        episodes=4,
+        states_per_episode=2,
+        steps=10,
+        backend="serial",
+        progress=False,
+    )
     summary = aggregate_motion_states(cfg)
     ds = load_expert_dataset(out)
     assert len(ds) == summary["trajectories"] > 0

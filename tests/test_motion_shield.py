@@ -19,8 +19,10 @@ def _scene_with(obstacle):
 def test_ramming_an_obstacle_is_braked_before_contact():
     from sa_arm.worlds.planar import PlanarWorldBatch
 
-    for obstacle, start in ((Disc((0.2, 0.2), 0.04), (0.2, 0.10)),
-                            (Box((0.2, 0.2), (0.08, 0.02)), (0.2, 0.10))):
+    for obstacle, start in (
+        (Disc((0.2, 0.2), 0.04), (0.2, 0.10)),
+        (Box((0.2, 0.2), (0.08, 0.02)), (0.2, 0.10)),
+    ):
         scene = _scene_with(obstacle)
         world = PlanarWorldBatch([scene])
         world.reset()

@@ -12,13 +12,23 @@ from sa_arm.policy.motion_train import MotionTrainConfig, train_motion
 
 def test_training_is_deterministic_and_checkpoint_is_complete(tmp_path):
     data = tmp_path / "open.h5"
-    generate_expert_dataset(ExpertDatasetConfig(scenes="open", trajectories=20, out=str(data),
-                                                seed=5, backend="serial", progress=False))
+    generate_expert_dataset(
+        ExpertDatasetConfig(
+            scenes="open", trajectories=20, out=str(data), seed=5, backend="serial", progress=False
+        )
+    )
     outs = []
     for run in range(2):
-        cfg = MotionTrainConfig(data=str(data), out=str(tmp_path / f"m{run}.pt"),
-                                net=MotionNetConfig(hidden=(16, 16)), epochs=2, batch_size=64,
-                                val_fraction=0.2, seed=1, progress=False)
+        cfg = MotionTrainConfig(
+            data=str(data),
+            out=str(tmp_path / f"m{run}.pt"),
+            net=MotionNetConfig(hidden=(16, 16)),
+            epochs=2,
+            batch_size=64,
+            val_fraction=0.2,
+            seed=1,
+            progress=False,
+        )
         summary = train_motion(cfg)
         outs.append(MotionNet.load(cfg.out))
     assert summary["samples_val"] > 0 and summary["samples_train"] > summary["samples_val"]

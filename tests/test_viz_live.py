@@ -23,8 +23,7 @@ def _children() -> set[int]:
 
 def test_live_planar_view_renders_and_cleans_up() -> None:
     before = _children()
-    info = view(ViewConfig(world="planar", scenes="obstacles", realtime=True, hold=0,
-                           max_steps=40))
+    info = view(ViewConfig(world="planar", scenes="obstacles", realtime=True, hold=0, max_steps=40))
     assert info["steps"] == 40 and info["outcome"] == "timeout"
     assert info["frames"] >= 10  # ~2 s of episode at up to 30 Hz
     assert info["url"].startswith("http://127.0.0.1:")

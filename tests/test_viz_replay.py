@@ -26,13 +26,15 @@ from sa_arm.viz.replay import ReplayConfig, frame_steps, load_track, replay
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(
-    CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install -y chromium)")
+    CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install -y chromium)"
+)
 
 
 def _episodes(path: Path, world: str, max_steps: int) -> Path:
     specs = episode_specs(sample_scenes("obstacles", 1, 11), 1, 0)
-    results = run_rollouts(make_jobs(world, "direct", specs, max_steps=max_steps),
-                           backend="serial", progress=False)
+    results = run_rollouts(
+        make_jobs(world, "direct", specs, max_steps=max_steps), backend="serial", progress=False
+    )
     write_episodes(path, [to_episode(r) for r in results], {"world": world})
     return path
 
@@ -52,12 +54,26 @@ def screenshot(html: Path, png: Path, tmp: Path) -> np.ndarray:
 
     assert CHROMIUM is not None
     proc = subprocess.Popen(
-        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", f"--user-data-dir={tmp / 'chromium-profile'}",
-         f"--screenshot={png}", "--window-size=800,600", "--virtual-time-budget=10000",
-         html.resolve().as_uri()],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp / 'chromium-profile'}",
+            f"--screenshot={png}",
+            "--window-size=800,600",
+            "--virtual-time-budget=10000",
+            html.resolve().as_uri(),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         proc.wait(timeout=120)
     finally:
@@ -102,7 +118,7 @@ def test_exported_replay_is_drawn_by_a_browser(world, planar_file, arm_file, tmp
     info = replay(ReplayConfig(str(path), 0, html=str(html), autoplay=world == "planar"))
     assert info["html_bytes"] == html.stat().st_size < 20e6
     text = html.read_text()
-    assert "http://" not in text.split("<script>")[0] and "src=\"http" not in text
+    assert "http://" not in text.split("<script>")[0] and 'src="http' not in text
     img = screenshot(html, tmp_path / f"{world}.png", tmp_path)
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
     fraction = scene_fraction(img)

@@ -67,9 +67,17 @@ def arm_world() -> ArmWorld:
 
 
 def state(position, a_u, a_r=(np.nan, np.nan), a_s=(0.0, 0.0), height=0.02, alpha=0.3):
-    return OverlayState(np.asarray(position, float), height, np.asarray(a_u, float),
-                        np.asarray(a_r, float), np.asarray(a_s, float), alpha,
-                        np.full((4, 2), 0.2), np.full(4, 0.04), np.array([0.1, 0.6, 0.2, 0.1]))
+    return OverlayState(
+        np.asarray(position, float),
+        height,
+        np.asarray(a_u, float),
+        np.asarray(a_r, float),
+        np.asarray(a_s, float),
+        alpha,
+        np.full((4, 2), 0.2),
+        np.full(4, 0.04),
+        np.array([0.1, 0.6, 0.2, 0.1]),
+    )
 
 
 def test_arm_geoms_are_posed_from_mujoco(server, arm_world) -> None:
@@ -81,14 +89,18 @@ def test_arm_geoms_are_posed_from_mujoco(server, arm_world) -> None:
     transforms, objects = server_scene(vis)
     for i in range(model.ngeom):
         name = model.geom(i).name
-        group = "env" if name in ("table", "place") or name.startswith(("block_", "obstacle_")) \
+        group = (
+            "env"
+            if name in ("table", "place") or name.startswith(("block_", "obstacle_"))
             else "mujoco"
+        )
         path = f"{PREFIX}{group}/{name}"
         assert f"{path}/shape" in objects, f"no node for geom {name}"
         m = world_pose(transforms, path)
         np.testing.assert_allclose(m[:3, 3], data.geom_xpos[i], atol=1e-9, err_msg=name)
-        np.testing.assert_allclose(m[:3, :3], data.geom_xmat[i].reshape(3, 3), atol=1e-9,
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            m[:3, :3], data.geom_xmat[i].reshape(3, 3), atol=1e-9, err_msg=name
+        )
 
 
 def test_arm_links_carry_the_urdf_meshes_at_the_body_poses(server, arm_world) -> None:
@@ -98,8 +110,7 @@ def test_arm_links_carry_the_urdf_meshes_at_the_body_poses(server, arm_world) ->
     viewer.setup(vis, data)
     apply(vis, viewer.frame(data))
     transforms, objects = server_scene(vis)
-    for link in ("right_upper_shoulder", "right_lower_elbow", "right_wrist",
-                 "r_gripper_l_finger"):
+    for link in ("right_upper_shoulder", "right_lower_elbow", "right_wrist", "r_gripper_l_finger"):
         body = model.body(link).id
         m = world_pose(transforms, f"{PREFIX}robot/{link}")
         np.testing.assert_allclose(m[:3, 3], data.xpos[body], atol=1e-9)
@@ -124,8 +135,9 @@ def test_arm_arrow_points_along_the_command_on_the_table(server, arm_world) -> N
     expected = np.append(planar_vector_to_base(a_u), 0.0)
     np.testing.assert_allclose(m[:3, 0], expected / np.linalg.norm(expected), atol=1e-9)
     shaft = world_pose(transforms, f"{PREFIX}workspace/overlay/a_u/shaft")
-    np.testing.assert_allclose(np.linalg.norm(shaft[:3, 0]), ARROW_SCALE * np.hypot(*a_u),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        np.linalg.norm(shaft[:3, 0]), ARROW_SCALE * np.hypot(*a_u), rtol=1e-9
+    )
 
 
 def test_planar_nodes_and_arrow_direction(server) -> None:
@@ -137,8 +149,13 @@ def test_planar_nodes_and_arrow_direction(server) -> None:
     a_u = np.array([-0.1, 0.25])
     apply(vis, viewer.frame(state(scene.start, a_u)))
     transforms, objects = server_scene(vis)
-    for name in ["area", "place", "gripper/shape", *[f"object_{i}/shape" for i in range(4)],
-                 *[f"obstacle_{i}" for i in range(len(scene.obstacles))]]:
+    for name in [
+        "area",
+        "place",
+        "gripper/shape",
+        *[f"object_{i}/shape" for i in range(4)],
+        *[f"obstacle_{i}" for i in range(len(scene.obstacles))],
+    ]:
         assert f"{PREFIX}workspace/scene/{name}" in objects, name
     m = world_pose(transforms, f"{PREFIX}workspace/overlay/a_u")
     np.testing.assert_allclose(m[:3, 0], np.append(a_u, 0) / np.hypot(*a_u), atol=1e-9)
@@ -146,6 +163,8 @@ def test_planar_nodes_and_arrow_direction(server) -> None:
     origin = world_pose(transforms, f"{PREFIX}workspace")
     np.testing.assert_allclose(gripper[:2, 3] - origin[:2, 3], scene.start, atol=1e-12)
     # the hidden target looks like every other object unless debugging
-    colors = [objects[f"{PREFIX}workspace/scene/object_{i}/shape"]["materials"][0]["color"]
-              for i in range(4)]
+    colors = [
+        objects[f"{PREFIX}workspace/scene/object_{i}/shape"]["materials"][0]["color"]
+        for i in range(4)
+    ]
     assert len(set(colors)) == 1

@@ -71,8 +71,9 @@ def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
         "print(s.pid, flush=True)\n"
         "os._exit(0)\n"  # no cleanup: as if killed
     )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=60, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True
+    )
     pid = int(out.stdout.split()[-1])
     deadline = time.monotonic() + 10
     while _alive(pid) and time.monotonic() < deadline:

@@ -183,8 +183,14 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
     check_family(cfg.scenes)
     _check_seed(cfg)
     jobs = [
-        _Job(cfg.scenes, cfg.seed, first, min(CHUNK, cfg.trajectories - first), cfg.per_scene,
-             cfg.solver)
+        _Job(
+            cfg.scenes,
+            cfg.seed,
+            first,
+            min(CHUNK, cfg.trajectories - first),
+            cfg.per_scene,
+            cfg.solver,
+        )
         for first in range(0, cfg.trajectories, CHUNK)
     ]
     cols: dict[str, list[Any]] = {k: [] for k in PER_TRAJECTORY}
@@ -228,8 +234,7 @@ def write_expert_file(
     with h5py.File(tmp, "w") as f:
         for k, v in arrays.items():
             f.create_dataset(k, data=v, compression="gzip" if v.ndim >= 2 else None)
-        f.create_dataset("scenes", data=np.array(scenes, dtype=object),
-                         dtype=h5py.string_dtype())
+        f.create_dataset("scenes", data=np.array(scenes, dtype=object), dtype=h5py.string_dtype())
         f.attrs.update(attrs)
     os.replace(tmp, path)
 
@@ -274,11 +279,14 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
     with f:
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         if attrs.get("format") != FORMAT:
-            raise DataFileError(f"{path}: attribute format is {attrs.get('format')!r}, "
-                                f"expected {FORMAT!r}")
+            raise DataFileError(
+                f"{path}: attribute format is {attrs.get('format')!r}, expected {FORMAT!r}"
+            )
         if attrs.get("format_version") != FORMAT_VERSION:
-            raise DataFileError(f"{path}: format_version {attrs.get('format_version')!r}, "
-                                f"this package reads {FORMAT_VERSION}")
+            raise DataFileError(
+                f"{path}: format_version {attrs.get('format_version')!r}, "
+                f"this package reads {FORMAT_VERSION}"
+            )
         for key in ("horizon", "dt", "family", "seed", "solver_config", "package_version"):
             if key not in attrs:
                 raise DataFileError(f"{path}: missing attribute {key!r}")
@@ -290,15 +298,24 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
     n = len(arrays["goals"])
     T1 = int(attrs["horizon"]) + 1
     expected = {
-        "positions": (n, T1, 2), "velocities": (n, T1, 2), "commands": (n, T1, 2),
-        "starts": (n, 4), "goals": (n, 2), "goal_index": (n,), "scene_index": (n,),
-        "obstacles": (n, MAX_OBSTACLES, OBSTACLE_FEATURES), "converged": (n,), "cost": (n,),
-        "violation": (n, 4), "iterations": (n,),
+        "positions": (n, T1, 2),
+        "velocities": (n, T1, 2),
+        "commands": (n, T1, 2),
+        "starts": (n, 4),
+        "goals": (n, 2),
+        "goal_index": (n,),
+        "scene_index": (n,),
+        "obstacles": (n, MAX_OBSTACLES, OBSTACLE_FEATURES),
+        "converged": (n,),
+        "cost": (n,),
+        "violation": (n, 4),
+        "iterations": (n,),
     }
     for k, shape in expected.items():
         if arrays[k].shape != shape:
-            raise DataFileError(f"{path}: dataset {k!r} has shape {arrays[k].shape}, "
-                                f"expected {shape}")
+            raise DataFileError(
+                f"{path}: dataset {k!r} has shape {arrays[k].shape}, expected {shape}"
+            )
     if n and (arrays["scene_index"].min() < 0 or arrays["scene_index"].max() >= len(scenes)):
         raise DataFileError(f"{path}: scene_index out of range for {len(scenes)} scenes")
     return ExpertDataset(arrays=arrays, scenes=scenes, attrs=attrs)

@@ -119,9 +119,11 @@ def _check_inputs(
     p0 = check_finite_vector(start, "start", (2,))
     v0 = check_finite_vector(start_velocity, "start_velocity", (2,))
     g = check_finite_vector(goal, "goal", (2,))
-    obs = np.asarray(obstacles, dtype=float).reshape(-1, OBSTACLE_FEATURES) if np.size(
-        obstacles
-    ) else np.zeros((0, OBSTACLE_FEATURES))
+    obs = (
+        np.asarray(obstacles, dtype=float).reshape(-1, OBSTACLE_FEATURES)
+        if np.size(obstacles)
+        else np.zeros((0, OBSTACLE_FEATURES))
+    )
     if not np.all(np.isfinite(obs)):
         raise InvalidCommandError("obstacles: contains NaN or inf")
     hi = np.asarray(WORKSPACE_SIZE)

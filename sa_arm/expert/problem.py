@@ -96,8 +96,13 @@ class ProblemConfig:
 
 # Three-point stencils on (x_{t-1}, x_t, x_{t+1}) for t = 0..T.
 _ACC = np.array([1.0, -2.0, 1.0]) / DT**2
-_CMD = np.array([-1.0 / DT + 1.0 / (DT * RESPONSE_GAIN), 1.0 / DT - 2.0 / (DT * RESPONSE_GAIN),
-                 1.0 / (DT * RESPONSE_GAIN)])
+_CMD = np.array(
+    [
+        -1.0 / DT + 1.0 / (DT * RESPONSE_GAIN),
+        1.0 / DT - 2.0 / (DT * RESPONSE_GAIN),
+        1.0 / (DT * RESPONSE_GAIN),
+    ]
+)
 WORKSPACE_SLACK = 0.002
 """Distance inside the workspace edge the workspace hinge aims for [m] (the soft hinge then
 leaves the hard edge satisfied)."""

@@ -101,9 +101,7 @@ def train_arbiter(
         net = net or ArbitrationNet()
         rng = np.random.default_rng(settings.seed)
         order = rng.permutation(len(episodes))
-        n_valid = (
-            max(1, round(settings.valid_fraction * len(episodes))) if len(episodes) > 4 else 0
-        )
+        n_valid = max(1, round(settings.valid_fraction * len(episodes))) if len(episodes) > 4 else 0
         valid_idx, train_idx = order[:n_valid], order[n_valid:]
         valid = pad([episodes[i] for i in valid_idx]) if n_valid else None
         opt = torch.optim.Adam(net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)

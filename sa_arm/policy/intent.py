@@ -168,7 +168,13 @@ def check_features(x: Any) -> None:
 
 
 def intent_features(
-    position: Any, velocity: Any, a_u: Any, objects: Any, place: Any, held: Any, obstacles: Any,
+    position: Any,
+    velocity: Any,
+    a_u: Any,
+    objects: Any,
+    place: Any,
+    held: Any,
+    obstacles: Any,
     start: Any,
 ) -> Any:
     """Raw per-step inputs (..., N_FEATURES); numpy or torch (differentiable) alike.
@@ -195,8 +201,11 @@ def intent_features(
             f"objects: expected shape (..., {N_OBJECTS}, 2), got {tuple(objects.shape)}"
         )
     p = position[..., None, :]
-    norm = (lambda a: torch.linalg.vector_norm(a, dim=-1)) if torch_in else (
-        lambda a: np.sqrt((a * a).sum(-1)))
+    norm = (
+        (lambda a: torch.linalg.vector_norm(a, dim=-1))
+        if torch_in
+        else (lambda a: np.sqrt((a * a).sum(-1)))
+    )
     r = objects - p
     d = norm(r)
     inv = 1.0 / (d + 1e-3)
@@ -211,8 +220,13 @@ def intent_features(
     rel_obj = per_obj.reshape(*objects.shape[:-2], PER_OBJECT * N_OBJECTS)
     present = obstacles[..., 0:1]
     obs = cat(
-        [present, obstacles[..., 1:2] * present, (obstacles[..., 2:4] - p) * present,
-         obstacles[..., 4:6] * present], -1,
+        [
+            present,
+            obstacles[..., 1:2] * present,
+            (obstacles[..., 2:4] - p) * present,
+            obstacles[..., 4:6] * present,
+        ],
+        -1,
     )
     obs = obs.reshape(*obs.shape[:-2], MAX_OBSTACLES * OBSTACLE_FEATURES)
     holding = (held >= 0)[..., None]
@@ -253,8 +267,9 @@ class IntentNet(nn.Module):
         """
         std = features.std(0)
         self.in_mean.copy_(features.mean(0))
-        self.in_std.copy_(torch.where(std < CONSTANT_STD, torch.full_like(std, 1e9),
-                                      std.clamp_min(1e-3)))
+        self.in_std.copy_(
+            torch.where(std < CONSTANT_STD, torch.full_like(std, 1e9), std.clamp_min(1e-3))
+        )
 
     def encode(
         self, features: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
@@ -331,8 +346,9 @@ class IntentNet(nn.Module):
             ``(scores (B, T, 4), heatmap (B, T, G, G), state)``.
         """
         s0 = position[:, :1] if start is None else start[:, None]
-        x = intent_features(position, velocity, a_u, objects, place, held, obstacles,
-                            s0.expand_as(position))
+        x = intent_features(
+            position, velocity, a_u, objects, place, held, obstacles, s0.expand_as(position)
+        )
         goals = torch.cat([objects, place[..., None, :]], -2)
         logits, state = self.forward(x.to(self.in_mean.dtype), goals.to(self.in_mean.dtype), state)
         g = self.cfg.grid
@@ -341,12 +357,19 @@ class IntentNet(nn.Module):
 
     # --- checkpoints --------------------------------------------------------------------
     def save(
-        self, path: str | os.PathLike[str], train_config: dict[str, Any], data_hash: str,
+        self,
+        path: str | os.PathLike[str],
+        train_config: dict[str, Any],
+        data_hash: str,
         name: str = KIND,
     ) -> None:
         """Write this network as an ``intent`` checkpoint (``name`` reported by evaluations)."""
-        config = {"net": self.cfg.to_dict(), "train": train_config, "name": name,
-                  "features": N_FEATURES}
+        config = {
+            "net": self.cfg.to_dict(),
+            "train": train_config,
+            "name": name,
+            "features": N_FEATURES,
+        }
         save_checkpoint(path, KIND, config, self.state_dict(), {}, data_hash)
 
     @classmethod

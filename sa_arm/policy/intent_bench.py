@@ -29,9 +29,14 @@ def _net() -> IntentNet:
 def _inputs(n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
     rng = np.random.default_rng(seed)
     return (
-        rng.uniform(0.0, 0.4, (n, 2)), rng.normal(0.0, 0.1, (n, 2)), rng.normal(0.0, 0.1, (n, 2)),
-        rng.uniform(0.0, 0.4, (n, 4, 2)), rng.uniform(0.0, 0.4, (n, 2)), np.zeros((n, 3, 6)),
-        np.full(n, -1), np.full((n, 4), 0.04),
+        rng.uniform(0.0, 0.4, (n, 2)),
+        rng.normal(0.0, 0.1, (n, 2)),
+        rng.normal(0.0, 0.1, (n, 2)),
+        rng.uniform(0.0, 0.4, (n, 4, 2)),
+        rng.uniform(0.0, 0.4, (n, 2)),
+        np.zeros((n, 3, 6)),
+        np.full(n, -1),
+        np.full((n, 4), 0.04),
     )
 
 
@@ -41,13 +46,17 @@ def bench_intent(repeats: int = 3000) -> dict[str, dict[str, Any]]:
     pred = IntentPredictor(net)
     one = _inputs(1)
     pred.reset(1)
-    figures = {"intent.step_us": figure(timed(lambda: pred.step(*one), repeats, 200), "us",
-                                        batch=1, model=pred.name)}
+    figures = {
+        "intent.step_us": figure(
+            timed(lambda: pred.step(*one), repeats, 200), "us", batch=1, model=pred.name
+        )
+    }
     batch = _inputs(1024)
     big = IntentPredictor(net)
     big.reset(1024)
-    figures["intent.batch_step_us"] = figure(timed(lambda: big.step(*batch), 50, 5), "us",
-                                             batch=1024)
+    figures["intent.batch_step_us"] = figure(
+        timed(lambda: big.step(*batch), 50, 5), "us", batch=1024
+    )
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     state: dict[str, Any] = {"s": None}

@@ -81,7 +81,8 @@ class IntentSequences:
 
 
 def from_episodes(
-    steps: Sequence[Mapping[str, np.ndarray]], scenes: Sequence[Scene | Mapping[str, Any]],
+    steps: Sequence[Mapping[str, np.ndarray]],
+    scenes: Sequence[Scene | Mapping[str, Any]],
     participants: Sequence[str] | None = None,
 ) -> IntentSequences:
     """Pad per-step arrays of episodes (``STEP_KEYS``) with their scenes into sequences."""
@@ -115,7 +116,8 @@ def from_episodes(
         place=np.stack([s.place for s in sc]) if b else np.zeros((0, 2)),
         obstacles=(
             np.stack([s.obstacle_array() for s in sc])
-            if b else np.zeros((0, MAX_OBSTACLES, OBSTACLE_FEATURES))
+            if b
+            else np.zeros((0, MAX_OBSTACLES, OBSTACLE_FEATURES))
         ),
         target=np.array([s.target for s in sc], dtype=np.int64),
         lengths=lengths,

@@ -80,8 +80,14 @@ def shipped_checkpoints() -> list[str]:
 
 
 def direct_sequences(
-    family: str, episodes: int, seed: int, split: str, scenes: list[Any] | None = None,
-    backend: str = "process", workers: int | None = None, progress: bool = True,
+    family: str,
+    episodes: int,
+    seed: int,
+    split: str,
+    scenes: list[Any] | None = None,
+    backend: str = "process",
+    workers: int | None = None,
+    progress: bool = True,
 ) -> IntentSequences:
     """Run and record direct-control episodes; returns their sequences."""
     from sa_arm.rollout import iter_rollouts, make_jobs
@@ -106,8 +112,14 @@ def predictor_scores(predictor: IntentPredictor, s: IntentSequences) -> np.ndarr
     out = np.zeros((b, t, 4))
     for k in range(t):
         out[:, k] = predictor.step(
-            s.position[:, k], s.velocity[:, k], s.a_u[:, k], s.objects[:, k], s.place,
-            s.obstacles, s.held[:, k], s.sides,
+            s.position[:, k],
+            s.velocity[:, k],
+            s.a_u[:, k],
+            s.objects[:, k],
+            s.place,
+            s.obstacles,
+            s.held[:, k],
+            s.sides,
         ).scores
     return out
 
@@ -121,12 +133,24 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
     from sa_arm.scene import check_family, eval_scene_set, sample_scenes
 
     check_family(family)
-    s = direct_sequences(family, cfg.episodes, cfg.seed, cfg.participants,
-                         backend=cfg.backend, workers=cfg.workers, progress=cfg.progress)
+    s = direct_sequences(
+        family,
+        cfg.episodes,
+        cfg.seed,
+        cfg.participants,
+        backend=cfg.backend,
+        workers=cfg.workers,
+        progress=cfg.progress,
+    )
     fit = direct_sequences(
-        family, cfg.fit_episodes, cfg.seed, "train",
+        family,
+        cfg.fit_episodes,
+        cfg.seed,
+        "train",
         scenes=sample_scenes(family, cfg.fit_episodes, FIT_SCENE_SEED),
-        backend=cfg.backend, workers=cfg.workers, progress=cfg.progress,
+        backend=cfg.backend,
+        workers=cfg.workers,
+        progress=cfg.progress,
     )
     beta = fit_beta(fit.position, fit.objects, fit.target, fit.reach_lengths)["beta"]
     rows = []
@@ -139,8 +163,17 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
         t0 = time.perf_counter()
         scores = predictor_scores(pred, s)
         m = intent_metrics(scores, s.target, s.reach_lengths, pred.window)
-        rows.append(_row(pred.name, family, m, episodes=n, window=pred.window,
-                         checkpoint=str(path), seconds=round(time.perf_counter() - t0, 2)))
+        rows.append(
+            _row(
+                pred.name,
+                family,
+                m,
+                episodes=n,
+                window=pred.window,
+                checkpoint=str(path),
+                seconds=round(time.perf_counter() - t0, 2),
+            )
+        )
     baselines = {
         "bayes": lambda q: bayes_scores(q.position, q.objects, beta),
         "nearest": lambda q: nearest_scores(q.position, q.velocity, q.objects),
@@ -155,9 +188,11 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
 
 def best_window(scores: np.ndarray, s: IntentSequences) -> int:
     """The ``k`` of :data:`WINDOW_CHOICES` of best mean accuracy over the reach fractions."""
+
     def mean_acc(k: int) -> float:
-        return float(np.mean(list(intent_metrics(scores, s.target, s.reach_lengths, k)
-                                  ["accuracy"].values())))
+        return float(
+            np.mean(list(intent_metrics(scores, s.target, s.reach_lengths, k)["accuracy"].values()))
+        )
 
     return max(WINDOW_CHOICES, key=mean_acc)
 
@@ -190,6 +225,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     lines = [head + " | ECE | last change |", "|" + "---|" * (len(FRACTIONS) + 4)]
     for r in rows:
         acc = " | ".join(f"{100 * r['accuracy'][str(f)]:.1f} %" for f in FRACTIONS)
-        lines.append(f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
-                     f"{r['last_change_fraction']:.2f} |")
+        lines.append(
+            f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
+            f"{r['last_change_fraction']:.2f} |"
+        )
     return "\n".join(lines) + "\n"

@@ -53,8 +53,9 @@ class _TapDeconv:
         self.wt = weight.reshape(self.c_in, self.c_out * 16).T.copy()  # rows (c_out, ky, kx)
         self.bias = bias[:, None, None]
         p = s + 2
-        co, m, a, n, b = np.meshgrid(np.arange(self.c_out), np.arange(s), (0, 1), np.arange(s),
-                                     (0, 1), indexing="ij")
+        co, m, a, n, b = np.meshgrid(
+            np.arange(self.c_out), np.arange(s), (0, 1), np.arange(s), (0, 1), indexing="ij"
+        )
         taps = []
         for (pa, d), ky in TAP.items():
             for (pb, e), kx in TAP.items():
@@ -229,13 +230,21 @@ class IntentPredictor:
             self.start = p.copy()
         place_ = np.asarray(place, float).reshape(n, 2)
         x = self._features(
-            p, np.asarray(velocity, float).reshape(n, 2), np.asarray(a_u, float).reshape(n, 2),
-            obj, place_, hl, obs,
+            p,
+            np.asarray(velocity, float).reshape(n, 2),
+            np.asarray(a_u, float).reshape(n, 2),
+            obj,
+            place_,
+            hl,
+            obs,
         )
         if not np.isfinite(x).all():
             check_features(x)  # names the problem
-        sides = (np.full((n, N_OBJECTS), DEFAULT_SIDE) if object_sides is None
-                 else np.asarray(object_sides, float).reshape(n, N_OBJECTS))
+        sides = (
+            np.full((n, N_OBJECTS), DEFAULT_SIDE)
+            if object_sides is None
+            else np.asarray(object_sides, float).reshape(n, N_OBJECTS)
+        )
         heat = self._advance(x, obj, place_)
         key = (obj.tobytes(), sides.tobytes())
         if key != self._mask_key:  # objects only move when held
@@ -249,12 +258,27 @@ class IntentPredictor:
 
     def step_view(self, obs: Any, a_u: Any, return_heatmap: bool = False) -> IntentStep:
         """:meth:`step` from a batched planar observation (a :class:`PlanarObservation`)."""
-        return self.step(obs.position, obs.velocity, a_u, obs.objects, obs.place, obs.obstacles,
-                         obs.held, obs.object_sides, return_heatmap)
+        return self.step(
+            obs.position,
+            obs.velocity,
+            a_u,
+            obs.objects,
+            obs.place,
+            obs.obstacles,
+            obs.held,
+            obs.object_sides,
+            return_heatmap,
+        )
 
     def _features(
-        self, p: np.ndarray, v: np.ndarray, u: np.ndarray, obj: np.ndarray, place: np.ndarray,
-        held: np.ndarray, obs: np.ndarray,
+        self,
+        p: np.ndarray,
+        v: np.ndarray,
+        u: np.ndarray,
+        obj: np.ndarray,
+        place: np.ndarray,
+        held: np.ndarray,
+        obs: np.ndarray,
     ) -> np.ndarray:
         """:func:`intent_features` for (N, ...) rows, written out component by component."""
         n = len(p)

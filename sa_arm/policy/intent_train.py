@@ -109,9 +109,11 @@ class _Batch:
         if gen is not None:  # slot permutation (augmentation)
             perm = np.argsort(gen.random((len(rows), N_OBJECTS)), axis=1)
             slot_of = np.argsort(perm, axis=1)  # new slot of each old object
-            goal_index = np.where(goal_index < N_OBJECTS,
-                                  np.take_along_axis(slot_of, np.minimum(goal_index, 3), 1),
-                                  goal_index)
+            goal_index = np.where(
+                goal_index < N_OBJECTS,
+                np.take_along_axis(slot_of, np.minimum(goal_index, 3), 1),
+                goal_index,
+            )
             objects = np.take_along_axis(objects, perm[:, None, :, None], axis=2)
             sides = np.take_along_axis(sides, perm, axis=1)
             operm = np.argsort(gen.random(obstacles.shape[:2]), axis=1)
@@ -120,8 +122,16 @@ class _Batch:
         place = np.broadcast_to(s.place[rows, None], pos.shape)
         obs_t = np.broadcast_to(obstacles[:, None], (len(rows), t, *obstacles.shape[1:]))
         start = np.broadcast_to(pos[:, :1], pos.shape)
-        feats = intent_features(pos, s.velocity[rows, :t], s.a_u[rows, :t], objects, place,
-                                s.held[rows, :t], obs_t, start)
+        feats = intent_features(
+            pos,
+            s.velocity[rows, :t],
+            s.a_u[rows, :t],
+            objects,
+            place,
+            s.held[rows, :t],
+            obs_t,
+            start,
+        )
         goals = np.concatenate([objects, place[:, :, None]], axis=2)
         f32 = torch.float32
         self.features = torch.as_tensor(feats, dtype=f32)
@@ -144,7 +154,10 @@ def target_axes(goal: torch.Tensor, sigma_cells: float, net: IntentNet) -> tuple
 
 
 def heatmap_loss(
-    net: IntentNet, batch: _Batch, sigma_cells: float, keep: torch.Tensor | None = None,
+    net: IntentNet,
+    batch: _Batch,
+    sigma_cells: float,
+    keep: torch.Tensor | None = None,
     score_weight: float = 0.0,
 ) -> torch.Tensor:
     """Cross-entropy of the heatmap to the Gaussian goal blob over the valid steps.
@@ -251,11 +264,13 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     bar.close()
     windows = (cfg.window,) if cfg.window else WINDOW_CHOICES
     val_figs = evaluate_sequences(net, val, windows) if len(val) else {}
-    window = cfg.window or (max(windows, key=lambda k: np.mean(
-        list(val_figs[str(k)]["accuracy"].values()))) if val_figs else 5)
+    window = cfg.window or (
+        max(windows, key=lambda k: np.mean(list(val_figs[str(k)]["accuracy"].values())))
+        if val_figs
+        else 5
+    )
     net.eval()
-    net.save(cfg.out, {**cfg.to_dict(), "window": int(window)}, file_hash(cfg.data),
-             name=cfg.name)
+    net.save(cfg.out, {**cfg.to_dict(), "window": int(window)}, file_hash(cfg.data), name=cfg.name)
     return {
         "checkpoint": str(cfg.out),
         "name": cfg.name,

@@ -230,8 +230,11 @@ class MotionPolicy:
             )
         if check and not np.isfinite(x).all():
             # NaN / inf in any input reaches the features (absent slots multiply by 0 -> NaN).
-            bad = [name for name, a in (("position", p), ("velocity", v), ("goal", g),
-                                        ("obstacles", o)) if not np.isfinite(a).all()]
+            bad = [
+                name
+                for name, a in (("position", p), ("velocity", v), ("goal", g), ("obstacles", o))
+                if not np.isfinite(a).all()
+            ]
             raise InvalidCommandError(f"{', '.join(bad)}: contains NaN or inf")
         x = x.astype(np.float32)
         n = len(self._w)

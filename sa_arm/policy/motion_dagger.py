@@ -111,8 +111,15 @@ def _rollout_states(cfg: MotionAggregateConfig, scenes: list[Scene]) -> list[dic
             continue
         picks = rng.choice(cfg.steps, size=cfg.states_per_episode, p=weight / weight.sum())
         for t in picks:
-            out.append({"scene": i, "p": pos[t, i].copy(), "v": vel[t, i].copy(),
-                        "goal": goals_a[i], "kind": kinds[i]})
+            out.append(
+                {
+                    "scene": i,
+                    "p": pos[t, i].copy(),
+                    "v": vel[t, i].copy(),
+                    "goal": goals_a[i],
+                    "kind": kinds[i],
+                }
+            )
     return out
 
 

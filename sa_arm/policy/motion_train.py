@@ -107,8 +107,10 @@ def motion_samples(path: str) -> dict[str, np.ndarray]:
 
 
 def _tensors(s: dict[str, np.ndarray], idx: np.ndarray) -> dict[str, torch.Tensor]:
-    return {k: torch.as_tensor(np.ascontiguousarray(s[k][idx]), dtype=torch.float32)
-            for k in ("position", "velocity", "goal", "command", "obstacles")}
+    return {
+        k: torch.as_tensor(np.ascontiguousarray(s[k][idx]), dtype=torch.float32)
+        for k in ("position", "velocity", "goal", "command", "obstacles")
+    }
 
 
 def _angle_error_deg(
@@ -146,8 +148,9 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
     val = _tensors(s, np.where(is_val)[0])
     net = MotionNet(cfg.net)
     with torch.no_grad():
-        feats = motion_features(train["position"], train["velocity"], train["goal"],
-                                train["obstacles"])
+        feats = motion_features(
+            train["position"], train["velocity"], train["goal"], train["obstacles"]
+        )
         net.set_normalisation(feats, train["command"])
     n = len(train["command"])
     steps_per_epoch = math.ceil(n / cfg.batch_size)

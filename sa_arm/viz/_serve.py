@@ -43,11 +43,16 @@ class LoopbackBridge(ZMQWebSocketBridge):
     """meshcat's ZeroMQ <-> websocket bridge with its web server on loopback."""
 
     def make_app(self) -> tornado.web.Application:
-        return _LoopbackApplication([
-            (r"/static/(.*)", StaticFileHandlerNoCache,
-             {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
-            (r"/", WebSocketHandler, {"bridge": self}),
-        ])
+        return _LoopbackApplication(
+            [
+                (
+                    r"/static/(.*)",
+                    StaticFileHandlerNoCache,
+                    {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML},
+                ),
+                (r"/", WebSocketHandler, {"bridge": self}),
+            ]
+        )
 
 
 def _watch_parent(parent: int) -> None:
@@ -60,8 +65,9 @@ def _watch_parent(parent: int) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--parent", type=int, default=None,
-                        help="exit when this process is no longer the parent")
+    parser.add_argument(
+        "--parent", type=int, default=None, help="exit when this process is no longer the parent"
+    )
     args = parser.parse_args(argv)
     bridge = LoopbackBridge(host=LOOPBACK)
     print(f"zmq_url={bridge.zmq_url}", flush=True)

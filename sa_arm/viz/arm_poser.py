@@ -30,8 +30,9 @@ class ArmPoser:
         m = self.model
         self._arm = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINTS])
         self._fingers = np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
-        self._blocks = np.array([m.jnt_qposadr[m.joint(f"block_{i}").id]
-                                 for i in range(len(scene.objects))])
+        self._blocks = np.array(
+            [m.jnt_qposadr[m.joint(f"block_{i}").id] for i in range(len(scene.objects))]
+        )
         self._stroke = float(finger_limits().upper[0])
 
     def finger_opening(self, track: Track, t: int) -> float:
@@ -51,7 +52,7 @@ class ArmPoser:
         d.qpos[self._fingers] = (q, -q)
         xy = planar_to_base(track.objects[t])
         for i, adr in enumerate(self._blocks):
-            d.qpos[adr: adr + 3] = (xy[i, 0], xy[i, 1], track.object_z[t, i])
-            d.qpos[adr + 3: adr + 7] = (1.0, 0.0, 0.0, 0.0)
+            d.qpos[adr : adr + 3] = (xy[i, 0], xy[i, 1], track.object_z[t, i])
+            d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
         mujoco.mj_kinematics(self.model, d)
         return d

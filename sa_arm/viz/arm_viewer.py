@@ -76,8 +76,14 @@ class ArmViewer:
         root: Root node path.
     """
 
-    def __init__(self, model: mujoco.MjModel, scene: Scene, collision: bool = False,
-                 debug_target: bool = False, root: str = ROOT) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        scene: Scene,
+        collision: bool = False,
+        debug_target: bool = False,
+        root: str = ROOT,
+    ) -> None:
         self.model = model
         self.scene = scene
         self.collision = collision
@@ -119,7 +125,8 @@ class ArmViewer:
             if self.debug_target and self.geom_names[i] == f"block_{self.scene.target}":
                 color = COLOR_TARGET
             vis[f"{self.geom_path(i)}/{SHAPE}"].set_object(
-                mujoco_geometry(model, i), shapes.material(color, opacity))
+                mujoco_geometry(model, i), shapes.material(color, opacity)
+            )
         vis[f"{self.root}/mujoco"].set_property("visible", bool(self.collision))
         vis[self.workspace].set_transform(table_frame())
         self.overlay.setup(vis)
@@ -142,8 +149,9 @@ class ArmViewer:
     def geom_pose(data: mujoco.MjData, i: int) -> np.ndarray:
         return pose(data.geom_xpos[i], data.geom_xmat[i])
 
-    def frame(self, data: mujoco.MjData, state: OverlayState | None = None,
-              collision: bool | None = None) -> Frame:
+    def frame(
+        self, data: mujoco.MjData, state: OverlayState | None = None, collision: bool | None = None
+    ) -> Frame:
         """Poses of every moving node for ``data`` (and the overlay for ``state``).
 
         Args:

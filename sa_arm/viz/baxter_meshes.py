@@ -96,8 +96,9 @@ def urdf_visuals() -> tuple[VisualItem, ...]:
                 uri = shape.get("filename", "")
                 mesh = share / uri.split(PACKAGE_DIR, 1)[-1]
                 if not mesh.is_file():
-                    raise UrdfError(f"visual mesh {uri!r} of link {link.get('name')!r} not "
-                                    f"found at {mesh}")
+                    raise UrdfError(
+                        f"visual mesh {uri!r} of link {link.get('name')!r} not found at {mesh}"
+                    )
                 size: tuple[float, ...] = ()
             elif shape.tag == "box":
                 size = _floats(shape.get("size"), (0.0, 0.0, 0.0))
@@ -109,8 +110,17 @@ def urdf_visuals() -> tuple[VisualItem, ...]:
                 continue
             if shape.tag != "mesh" and max(size) < MIN_VISUAL_SIZE:
                 continue
-            items.append(VisualItem(str(link.get("name")), k, shape.tag, size, mesh,
-                                    _origin(vis.find("origin")), rgba))  # type: ignore[arg-type]
+            items.append(
+                VisualItem(
+                    str(link.get("name")),
+                    k,
+                    shape.tag,
+                    size,
+                    mesh,
+                    _origin(vis.find("origin")),
+                    rgba,
+                )
+            )  # type: ignore[arg-type]
     return tuple(items)
 
 

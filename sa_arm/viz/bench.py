@@ -42,8 +42,14 @@ def _timed_world(ns: list[int]) -> Any:
 
 def _stats(ns: list[int], **extra: Any) -> dict[str, Any]:
     us = np.asarray(ns, dtype=float) / 1e3
-    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99)),
-            "mean": float(np.mean(us)), "unit": "us", "n": len(ns), **extra}
+    return {
+        "median": float(np.median(us)),
+        "p99": float(np.percentile(us, 99)),
+        "mean": float(np.mean(us)),
+        "unit": "us",
+        "n": len(ns),
+        **extra,
+    }
 
 
 def _episode(render: bool, realtime: bool) -> tuple[list[int], dict[str, Any]]:
@@ -83,14 +89,22 @@ def bench_view(realtime: bool = True) -> dict[str, dict[str, Any]]:
     headless_ns, headless = _episode(render=False, realtime=realtime)
     view_ns, live = _episode(render=True, realtime=realtime)
     head = _stats(headless_ns, doc="ArmWorld.tick, no viewer", steps=headless["steps"])
-    view = _stats(view_ns, doc=f"ArmWorld.tick with the live view rendering at {FPS:g} Hz",
-                  steps=live["steps"], frames=live["frames"], dropped=live["dropped"])
+    view = _stats(
+        view_ns,
+        doc=f"ArmWorld.tick with the live view rendering at {FPS:g} Hz",
+        steps=live["steps"],
+        frames=live["frames"],
+        dropped=live["dropped"],
+    )
     return {
         "arm.view_tick_us": view,
         "arm.headless_tick_us": head,
-        "arm.view_tick_ratio": {"median": view["median"] / head["median"],
-                                "p99": view["p99"] / head["p99"], "unit": "x",
-                                "doc": "view / headless tick time (target <= 1.10)"},
+        "arm.view_tick_ratio": {
+            "median": view["median"] / head["median"],
+            "p99": view["p99"] / head["p99"],
+            "unit": "x",
+            "doc": "view / headless tick time (target <= 1.10)",
+        },
     }
 
 

@@ -35,8 +35,14 @@ def episode_heatmaps(predictor: Any, s: Any, row: int = 0) -> dict[str, np.ndarr
     out: dict[str, list[np.ndarray]] = {"heatmap": [], "scores": [], "g_star": [], "confidence": []}
     for t in range(n):
         st = predictor.step(
-            s.position[row, t], s.velocity[row, t], s.a_u[row, t], s.objects[row, t],
-            s.place[row], s.obstacles[row], s.held[row, t : t + 1], s.sides[row],
+            s.position[row, t],
+            s.velocity[row, t],
+            s.a_u[row, t],
+            s.objects[row, t],
+            s.place[row],
+            s.obstacles[row],
+            s.held[row, t : t + 1],
+            s.sides[row],
             return_heatmap=True,
         )
         out["heatmap"].append(st.heatmap[0])
@@ -77,13 +83,28 @@ def plot_heatmap_sequence(
     names = "ABCD"
     for ax, t in zip(axes[0], steps):
         heat = run["heatmap"][t]
-        ax.imshow(heat.T, origin="lower", extent=(0, w, 0, h), cmap="viridis",
-                  vmin=0.0, vmax=max(float(heat.max()), 1e-6), interpolation="nearest")
+        ax.imshow(
+            heat.T,
+            origin="lower",
+            extent=(0, w, 0, h),
+            cmap="viridis",
+            vmin=0.0,
+            vmax=max(float(heat.max()), 1e-6),
+            interpolation="nearest",
+        )
         for k in range(4):
             c, side = s.objects[row, t, k], s.sides[row, k]
             target = k == s.target[row]
-            ax.add_patch(Rectangle(c - side / 2, side, side, fill=False, lw=2.0 if target else 0.8,
-                                   ec="red" if target else "white"))
+            ax.add_patch(
+                Rectangle(
+                    c - side / 2,
+                    side,
+                    side,
+                    fill=False,
+                    lw=2.0 if target else 0.8,
+                    ec="red" if target else "white",
+                )
+            )
             ax.text(c[0], c[1] + side * 0.7, names[k], color="white", fontsize=7, ha="center")
         ax.add_patch(Circle(s.place[row], 0.03, fill=False, ec="lime", lw=1.2))
         for o in s.obstacles[row]:
@@ -97,8 +118,9 @@ def plot_heatmap_sequence(
         ax.plot(trail[:, 0], trail[:, 1], color="cyan", lw=1.0)
         ax.plot(*trail[-1], "o", color="cyan", ms=4)
         g = int(run["g_star"][t])
-        ax.set_title(f"t = {0.05 * t:.2f} s  g* = {names[g]} ({run['confidence'][t]:.2f})",
-                     fontsize=8)
+        ax.set_title(
+            f"t = {0.05 * t:.2f} s  g* = {names[g]} ({run['confidence'][t]:.2f})", fontsize=8
+        )
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_xlim(0, w)
@@ -116,7 +138,10 @@ def plot_heatmap_sequence(
 
 
 def heatmap_figure(
-    checkpoint: str, path: str | os.PathLike[str], scenes: str = "open", episode: int = 0,
+    checkpoint: str,
+    path: str | os.PathLike[str],
+    scenes: str = "open",
+    episode: int = 0,
     seed: int = 1,
 ) -> Path:
     """One held-out direct-control episode on the evaluation scenes, as a heatmap sequence."""

@@ -73,8 +73,7 @@ def compress_static_html(html: str, level: int = GZIP_LEVEL) -> str:
     return stripped.replace(marker, tags + "<script>" + _LOADER + "</script>\n" + marker)
 
 
-def write_html(vis: meshcat.Visualizer, path: str | os.PathLike[str],
-               compress: bool = True) -> int:
+def write_html(vis: meshcat.Visualizer, path: str | os.PathLike[str], compress: bool = True) -> int:
     """Write the self-contained page of ``vis``'s scene atomically; returns its size [bytes]."""
     html = vis.static_html()
     if compress:

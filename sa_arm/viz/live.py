@@ -137,8 +137,17 @@ class LiveScene:
         if self.arm:
             height = float(self.world.ee_position()[2] - self._table_z)
         scores = None if out.scores is None else np.asarray(out.scores)[0]
-        return OverlayState(view.position, height, a_u, out.a_r[0], out.a_s[0],
-                            float(out.alpha[0]), view.objects, view.object_sides, scores)
+        return OverlayState(
+            view.position,
+            height,
+            a_u,
+            out.a_r[0],
+            out.a_s[0],
+            float(out.alpha[0]),
+            view.objects,
+            view.object_sides,
+            scores,
+        )
 
     def frame(self, state: OverlayState) -> Frame:
         if self.arm:
@@ -154,14 +163,22 @@ class LiveScene:
             f.object(ov.node(f"heatmap/{SHAPE}"), ov.heatmap_object(np.asarray(heatmap)[0]))
             f.transform(ov.node(f"heatmap/{SHAPE}"), ov.heatmap_pose())
         if len(self.trail) > 1:
-            f.object(ov.node(f"trail/{SHAPE}"),
-                     ov.trail_object(np.array(self.trail), np.array(self.alphas)))
+            f.object(
+                ov.node(f"trail/{SHAPE}"),
+                ov.trail_object(np.array(self.trail), np.array(self.alphas)),
+            )
         return f
 
 
-def run_episode(world: Any, scene: Scene, operator: Operator, mode: str,
-                render: Callable[[LiveScene, PlanarView, np.ndarray, Any], None] | None,
-                live: LiveScene | None, realtime: bool) -> dict[str, Any]:
+def run_episode(
+    world: Any,
+    scene: Scene,
+    operator: Operator,
+    mode: str,
+    render: Callable[[LiveScene, PlanarView, np.ndarray, Any], None] | None,
+    live: LiveScene | None,
+    realtime: bool,
+) -> dict[str, Any]:
     """One shared-control episode; ``render(live, view, a_u, out)`` after every decision."""
     view = world.reset(scene)
     if live is not None:
@@ -187,8 +204,11 @@ def run_episode(world: Any, scene: Scene, operator: Operator, mode: str,
             lag = start + steps * world.dt - time.perf_counter()
             if lag > 0:
                 time.sleep(lag)
-    return {"steps": steps, "outcome": result.outcome.name.lower(),
-            "wall_s": time.perf_counter() - start}
+    return {
+        "steps": steps,
+        "outcome": result.outcome.name.lower(),
+        "wall_s": time.perf_counter() - start,
+    }
 
 
 class Throttle:
@@ -237,8 +257,9 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
         worker = RenderWorker(server.zmq_url)
         throttle = Throttle(worker, cfg.fps)
         info = run_episode(world, scene, operator, cfg.mode, throttle, live, cfg.realtime)
-        info.update(world=cfg.world, url=server.web_url, frames=throttle.frames,
-                    dropped=worker.dropped)
+        info.update(
+            world=cfg.world, url=server.web_url, frames=throttle.frames, dropped=worker.dropped
+        )
         worker.close()
         if cfg.hold:
             from sa_arm.viz.replay import _hold

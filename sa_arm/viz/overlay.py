@@ -90,9 +90,11 @@ class Overlay:
         vis[self.node(f"alpha/{SHAPE}")].set_object(bar, shapes.material(COLOR_A_R))
         vis[self.node(f"alpha/{SHAPE}")].set_transform(lift)
         vis[self.node("alpha_frame")].set_object(
-            shapes.unit_bar(BAR_SIZE), shapes.material(0x999999, opacity=0.25))
+            shapes.unit_bar(BAR_SIZE), shapes.material(0x999999, opacity=0.25)
+        )
         vis[self.node("alpha_frame")].set_transform(
-            translation(*ALPHA_BAR_AT, BAR_SIZE[2] / 2) @ scaling(1.0, 1.0, BAR_SIZE[2]))
+            translation(*ALPHA_BAR_AT, BAR_SIZE[2] / 2) @ scaling(1.0, 1.0, BAR_SIZE[2])
+        )
         if self.scores:
             for i in range(N_OBJECTS):
                 vis[self.node(f"score_{i}/{SHAPE}")].set_object(bar, shapes.material(0x9467BD))
@@ -108,11 +110,12 @@ class Overlay:
             f.transform(self.node(name), arrow(s.position, s.height, v))
             f.transform(self.node(f"{name}/shaft"), scaling(max(length, 1e-6)))
             head = 1.0 if length > 0 else 1e-6
-            f.transform(self.node(f"{name}/head"),
-                        translation(length) @ scaling(head, head, head))
+            f.transform(self.node(f"{name}/head"), translation(length) @ scaling(head, head, head))
         a = float(np.clip(s.alpha, 0.0, 1.0))
-        f.transform(self.node("alpha"),
-                    translation(*ALPHA_BAR_AT) @ scaling(1.0, 1.0, max(a, MIN_BAR) * BAR_SIZE[2]))
+        f.transform(
+            self.node("alpha"),
+            translation(*ALPHA_BAR_AT) @ scaling(1.0, 1.0, max(a, MIN_BAR) * BAR_SIZE[2]),
+        )
         if self.scores:
             scores = np.zeros(N_OBJECTS) if s.scores is None else np.asarray(s.scores, float)
             for i in range(N_OBJECTS):

@@ -66,11 +66,13 @@ class PlanarViewer:
         setup_stage(vis, EYE)
         vis[self.workspace].set_transform(self.workspace_pose())
         w, h = WORKSPACE_SIZE
-        vis[self.node("area")].set_object(meshcat.geometry.Box([w, h, 0.002]),
-                                          shapes.material(COLOR_WORKSPACE))
+        vis[self.node("area")].set_object(
+            meshcat.geometry.Box([w, h, 0.002]), shapes.material(COLOR_WORKSPACE)
+        )
         vis[self.node("area")].set_transform(translation(w / 2, h / 2, -0.001))
-        vis[self.node("place")].set_object(shapes.cylinder_z(s.place_radius, 0.001),
-                                           shapes.material(COLOR_PLACE, opacity=0.7))
+        vis[self.node("place")].set_object(
+            shapes.cylinder_z(s.place_radius, 0.001), shapes.material(COLOR_PLACE, opacity=0.7)
+        )
         vis[self.node("place")].set_transform(translation(*s.place, 0.001))
         for i, obs in enumerate(s.obstacles):
             path = self.node(f"obstacle_{i}")
@@ -84,11 +86,14 @@ class PlanarViewer:
         for i, side in enumerate(s.object_sides):
             color = COLOR_TARGET if self.debug_target and i == s.target else COLOR_OBJECT
             vis[self.node(f"object_{i}/{SHAPE}")].set_object(
-                meshcat.geometry.Box([side, side, OBJECT_HEIGHT]), shapes.material(color))
+                meshcat.geometry.Box([side, side, OBJECT_HEIGHT]), shapes.material(color)
+            )
             vis[self.node(f"object_{i}/{SHAPE}")].set_transform(
-                translation(0.0, 0.0, OBJECT_HEIGHT / 2))
+                translation(0.0, 0.0, OBJECT_HEIGHT / 2)
+            )
         vis[self.node(f"gripper/{SHAPE}")].set_object(
-            shapes.cylinder_z(GRIPPER_RADIUS, 0.004), shapes.material(COLOR_GRIPPER))
+            shapes.cylinder_z(GRIPPER_RADIUS, 0.004), shapes.material(COLOR_GRIPPER)
+        )
         vis[self.node(f"gripper/{SHAPE}")].set_transform(translation(0.0, 0.0, PLANAR_HEIGHT))
         self.overlay.setup(vis)
 

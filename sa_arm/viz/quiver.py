@@ -56,8 +56,12 @@ def plot_motion_quiver(
     obstacles = scene.obstacle_array()
     free = scene_sdf(pts, obstacles) > 0.0
     pts = pts[free]
-    cmd = policy.act(pts, np.zeros_like(pts), np.broadcast_to(goal, pts.shape),
-                     np.broadcast_to(obstacles, (len(pts), *obstacles.shape)))
+    cmd = policy.act(
+        pts,
+        np.zeros_like(pts),
+        np.broadcast_to(goal, pts.shape),
+        np.broadcast_to(obstacles, (len(pts), *obstacles.shape)),
+    )
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(5, 5), dpi=120)
@@ -66,17 +70,36 @@ def plot_motion_quiver(
             ax.add_patch(Circle(o.center, o.radius, color="0.35"))
         else:
             hx, hy = o.half_extents
-            ax.add_patch(Rectangle((o.center[0] - hx, o.center[1] - hy), 2 * hx, 2 * hy,
-                                   color="0.35"))
+            ax.add_patch(
+                Rectangle((o.center[0] - hx, o.center[1] - hy), 2 * hx, 2 * hy, color="0.35")
+            )
     for i, (c, side) in enumerate(zip(scene.objects, scene.object_sides, strict=True)):
         is_goal = np.allclose(c, goal)
-        ax.add_patch(Rectangle((c[0] - side / 2, c[1] - side / 2), side, side,
-                               color="tab:orange" if is_goal else "0.7", zorder=2))
+        ax.add_patch(
+            Rectangle(
+                (c[0] - side / 2, c[1] - side / 2),
+                side,
+                side,
+                color="tab:orange" if is_goal else "0.7",
+                zorder=2,
+            )
+        )
         ax.annotate(str(i), c, ha="center", va="center", fontsize=7, zorder=3)
     ax.add_patch(Circle(scene.place, scene.place_radius, color="tab:green", alpha=0.6))
     speed = np.linalg.norm(cmd, axis=1)
-    ax.quiver(pts[:, 0], pts[:, 1], cmd[:, 0], cmd[:, 1], speed, cmap="viridis",
-              angles="xy", scale_units="xy", scale=8.0, width=0.004, zorder=4)
+    ax.quiver(
+        pts[:, 0],
+        pts[:, 1],
+        cmd[:, 0],
+        cmd[:, 1],
+        speed,
+        cmap="viridis",
+        angles="xy",
+        scale_units="xy",
+        scale=8.0,
+        width=0.004,
+        zorder=4,
+    )
     ax.plot(*goal, marker="*", color="tab:red", markersize=12, zorder=5)
     ax.set_xlim(0, w)
     ax.set_ylim(0, h)
@@ -109,8 +132,9 @@ def plot_motion_quiver_pair(
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.6), dpi=120)
     plot_motion_quiver(open_policy, open_scene, out, ax=axes[0], title="pi_r, no obstacles")
-    plot_motion_quiver(obstacles_policy, obstacles_scene, out, ax=axes[1],
-                       title="pi_r, with obstacles")
+    plot_motion_quiver(
+        obstacles_policy, obstacles_scene, out, ax=axes[1], title="pi_r, with obstacles"
+    )
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -41,7 +41,9 @@ class RenderWorker:
     def __init__(self, zmq_url: str) -> None:
         self.process: subprocess.Popen[bytes] | None = subprocess.Popen(
             [sys.executable, "-m", "sa_arm.viz.render_worker", zmq_url],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
         )
         assert self.process.stdout is not None
         self._ack = self.process.stdout.fileno()

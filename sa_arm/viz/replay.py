@@ -103,8 +103,13 @@ def overlay_state(track: Track, t: int) -> OverlayState:
     if track.ee_position is not None:
         position = base_to_planar(track.ee_position[t, :2])
     return OverlayState(
-        position=position, height=height, a_u=track.a_u[t], a_r=track.a_r[t], a_s=track.a_s[t],
-        alpha=float(track.alpha[t]), objects=track.objects[t],
+        position=position,
+        height=height,
+        a_u=track.a_u[t],
+        a_r=track.a_r[t],
+        a_s=track.a_s[t],
+        alpha=float(track.alpha[t]),
+        objects=track.objects[t],
         object_sides=track.scene.object_sides,
         scores=None if track.scores is None else track.scores[t],
     )
@@ -151,8 +156,7 @@ class _Replay:
                 continue
             idx = np.append(idx, min(idx[-1] + 1, len(tr) - 1))
             path = self.overlay.node(f"trail/chunk_{j}")
-            vis[f"{path}/{SHAPE}"].set_object(
-                self.overlay.trail_object(points[idx], tr.alpha[idx]))
+            vis[f"{path}/{SHAPE}"].set_object(self.overlay.trail_object(points[idx], tr.alpha[idx]))
             self._switch_on(rec, path, float(tr.time[idx[0]]), None)
         if tr.heatmaps is None:
             return
@@ -172,9 +176,14 @@ class _Replay:
             rec.add(t, f)
 
 
-def build_replay(vis: meshcat.Visualizer, track: Track, fps: float = FPS,
-                 collision: bool = False, debug_target: bool = False,
-                 autoplay: bool = True) -> dict[str, Any]:
+def build_replay(
+    vis: meshcat.Visualizer,
+    track: Track,
+    fps: float = FPS,
+    collision: bool = False,
+    debug_target: bool = False,
+    autoplay: bool = True,
+) -> dict[str, Any]:
     """Draw ``track``'s scene on ``vis`` and set its animation; returns ``{"frames", ...}``."""
     replay = _Replay(track, collision, debug_target)
     replay.setup(vis)
@@ -198,18 +207,22 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
     t0 = time.perf_counter()
     with MeshcatServer() as server:
         vis = server.visualizer()
-        info = {"world": track.world,
-                **build_replay(vis, track, cfg.fps, cfg.collision, cfg.debug_target,
-                                    cfg.autoplay),
-                "url": server.web_url}
+        info = {
+            "world": track.world,
+            **build_replay(vis, track, cfg.fps, cfg.collision, cfg.debug_target, cfg.autoplay),
+            "url": server.web_url,
+        }
         if cfg.html:
             info["html"] = cfg.html
             info["html_bytes"] = write_html(vis, cfg.html, compress=cfg.compress)
             info["export_s"] = time.perf_counter() - t0
         hold = cfg.hold if cfg.hold is not None else (0.0 if cfg.html else -1.0)
         if hold != 0:
-            print(f"meshcat replay at {server.web_url}"
-                  + (" (Ctrl-C to stop)" if hold < 0 else f" for {hold:g} s"), file=sys.stderr)
+            print(
+                f"meshcat replay at {server.web_url}"
+                + (" (Ctrl-C to stop)" if hold < 0 else f" for {hold:g} s"),
+                file=sys.stderr,
+            )
             _hold(hold)
     return info
 

@@ -34,8 +34,9 @@ def _ring(radius: float, z: float) -> np.ndarray:
     return np.stack([radius * np.cos(t), radius * np.sin(t), np.full_like(t, z)], axis=1)
 
 
-def _lathe(rings: list[np.ndarray], caps: tuple[np.ndarray | None, np.ndarray | None]
-           ) -> g.TriangularMeshGeometry:
+def _lathe(
+    rings: list[np.ndarray], caps: tuple[np.ndarray | None, np.ndarray | None]
+) -> g.TriangularMeshGeometry:
     """A closed surface through rings of SEGMENTS points, with optional cap points."""
     verts = list(rings)
     faces = []
@@ -60,18 +61,25 @@ def _lathe(rings: list[np.ndarray], caps: tuple[np.ndarray | None, np.ndarray | 
 
 def cylinder_z(radius: float, half_length: float) -> g.TriangularMeshGeometry:
     """A closed cylinder along z, centred at the origin [m]."""
-    return _lathe([_ring(radius, -half_length), _ring(radius, half_length)],
-                  (np.array([0, 0, -half_length]), np.array([0, 0, half_length])))
+    return _lathe(
+        [_ring(radius, -half_length), _ring(radius, half_length)],
+        (np.array([0, 0, -half_length]), np.array([0, 0, half_length])),
+    )
 
 
 def capsule_z(radius: float, half_length: float, rings: int = 6) -> g.TriangularMeshGeometry:
     """A capsule along z: cylinder of ``half_length`` [m] with hemispherical ends."""
-    lo = [_ring(radius * np.sin(a), -half_length - radius * np.cos(a))
-          for a in np.linspace(0, np.pi / 2, rings + 1)[1:]]
-    hi = [_ring(radius * np.cos(a), half_length + radius * np.sin(a))
-          for a in np.linspace(0, np.pi / 2, rings + 1)[:-1]]
-    return _lathe(lo + hi, (np.array([0, 0, -half_length - radius]),
-                            np.array([0, 0, half_length + radius])))
+    lo = [
+        _ring(radius * np.sin(a), -half_length - radius * np.cos(a))
+        for a in np.linspace(0, np.pi / 2, rings + 1)[1:]
+    ]
+    hi = [
+        _ring(radius * np.cos(a), half_length + radius * np.sin(a))
+        for a in np.linspace(0, np.pi / 2, rings + 1)[:-1]
+    ]
+    return _lathe(
+        lo + hi, (np.array([0, 0, -half_length - radius]), np.array([0, 0, half_length + radius]))
+    )
 
 
 def cone_x(length: float, radius: float) -> g.TriangularMeshGeometry:
@@ -114,8 +122,9 @@ def trail(points: np.ndarray, values: np.ndarray, cmap: str = "coolwarm") -> g.L
     v = np.pad(v, (0, len(p) - 1 - len(v)))
     rgb = colormaps[cmap](v)[:, :3].astype(np.float32)
     colors = np.repeat(rgb, 2, axis=0)
-    return g.LineSegments(g.PointsGeometry(seg.T, colors.T),
-                          g.LineBasicMaterial(vertexColors=True, linewidth=2))
+    return g.LineSegments(
+        g.PointsGeometry(seg.T, colors.T), g.LineBasicMaterial(vertexColors=True, linewidth=2)
+    )
 
 
 def png_bytes(image: np.ndarray) -> bytes:
@@ -152,13 +161,20 @@ class PlaneGeometry(g.Geometry):
         self.height = float(height)
 
     def lower(self, object_data: object) -> dict[str, object]:
-        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width,
-                "height": self.height, "widthSegments": 1, "heightSegments": 1}
+        return {
+            "uuid": self.uuid,
+            "type": "PlaneGeometry",
+            "width": self.width,
+            "height": self.height,
+            "widthSegments": 1,
+            "heightSegments": 1,
+        }
 
 
 def heatmap_plane(heatmap: np.ndarray, size: tuple[float, float]) -> g.Mesh:
     """A plane of ``size`` (x, y) [m] centred at the origin, textured with ``heatmap``."""
-    texture = g.ImageTexture(image=g.PngImage(png_bytes(heatmap_image(heatmap))),
-                             magFilter=1003, minFilter=1003)  # THREE.NearestFilter: cells
+    texture = g.ImageTexture(
+        image=g.PngImage(png_bytes(heatmap_image(heatmap))), magFilter=1003, minFilter=1003
+    )  # THREE.NearestFilter: cells
     mat = g.MeshBasicMaterial(map=texture, transparent=True, opacity=1.0)
     return g.Mesh(PlaneGeometry(*size), mat)

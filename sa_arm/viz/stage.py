@@ -6,8 +6,11 @@ import meshcat
 import numpy as np
 
 
-def setup_stage(vis: meshcat.Visualizer, eye: tuple[float, float, float],
-                target: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+def setup_stage(
+    vis: meshcat.Visualizer,
+    eye: tuple[float, float, float],
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> None:
     """Hide meshcat's grid and axes; put the camera at ``eye`` [m] looking at ``target`` [m].
 
     meshcat orbits its camera around the origin of ``/Cameras/default``; the camera itself sits

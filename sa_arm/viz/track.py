@@ -83,8 +83,9 @@ def _heatmaps(steps: dict[str, np.ndarray], n: int) -> np.ndarray | None:
         if name in steps:
             h = np.asarray(steps[name], dtype=float)
             if h.shape != (n, INTENT_GRID, INTENT_GRID):
-                raise DataFileError(f"{name}: expected shape ({n}, {INTENT_GRID}, "
-                                    f"{INTENT_GRID}), got {h.shape}")
+                raise DataFileError(
+                    f"{name}: expected shape ({n}, {INTENT_GRID}, {INTENT_GRID}), got {h.shape}"
+                )
             return h
     return None
 
@@ -115,15 +116,25 @@ def track_of(episode: Episode, heatmaps: np.ndarray | None = None) -> Track:
     if heatmaps is None:
         heatmaps = _heatmaps(steps, n)
     elif np.shape(heatmaps) != (n, INTENT_GRID, INTENT_GRID):
-        raise ValueError(f"heatmaps: expected shape ({n}, {INTENT_GRID}, {INTENT_GRID}), "
-                         f"got {np.shape(heatmaps)}")
+        raise ValueError(
+            f"heatmaps: expected shape ({n}, {INTENT_GRID}, {INTENT_GRID}), "
+            f"got {np.shape(heatmaps)}"
+        )
     return Track(
-        world=world, scene=scene,
-        time=np.asarray(steps["time"], dtype=float), position=position,
-        a_u=np.asarray(steps["a_u"], dtype=float), a_r=np.asarray(steps["a_r"], dtype=float),
-        a_s=np.asarray(steps["a_s"], dtype=float), alpha=np.asarray(steps["alpha"], dtype=float),
-        grasp=np.asarray(steps["grasp"], dtype=bool), phase=np.asarray(steps["phase"], int),
-        held=held, objects=objects, object_z=object_z, attached=attached,
+        world=world,
+        scene=scene,
+        time=np.asarray(steps["time"], dtype=float),
+        position=position,
+        a_u=np.asarray(steps["a_u"], dtype=float),
+        a_r=np.asarray(steps["a_r"], dtype=float),
+        a_s=np.asarray(steps["a_s"], dtype=float),
+        alpha=np.asarray(steps["alpha"], dtype=float),
+        grasp=np.asarray(steps["grasp"], dtype=bool),
+        phase=np.asarray(steps["phase"], int),
+        held=held,
+        objects=objects,
+        object_z=object_z,
+        attached=attached,
         scores=np.asarray(steps["intent_scores"], float) if "intent_scores" in steps else None,
         heatmaps=heatmaps,
         joint_q=np.asarray(steps["joint_q"], dtype=float) if world == "arm" else None,
@@ -131,9 +142,9 @@ def track_of(episode: Episode, heatmaps: np.ndarray | None = None) -> Track:
     )
 
 
-def reconstruct_objects(scene: Scene, position: np.ndarray, held: np.ndarray,
-                        ee_position: np.ndarray | None = None
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def reconstruct_objects(
+    scene: Scene, position: np.ndarray, held: np.ndarray, ee_position: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Object centres (T, 4, 2) [m], block heights (T, 4) [m] and the object moving with the
     gripper (T,) (see the module docstring)."""
     n = len(held)

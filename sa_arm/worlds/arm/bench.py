@@ -31,9 +31,14 @@ def _world(seed: int) -> ArmWorld:
 
 def _stats(ns: list[int]) -> dict[str, float]:
     us = np.asarray(ns, dtype=float) / 1e3
-    return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
-            "mean_us": float(np.mean(us)), "n": len(ns),
-            "load_avg_1min": float(os.getloadavg()[0]), "cpus": os.cpu_count() or 0}
+    return {
+        "median_us": float(np.median(us)),
+        "p99_us": float(np.percentile(us, 99)),
+        "mean_us": float(np.mean(us)),
+        "n": len(ns),
+        "load_avg_1min": float(os.getloadavg()[0]),
+        "cpus": os.cpu_count() or 0,
+    }
 
 
 def bench_tick(n: int = 2000, seed: int = 0) -> dict[str, Any]:
@@ -80,12 +85,21 @@ def bench_figures(n_ticks: int = 2000, n_decisions: int = 200) -> dict[str, dict
     tick = bench_tick(n_ticks)
     decision = bench_decision(n_decisions)
     return {
-        "arm.tick_us": {"median": tick["median_us"], "p99": tick["p99_us"], "unit": "us",
-                        "n": tick["n"], "load_avg_1min": tick["load_avg_1min"],
-                        "doc": "ruckig + mink IK + joint targets + 2 mj_step"},
-        "arm.decision_us": {"median": decision["median_us"], "p99": decision["p99_us"],
-                            "unit": "us", "n": decision["n"],
-                            "doc": "one ArmWorld.step: 25 control ticks at 500 Hz"},
+        "arm.tick_us": {
+            "median": tick["median_us"],
+            "p99": tick["p99_us"],
+            "unit": "us",
+            "n": tick["n"],
+            "load_avg_1min": tick["load_avg_1min"],
+            "doc": "ruckig + mink IK + joint targets + 2 mj_step",
+        },
+        "arm.decision_us": {
+            "median": decision["median_us"],
+            "p99": decision["p99_us"],
+            "unit": "us",
+            "n": decision["n"],
+            "doc": "one ArmWorld.step: 25 control ticks at 500 Hz",
+        },
         "arm.realtime_factor": {
             "median": decision["realtime_factor"],
             "p99": DT / (decision["p99_us"] * 1e-6),

@@ -228,33 +228,64 @@ class _Builder:
                     rgba="0.55 0.12 0.12 1",
                 )
                 if finger_pad:
-                    attrs.update(friction="1.5 0.02 0.001", condim="4", rgba="0.2 0.2 0.2 1",
-                                 solref=PAD_SOLREF, solimp=PAD_SOLIMP)
+                    attrs.update(
+                        friction="1.5 0.02 0.001",
+                        condim="4",
+                        rgba="0.2 0.2 0.2 1",
+                        solref=PAD_SOLREF,
+                        solimp=PAD_SOLIMP,
+                    )
             else:
-                attrs.update(name=name, contype="0", conaffinity="0", group="1",
-                             rgba="0.35 0.35 0.38 1")
+                attrs.update(
+                    name=name, contype="0", conaffinity="0", group="1", rgba="0.35 0.35 0.38 1"
+                )
             ET.SubElement(body, "geom", **attrs)
         if self.options.visuals and link in PLACEHOLDER_GEOMS:
             kind, size, pos = PLACEHOLDER_GEOMS[link]
-            ET.SubElement(body, "geom", name=f"{link}_visual", type=kind, size=_vec(size),
-                          pos=_vec(pos), contype="0", conaffinity="0", group="1",
-                          rgba="0.2 0.2 0.22 1")
+            ET.SubElement(
+                body,
+                "geom",
+                name=f"{link}_visual",
+                type=kind,
+                size=_vec(size),
+                pos=_vec(pos),
+                contype="0",
+                conaffinity="0",
+                group="1",
+                rgba="0.2 0.2 0.22 1",
+            )
 
     def actuators(self, root: ET.Element) -> None:
         act = ET.SubElement(root, "actuator")
         for i, name in enumerate(ARM_JOINTS):
             effort = self.robot.joint(name).limit.effort  # type: ignore[union-attr]
-            ET.SubElement(act, "position", name=name, joint=name, kp=_num(JOINT_KP[i]),
-                          kv=_num(JOINT_KV[i]), ctrllimited="false", forcelimited="true",
-                          forcerange=_vec((-effort, effort)))
+            ET.SubElement(
+                act,
+                "position",
+                name=name,
+                joint=name,
+                kp=_num(JOINT_KP[i]),
+                kv=_num(JOINT_KV[i]),
+                ctrllimited="false",
+                forcelimited="true",
+                forcerange=_vec((-effort, effort)),
+            )
         if self.options.finger_joints:
             for name in FINGER_JOINTS:
                 lim = self.robot.joint(name).limit
                 assert lim is not None
-                ET.SubElement(act, "position", name=name, joint=name, kp=_num(FINGER_KP),
-                              kv=_num(FINGER_KV), ctrlrange=_vec((lim.lower, lim.upper)),
-                              ctrllimited="true", forcelimited="true",
-                              forcerange=_vec((-lim.effort, lim.effort)))
+                ET.SubElement(
+                    act,
+                    "position",
+                    name=name,
+                    joint=name,
+                    kp=_num(FINGER_KP),
+                    kv=_num(FINGER_KV),
+                    ctrlrange=_vec((lim.lower, lim.upper)),
+                    ctrllimited="true",
+                    forcelimited="true",
+                    forcerange=_vec((-lim.effort, lim.effort)),
+                )
 
 
 def robot_tree(options: BuildOptions | None = None, robot: Robot | None = None) -> ET.Element:
@@ -262,10 +293,22 @@ def robot_tree(options: BuildOptions | None = None, robot: Robot | None = None) 
     options = options or BuildOptions()
     robot = robot or baxter_urdf()
     root = ET.Element("mujoco", model="baxter")
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto",
-                  fusestatic="true")
-    ET.SubElement(root, "option", timestep=_num(1.0 / (CONTROL_RATE * PHYSICS_SUBSTEPS)),
-                  integrator="implicitfast", cone="elliptic", impratio="10")
+    ET.SubElement(
+        root,
+        "compiler",
+        angle="radian",
+        autolimits="true",
+        inertiafromgeom="auto",
+        fusestatic="true",
+    )
+    ET.SubElement(
+        root,
+        "option",
+        timestep=_num(1.0 / (CONTROL_RATE * PHYSICS_SUBSTEPS)),
+        integrator="implicitfast",
+        cone="elliptic",
+        impratio="10",
+    )
     world = ET.SubElement(root, "worldbody")
     builder = _Builder(robot, options)
     builder.body(world, None, robot.root, arm=False)

@@ -32,7 +32,13 @@ URDF_RELATIVE_PATH = (
 """Location of Baxter's URDF inside the installed ``example-robot-data`` distribution."""
 
 ARM_JOINTS: tuple[str, ...] = (
-    "right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2",
+    "right_s0",
+    "right_s1",
+    "right_e0",
+    "right_e1",
+    "right_w0",
+    "right_w1",
+    "right_w2",
 )
 """The 7 actuated joints of the right arm, in chain order."""
 
@@ -43,8 +49,13 @@ EE_FRAME = "right_gripper"
 """End-effector frame of the URDF (``right_endpoint`` fixed joint): between the fingertips."""
 
 LEFT_ARM_PARK: dict[str, float] = {
-    "left_s0": 0.9, "left_s1": -0.4, "left_e0": 0.0, "left_e1": 2.3,
-    "left_w0": 0.0, "left_w1": -0.4, "left_w2": 0.0,
+    "left_s0": 0.9,
+    "left_s1": -0.4,
+    "left_e0": 0.0,
+    "left_e1": 2.3,
+    "left_w0": 0.0,
+    "left_w1": -0.4,
+    "left_w2": 0.0,
 }
 """Parked left arm [rad]: folded to the robot's left, away from the table rectangle."""
 

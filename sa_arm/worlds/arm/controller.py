@@ -112,8 +112,11 @@ class TaskSpaceController:
         self.posture_task = mink.PostureTask(ik_model, cost=IK_POSTURE_COST)
         self.posture_task.set_target(np.asarray(READY_POSTURE))
         lim = arm_limits()
-        env = [ik_model.geom(i).name for i in range(ik_model.ngeom)
-               if ik_model.geom(i).name == "table" or ik_model.geom(i).name.startswith("obstacle")]
+        env = [
+            ik_model.geom(i).name
+            for i in range(ik_model.ngeom)
+            if ik_model.geom(i).name == "table" or ik_model.geom(i).name.startswith("obstacle")
+        ]
         obstacles = [g for g in env if g != "table"]
         pairs: list[tuple[list[str], list[str]]] = [(list(GRIPPER_GEOMS), env)]
         if obstacles:
@@ -247,8 +250,10 @@ class TaskSpaceController:
     def position_reached(self, tolerance: float = 1e-4) -> bool:
         """In position mode: the target is at rest within ``tolerance`` [m] of its goal."""
         goal = np.asarray(self._inp.target_position)
-        return bool(np.linalg.norm(self.target - goal) <= tolerance
-                    and np.linalg.norm(self.target_velocity) <= 1e-3)
+        return bool(
+            np.linalg.norm(self.target - goal) <= tolerance
+            and np.linalg.norm(self.target_velocity) <= 1e-3
+        )
 
     # --- one tick ---------------------------------------------------------------------------------
     def _edge_limited(self, v: np.ndarray) -> np.ndarray:
@@ -301,8 +306,14 @@ class TaskSpaceController:
         goal = self.target if dist <= IK_STEP_LIMIT else frame + lead * (IK_STEP_LIMIT / dist)
         task.set_target(mink.SE3(np.concatenate([self._quat, goal])))
         try:
-            v = mink.solve_ik(cfg, [task, self.posture_task], self.dt, "daqp",
-                              damping=IK_DAMPING, limits=self.limits)
+            v = mink.solve_ik(
+                cfg,
+                [task, self.posture_task],
+                self.dt,
+                "daqp",
+                damping=IK_DAMPING,
+                limits=self.limits,
+            )
         except mink.NoSolutionFound:
             report.no_solution = True
             v = np.zeros(7)

@@ -172,12 +172,12 @@ def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
     hover = TABLE_TOP_Z + HOVER_HEIGHT
     low = TABLE_TOP_Z + GRASP_HEIGHT
     xy = ctx.block_position(k)[:2]
-    opening = float(np.clip((ctx.sides[k] + 2 * GRASP_CLEARANCE) / 2 - PAD_INNER_OFFSET,
-                            0.0, g.stroke))
+    opening = float(
+        np.clip((ctx.sides[k] + 2 * GRASP_CLEARANCE) / 2 - PAD_INNER_OFFSET, 0.0, g.stroke)
+    )
     yaw = grasp_yaw(ctx, k, opening)
     ctx.result["yaw"] = yaw
-    yield from _together(_move(ctx, np.array([xy[0], xy[1], hover]), ALIGN_SPEED),
-                         _turn(ctx, yaw))
+    yield from _together(_move(ctx, np.array([xy[0], xy[1], hover]), ALIGN_SPEED), _turn(ctx, yaw))
     g.set_opening(opening)
     yield from _wait(ctx, g.at_command, CLOSE_TIME)
     xy = ctx.block_position(k)[:2]

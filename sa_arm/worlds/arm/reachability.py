@@ -49,8 +49,9 @@ def reachability_check(
                 sol = solve_pose(model, planar_to_point(np.array([x, y]), h))
                 max_pos = max(max_pos, sol.position_error)
                 max_rot = max(max_rot, sol.rotation_error)
-                margin = min(margin, float(np.min(np.minimum(sol.q - lim.lower,
-                                                             lim.upper - sol.q))))
+                margin = min(
+                    margin, float(np.min(np.minimum(sol.q - lim.lower, lim.upper - sol.q)))
+                )
                 if sol.position_error <= tolerance and sol.rotation_error <= tolerance:
                     reached += 1
                 else:

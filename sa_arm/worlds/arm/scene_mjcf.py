@@ -52,8 +52,14 @@ def _v(x: np.ndarray | tuple[float, ...] | list[float]) -> str:
 
 
 def _env_geom(parent: ET.Element, **attrs: str) -> None:
-    ET.SubElement(parent, "geom", contype=str(ENV_CONTYPE), conaffinity=str(ENV_CONAFFINITY),
-                  group="2", **attrs)
+    ET.SubElement(
+        parent,
+        "geom",
+        contype=str(ENV_CONTYPE),
+        conaffinity=str(ENV_CONAFFINITY),
+        group="2",
+        **attrs,
+    )
 
 
 def add_environment(world: ET.Element, scene: Scene, table_plane: bool = False) -> None:
@@ -67,43 +73,83 @@ def add_environment(world: ET.Element, scene: Scene, table_plane: bool = False) 
     """
     x0, x1, y0, y1 = TABLE_EXTENT
     if table_plane:
-        _env_geom(world, name="table", type="plane",
-                  pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z)),
-                  size=_v(((x1 - x0) / 2, (y1 - y0) / 2, 0.05)))
+        _env_geom(
+            world,
+            name="table",
+            type="plane",
+            pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z)),
+            size=_v(((x1 - x0) / 2, (y1 - y0) / 2, 0.05)),
+        )
     else:
-        _env_geom(world, name="table", type="box",
-                  pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z - TABLE_THICKNESS / 2)),
-                  size=_v(((x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2)),
-                  rgba="0.72 0.6 0.45 1", friction="0.6 0.005 0.0001")
+        _env_geom(
+            world,
+            name="table",
+            type="box",
+            pos=_v(((x0 + x1) / 2, (y0 + y1) / 2, TABLE_TOP_Z - TABLE_THICKNESS / 2)),
+            size=_v(((x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2)),
+            rgba="0.72 0.6 0.45 1",
+            friction="0.6 0.005 0.0001",
+        )
     zc = TABLE_TOP_Z + OBSTACLE_HEIGHT / 2
     for i, obs in enumerate(scene.obstacles):
         cx, cy = planar_to_base(np.array(obs.center))
         if isinstance(obs, Disc):
-            _env_geom(world, name=f"obstacle_{i}", type="cylinder", pos=_v((cx, cy, zc)),
-                      size=_v((obs.radius, OBSTACLE_HEIGHT / 2)), rgba="0.3 0.3 0.35 1")
+            _env_geom(
+                world,
+                name=f"obstacle_{i}",
+                type="cylinder",
+                pos=_v((cx, cy, zc)),
+                size=_v((obs.radius, OBSTACLE_HEIGHT / 2)),
+                rgba="0.3 0.3 0.35 1",
+            )
         elif isinstance(obs, Box):
             hx, hy = half_extents_to_base(np.array(obs.half_extents))
-            _env_geom(world, name=f"obstacle_{i}", type="box", pos=_v((cx, cy, zc)),
-                      size=_v((hx, hy, OBSTACLE_HEIGHT / 2)), rgba="0.3 0.3 0.35 1")
+            _env_geom(
+                world,
+                name=f"obstacle_{i}",
+                type="box",
+                pos=_v((cx, cy, zc)),
+                size=_v((hx, hy, OBSTACLE_HEIGHT / 2)),
+                rgba="0.3 0.3 0.35 1",
+            )
 
 
 def add_blocks(world: ET.Element, scene: Scene) -> None:
     """The four blocks (free bodies) and the place marker."""
     px, py = planar_to_base(scene.place)
-    ET.SubElement(world, "geom", name="place", type="cylinder", contype="0", conaffinity="0",
-                  group="2", pos=_v((px, py, TABLE_TOP_Z + PLACE_MARKER_HEIGHT / 2)),
-                  size=_v((scene.place_radius, PLACE_MARKER_HEIGHT / 2)), rgba="0.2 0.7 0.3 0.6")
+    ET.SubElement(
+        world,
+        "geom",
+        name="place",
+        type="cylinder",
+        contype="0",
+        conaffinity="0",
+        group="2",
+        pos=_v((px, py, TABLE_TOP_Z + PLACE_MARKER_HEIGHT / 2)),
+        size=_v((scene.place_radius, PLACE_MARKER_HEIGHT / 2)),
+        rgba="0.2 0.7 0.3 0.6",
+    )
     colors = ("0.85 0.25 0.2 1", "0.2 0.45 0.85 1", "0.9 0.75 0.2 1", "0.6 0.3 0.75 1")
     for i, (p, side) in enumerate(zip(scene.objects, scene.object_sides)):
         bx, by = planar_to_base(p)
-        body = ET.SubElement(world, "body", name=f"block_{i}",
-                             pos=_v((bx, by, TABLE_TOP_Z + BLOCK_HEIGHT / 2)))
+        body = ET.SubElement(
+            world, "body", name=f"block_{i}", pos=_v((bx, by, TABLE_TOP_Z + BLOCK_HEIGHT / 2))
+        )
         ET.SubElement(body, "freejoint", name=f"block_{i}")
-        ET.SubElement(body, "geom", name=f"block_{i}", type="box",
-                      size=_v((side / 2, side / 2, BLOCK_HEIGHT / 2)),
-                      density=repr(BLOCK_DENSITY), contype=str(BLOCK_CONTYPE),
-                      conaffinity=str(BLOCK_CONAFFINITY), condim="4",
-                      friction="1.0 0.02 0.001", rgba=colors[i % 4], group="2")
+        ET.SubElement(
+            body,
+            "geom",
+            name=f"block_{i}",
+            type="box",
+            size=_v((side / 2, side / 2, BLOCK_HEIGHT / 2)),
+            density=repr(BLOCK_DENSITY),
+            contype=str(BLOCK_CONTYPE),
+            conaffinity=str(BLOCK_CONAFFINITY),
+            condim="4",
+            friction="1.0 0.02 0.001",
+            rgba=colors[i % 4],
+            group="2",
+        )
 
 
 def _find_body(root: ET.Element, name: str) -> ET.Element:
@@ -132,7 +178,16 @@ def ik_mjcf(scene: Scene) -> str:
     add_environment(world, scene, table_plane=True)
     side = float(scene.object_sides[scene.target])
     gripper = _find_body(root, EE_FRAME)
-    ET.SubElement(gripper, "geom", name=HELD_PROXY, type="box", pos=_v(PROXY_PARKED_POS),
-                  size=_v((side / 2, side / 2, BLOCK_HEIGHT / 2)), contype=str(BLOCK_CONTYPE),
-                  conaffinity=str(BLOCK_CONAFFINITY), group="3", rgba="1 0 1 0.3")
+    ET.SubElement(
+        gripper,
+        "geom",
+        name=HELD_PROXY,
+        type="box",
+        pos=_v(PROXY_PARKED_POS),
+        size=_v((side / 2, side / 2, BLOCK_HEIGHT / 2)),
+        contype=str(BLOCK_CONTYPE),
+        conaffinity=str(BLOCK_CONAFFINITY),
+        group="3",
+        rgba="1 0 1 0.3",
+    )
     return ET.tostring(root, encoding="unicode")

@@ -92,8 +92,15 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
     ticks = 0
     worst_rms = 0.0
     totals = dict.fromkeys(
-        ("joint_limit_violations", "velocity_limit_violations",
-         "command_velocity_limit_violations", "penetrations", "ik_failed_ticks"), 0)
+        (
+            "joint_limit_violations",
+            "velocity_limit_violations",
+            "command_velocity_limit_violations",
+            "penetrations",
+            "ik_failed_ticks",
+        ),
+        0,
+    )
     ee_max = height_max = 0.0
     times = []
     failures = []
@@ -109,8 +116,15 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         m = episode_metrics(records)
         issues = [k for k in totals if m[k]]
         if issues:
-            flagged.append({"family": family, "seed": scene_seed, "outcome": outcome.name,
-                            **{k: m[k] for k in issues}, "ee_max_error_m": m["ee_max_error_m"]})
+            flagged.append(
+                {
+                    "family": family,
+                    "seed": scene_seed,
+                    "outcome": outcome.name,
+                    **{k: m[k] for k in issues},
+                    "ee_max_error_m": m["ee_max_error_m"],
+                }
+            )
         sq += m["ee_sq_error_sum"]
         ticks += m["moving_ticks"]
         if m["moving_ticks"]:

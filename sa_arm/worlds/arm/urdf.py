@@ -256,9 +256,7 @@ def parse_urdf(text: str) -> Robot:
         )
         joints[name] = joint
         children.setdefault(joint.parent, []).append(name)
-    return Robot(
-        root.get("name", ""), links, joints, {k: tuple(v) for k, v in children.items()}
-    )
+    return Robot(root.get("name", ""), links, joints, {k: tuple(v) for k, v in children.items()})
 
 
 @cache

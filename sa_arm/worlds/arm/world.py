@@ -132,8 +132,14 @@ class ArmWorld:
         mujoco.mj_forward(model, self.data)
         self.controller.reset(start.q)
         self._ctx = PrimitiveContext(
-            self.controller, self.gripper, self.data, self._block_body, self._block_geom,
-            scene.object_sides.copy(), self.tick_dt, scene.obstacles,
+            self.controller,
+            self.gripper,
+            self.data,
+            self._block_body,
+            self._block_geom,
+            scene.object_sides.copy(),
+            self.tick_dt,
+            scene.obstacles,
         )
         self._primitive: Primitive | None = None
         self.phase = Phase.REACH
@@ -153,8 +159,9 @@ class ArmWorld:
     def ee_velocity(self) -> np.ndarray:
         """Gripper frame linear velocity in the base frame (3,) [m/s] (physics)."""
         res = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
-                                 res, 0)
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, res, 0
+        )
         return res[3:]
 
     def block_positions(self) -> np.ndarray:
@@ -168,7 +175,8 @@ class ArmWorld:
         for i in range(d.ncon):
             g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
             arm_env = (self._arm_geom[g1] and self._env_geom[g2]) or (
-                self._arm_geom[g2] and self._env_geom[g1])
+                self._arm_geom[g2] and self._env_geom[g1]
+            )
             n += bool(arm_env and d.contact.dist[i] < 0.0)
         return n
 
@@ -225,11 +233,23 @@ class ArmWorld:
     def _record(self, report: TickReport) -> None:
         d = self.data
         moving = self._primitive is None and self.phase in (Phase.REACH, Phase.CARRY)
-        self.records.append(np.concatenate([
-            [float(moving), float(self.phase), float(report.ik_failed), float(self.arm_contacts())],
-            d.site_xpos[self._site], self.controller.target,
-            d.qpos[self._qadr], d.qvel[self._dadr], self.controller.qd_cmd,
-        ]))
+        self.records.append(
+            np.concatenate(
+                [
+                    [
+                        float(moving),
+                        float(self.phase),
+                        float(report.ik_failed),
+                        float(self.arm_contacts()),
+                    ],
+                    d.site_xpos[self._site],
+                    self.controller.target,
+                    d.qpos[self._qadr],
+                    d.qvel[self._dadr],
+                    self.controller.qd_cmd,
+                ]
+            )
+        )
 
     # --- decision step ---------------------------------------------------------------------------
     def step(self, a_s: np.ndarray, grasp: bool) -> StepResult:
@@ -242,9 +262,16 @@ class ArmWorld:
         if self.scene is None:
             raise ArmWorldError("call reset(scene) before step()")
         a = check_finite_vector(a_s, "a_s", (2,))
-        info: dict[str, Any] = {"clipped": False, "ik_failed": False, "no_solution": False,
-                                "edge_stop": False, "grasp_failed": False, "primitive_time": 0.0,
-                                "target_error_max": 0.0, "arm_contacts": 0}
+        info: dict[str, Any] = {
+            "clipped": False,
+            "ik_failed": False,
+            "no_solution": False,
+            "edge_stop": False,
+            "grasp_failed": False,
+            "primitive_time": 0.0,
+            "target_error_max": 0.0,
+            "arm_contacts": 0,
+        }
         if self.done:
             return self._result(info)
         speed = float(np.hypot(a[0], a[1]))
