@@ -22,7 +22,7 @@ import numpy as np
 
 from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
-from sa_arm.errors import InvalidCommandError, SaArmError, UnknownNameError
+from sa_arm.errors import InvalidCommandError, UnknownNameError
 from sa_arm.modes import ModeConfig, build_mode
 from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
 from sa_arm.operators.corruptions import corrupt
@@ -371,7 +371,6 @@ __all__ = [
     "EpisodeSpec",
     "OperatorSpec",
     "RolloutJob",
-    "SaArmError",
     "episode_seed",
     "iter_rollouts",
     "make_jobs",
