@@ -21,6 +21,48 @@ from sa_arm.scene import Box, Disc, Scene, eval_scene_set, sample_scene, sample_
 from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult, World
 from sa_arm.worlds.planar import PlanarWorld, PlanarWorldBatch
 
+_LAZY: dict[str, str] = {
+    # name -> module (imported on first use: torch and MuJoCo load only when needed)
+    "ArmWorld": "sa_arm.worlds.arm.world",
+    "linear_blend": "sa_arm.policy.blend",
+    "geometric_blend": "sa_arm.policy.blend",
+    "hindsight_alpha": "sa_arm.policy.hindsight",
+    "IntentNet": "sa_arm.policy.intent",
+    "IntentPredictor": "sa_arm.policy.intent_predictor",
+    "MotionNet": "sa_arm.policy.motion",
+    "MotionPolicy": "sa_arm.policy.motion",
+    "ArbitrationNet": "sa_arm.policy.arbitration",
+    "SharedAssistance": "sa_arm.policy.shared",
+    "SharedPolicy": "sa_arm.policy.shared",
+    "build_mode": "sa_arm.modes",
+    "mode_names": "sa_arm.modes",
+    "ModeConfig": "sa_arm.modes",
+    "Episode": "sa_arm.data",
+    "EpisodeFile": "sa_arm.data",
+    "EpisodeWriter": "sa_arm.data",
+    "EpisodeSpec": "sa_arm.rollout",
+    "OperatorSpec": "sa_arm.rollout",
+    "make_jobs": "sa_arm.rollout",
+    "run_rollouts": "sa_arm.rollout",
+    "CollectConfig": "sa_arm.study",
+    "collect": "sa_arm.study",
+    "EvaluateConfig": "sa_arm.study",
+    "evaluate": "sa_arm.study",
+    "TransferConfig": "sa_arm.transfer",
+    "transfer": "sa_arm.transfer",
+    "AggregateConfig": "sa_arm.aggregate",
+    "aggregate": "sa_arm.aggregate",
+    "optimize_trajectory": "sa_arm.expert",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'sa_arm' has no attribute {name!r}")
+
 
 def _register_envs() -> None:
     try:
@@ -33,6 +75,7 @@ def _register_envs() -> None:
 _register_envs()
 
 __all__ = [
+    *sorted(_LAZY),
     "BatchOfOperators",
     "Box",
     "CheckpointError",
