@@ -7,11 +7,13 @@ the valid names for an unknown one.
 
 from __future__ import annotations
 
+import logging
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
-from sa_arm.errors import UnknownNameError
+from sa_arm.errors import CheckpointError, UnknownNameError
 from sa_arm.policy.base import Assistance, Direct
 
 
@@ -28,6 +30,7 @@ class ModeConfig:
     checkpoints: dict[str, str] = field(default_factory=dict)
 
 
+log = logging.getLogger(__name__)
 ModeFactory = Callable[[ModeConfig, str], Assistance]
 _MODES: dict[str, ModeFactory] = {}
 _ROUND = re.compile(r"^(?P<base>[a-z-]+)@(?P<round>\d+)$")
@@ -59,6 +62,34 @@ def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:
     m = _ROUND.match(name)
     base = m.group("base") if m else name
     return _MODES[base](config or ModeConfig(), name)
+
+
+class FallbackDirect(Direct):
+    """Direct control standing in for a mode that could not be built (every step flagged).
+
+    The person keeps full authority (alpha = 0); ``AssistOutput.fallback`` is True on every
+    step, so the episode records that assistance was off.
+    """
+
+    def __init__(self, name: str, reason: str) -> None:
+        self.name = name
+        self.reason = reason
+
+    def step(self, obs: Any, a_u: Any) -> Any:
+        out = super().step(obs, a_u)
+        out.fallback[:] = True
+        return out
+
+
+def build_live_mode(name: str, config: ModeConfig | None = None) -> Assistance:
+    """:func:`build_mode` for live loops: a missing or unreadable checkpoint falls back to
+    direct control (logged) instead of stopping the loop; an unknown name still raises."""
+    check_mode(name)
+    try:
+        return build_mode(name, config)
+    except CheckpointError as exc:
+        log.warning("mode %s unavailable (%s); falling back to direct control", name, exc)
+        return FallbackDirect(name, str(exc))
 
 
 _LOADED = False

@@ -265,3 +265,19 @@ def test_aggregation_resumes_a_killed_round_without_loss_or_duplicates(tmp_path,
                 ep.steps["position"], by_key[ep.attrs["key"]].steps["position"]
             )
     assert (tmp_path / "run" / "round_1.pt").exists()
+
+
+def test_live_loop_falls_back_to_direct_control_without_a_checkpoint(tmp_path, caplog):
+    from sa_arm.modes import ModeConfig, build_live_mode
+    from sa_arm.worlds.planar import PlanarWorldBatch
+
+    missing = ModeConfig("open", {"arbitration": str(tmp_path / "nope.pt")})
+    assist = build_live_mode("learned", missing)
+    world = PlanarWorldBatch(sample_scenes("open", 2, 3))
+    view = world.view()
+    assist.reset(view)
+    a_u = np.array([[0.1, 0.0], [0.0, 0.2]])
+    out = assist.step(view, a_u)
+    np.testing.assert_array_equal(out.a_s, a_u)
+    assert out.fallback.all() and not out.alpha.any()
+    assert "falling back to direct control" in caplog.text

@@ -21,7 +21,7 @@ import numpy as np
 
 from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
-from sa_arm.modes import ModeConfig, build_mode
+from sa_arm.modes import ModeConfig, build_live_mode
 from sa_arm.operators.base import Operator, validate_command
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
@@ -184,7 +184,7 @@ def run_episode(
     if live is not None:
         live.world = world
     operator.reset(scene)
-    assist = build_mode(mode, ModeConfig(scenes=scene.family))
+    assist = build_live_mode(mode, ModeConfig(scenes=scene.family))
     assist.reset(PlanarView.stack([view]), targets=np.array([scene.target]))
     start = time.perf_counter()
     steps, result = 0, None
