@@ -18,7 +18,7 @@ class UnknownNameError(SaArmError, ValueError):
         self.kind = kind
         self.name = name
         self.valid = sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+        super().__init__(f"unknown {kind} {name!r}; valid names: {', '.join(self.valid)}")
 
 
 class InvalidCommandError(SaArmError, ValueError):

@@ -98,6 +98,11 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
         raise ValueError(f"--operator: expected 'module:factory', got {spec!r}")
+    import os
+    import sys
+
+    if os.getcwd() not in sys.path:  # like `python -m`: the user's module in the current folder
+        sys.path.insert(0, os.getcwd())
     try:
         obj = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:

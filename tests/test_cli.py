@@ -68,7 +68,8 @@ def test_unknown_names_give_clear_errors(tmp_path, capsys):
         )
         == 2
     )
-    assert "valid modes" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unknown mode 'telepathy'" in err and "valid names" in err and "direct" in err
     assert main(["evaluate", "--participants", "nobody", "--json", str(tmp_path / "x.json")]) == 2
 
 

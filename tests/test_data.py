@@ -174,7 +174,7 @@ def test_round_trip_random_shapes(lengths, extra_shape, extra_dtype, arm, commit
 
 
 _attr_values = st.one_of(
-    st.text(max_size=30),
+    st.text(st.characters(blacklist_characters="\x00"), max_size=30),  # NUL is refused
     st.integers(-(2**63), 2**63 - 1),
     st.floats(allow_nan=True, allow_infinity=True),
     st.booleans(),
@@ -319,7 +319,7 @@ def test_masks_and_splits(tmp_path: Path) -> None:
     with EpisodeFile(path) as f:
         assert f.masks == {"train": ["demo_0", "demo_1", "demo_2"], "valid": ["demo_3"]}
         assert [e.attrs["seed"] for e in f.episodes(split="valid")] == [3]
-        with pytest.raises(UnknownNameError, match="valid splits: train, valid"):
+        with pytest.raises(UnknownNameError, match="valid names: train, valid"):
             list(f.episodes(split="test"))
 
 
