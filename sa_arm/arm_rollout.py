@@ -65,15 +65,11 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
         if out.grasp is not None:
             press = press | out.grasp
         rec.record(batch_view, row, a_u, out, press)
-        if job.record:
-            if info:
-                arm["joint_q"].append(info["q"])
-                arm["joint_qd"].append(info["qdot"])
-                arm["ee_position"].append(info["ee_position"])
-            else:
-                arm["joint_q"].append(np.full(7, np.nan))
-                arm["joint_qd"].append(np.full(7, np.nan))
-                arm["ee_position"].append(np.full(3, np.nan))
+        if job.record:  # the arm's state at the start of the step, like every other field
+            q, qd = world.joint_state()
+            arm["joint_q"].append(q)
+            arm["joint_qd"].append(qd)
+            arm["ee_position"].append(world.ee_position())
         result = world.step(out.a_s[0], bool(press[0]))
         info = result.info
         if job.record:
@@ -92,16 +88,8 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     )
     res = rec.results(single, [scene], operators, row.outcome)[0]
     if job.record:
-        first = arm["joint_q"][1] if len(arm["joint_q"]) > 1 else np.zeros(7)
         for f in ("joint_q", "joint_qd", "ee_position"):
-            vals = np.array(arm[f], dtype=float)
-            if len(vals) and not np.isfinite(vals[0]).all():
-                vals[0] = (
-                    first
-                    if f == "joint_q"
-                    else np.nan_to_num(vals[1] if len(vals) > 1 else vals[0])
-                )
-            res.steps[f] = np.nan_to_num(vals)
+            res.steps[f] = np.array(arm[f], dtype=float)
         res.steps["ik_failed"] = np.array(arm["ik_failed"], dtype=bool)
     from sa_arm.worlds.arm.tracking import episode_metrics
 

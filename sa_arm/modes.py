@@ -101,14 +101,9 @@ def _load_builtin_modes() -> None:
     if _LOADED:
         return
     _LOADED = True
-    import importlib
-
-    for module in ("sa_arm.policy.autonomy", "sa_arm.policy.shared_modes"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
+    # Imported here, not at the top: these modules import this one to register themselves.
+    import sa_arm.policy.autonomy
+    import sa_arm.policy.shared_modes  # noqa: F401
 
 
 register_mode("direct", lambda config, name: Direct())

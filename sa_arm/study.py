@@ -52,12 +52,17 @@ def episode_specs(
     ]
 
 
+def episode_key(mode: str, index: int, seed: int) -> str:
+    """The resume key of an episode in a file: ``<mode>/<index>/<seed>``."""
+    return f"{mode}/{index}/{seed}"
+
+
 def to_episode(result: EpisodeResult) -> Episode:
     """An :class:`sa_arm.data.Episode` of a rollout result, ready to write."""
     attrs = dict(result.attrs)
     attrs["scene"] = json.loads(attrs["scene"])
     attrs.pop("num_samples", None)
-    attrs["key"] = f"{attrs['mode']}/{attrs['index']}/{attrs['seed']}"
+    attrs["key"] = episode_key(attrs["mode"], attrs["index"], attrs["seed"])
     steps = dict(result.steps)
     steps["a_r"] = np.nan_to_num(steps["a_r"], nan=0.0)
     return Episode.from_arrays(steps, **attrs)
@@ -114,7 +119,6 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     with EpisodeWriter(cfg.out, env_args) as writer:
         done = writer.existing_keys("key")
-        key = lambda s: f"{cfg.mode}/{s.index}/{s.seed}"  # noqa: E731
         # Jobs are cut from the whole run, so a resumed run computes the same batches as an
         # uninterrupted one; only the missing episodes are written.
         jobs = make_jobs(
@@ -124,7 +128,11 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
             OperatorSpec(cfg.operator, cfg.corruption),
             ModeConfig(scenes=cfg.scenes),
         )
-        jobs = [j for j in jobs if any(key(s) not in done for s in j.episodes)]
+        jobs = [
+            j
+            for j in jobs
+            if any(episode_key(cfg.mode, s.index, s.seed) not in done for s in j.episodes)
+        ]
         attrs = []
         for result in iter_rollouts(jobs, cfg.backend, cfg.workers, "collect", progress):
             ep = to_episode(result)

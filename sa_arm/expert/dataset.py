@@ -203,23 +203,36 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
     order = sorted(scenes)
     remap = {s: i for i, s in enumerate(order)}
     arrays["scene_index"] = np.array([remap[int(s)] for s in arrays["scene_index"]], dtype="i4")
-    attrs = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "package_version": __version__,
-        "family": cfg.scenes,
-        "seed": cfg.seed,
-        "dt": DT,
-        "horizon": cfg.solver.problem.horizon,
-        "solver_config": json.dumps(dataclasses.asdict(cfg.solver)),
-        "n_trajectories": cfg.trajectories,
-        "n_converged": int(arrays["converged"].sum()),
-    }
+    attrs = dataset_attrs(cfg.scenes, cfg.seed, cfg.solver, arrays, cfg.trajectories)
     write_expert_file(Path(cfg.out), arrays, [scenes[s] for s in order], attrs)
     return {
         "path": str(cfg.out),
         "trajectories": cfg.trajectories,
         "converged_fraction": float(arrays["converged"].mean()),
+    }
+
+
+def dataset_attrs(
+    family: str,
+    seed: int,
+    solver: SolverConfig,
+    arrays: dict[str, np.ndarray],
+    n_trajectories: int,
+    **extra: Any,
+) -> dict[str, Any]:
+    """File attributes of an expert dataset (the layout above), plus ``extra``."""
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "package_version": __version__,
+        "family": family,
+        "seed": seed,
+        "dt": DT,
+        "horizon": solver.problem.horizon,
+        "solver_config": json.dumps(dataclasses.asdict(solver)),
+        "n_trajectories": n_trajectories,
+        "n_converged": int(arrays["converged"].sum()),
+        **extra,
     }
 
 

@@ -256,6 +256,11 @@ class IntentPredictor:
         g, conf = goal_and_confidence(self._buf.sum(1))
         return IntentStep(scores, g, conf, heat if return_heatmap else None)
 
+    @property
+    def window_sums(self) -> np.ndarray:
+        """Per-object scores summed over the last ``window`` steps (N, 4)."""
+        return self._buf.sum(1)
+
     def step_view(self, obs: Any, a_u: Any, return_heatmap: bool = False) -> IntentStep:
         """:meth:`step` from a batched planar observation (a :class:`PlanarObservation`)."""
         return self.step(

@@ -15,21 +15,17 @@ unavoidable are skipped. Scenes use training seeds (the evaluation seed is refus
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sa_arm import __version__
-from sa_arm.constants import DT
 from sa_arm.expert.dataset import (
-    FORMAT,
-    FORMAT_VERSION,
     PER_TRAJECTORY,
     SEED_STRIDE,
     append_row,
+    dataset_attrs,
     write_expert_file,
 )
 from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
@@ -174,19 +170,14 @@ def aggregate_motion_states(cfg: MotionAggregateConfig) -> dict[str, Any]:
         for k in PER_TRAJECTORY:
             cols[k].extend(rows[k])
     arrays = {k: np.asarray(cols[k], dtype=dt) for k, dt in PER_TRAJECTORY.items()}
-    attrs = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "package_version": __version__,
-        "family": cfg.scenes,
-        "seed": cfg.seed,
-        "dt": DT,
-        "horizon": cfg.solver.problem.horizon,
-        "solver_config": json.dumps(dataclasses.asdict(cfg.solver)),
-        "n_trajectories": len(arrays["goals"]),
-        "n_converged": int(arrays["converged"].sum()),
-        "aggregated_from": str(cfg.checkpoint),
-    }
+    attrs = dataset_attrs(
+        cfg.scenes,
+        cfg.seed,
+        cfg.solver,
+        arrays,
+        len(arrays["goals"]),
+        aggregated_from=str(cfg.checkpoint),
+    )
     write_expert_file(Path(cfg.out), arrays, [scene_json[i] for i in range(len(scenes))], attrs)
     return {
         "path": cfg.out,

@@ -82,13 +82,9 @@ class SharedAssistance:
         self.intent.reset(n)
         if self.learned is not None:
             self.learned.reset()
-        self.window = np.zeros((n, self.intent.window, N_OBJECTS))
-        self.t = 0
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
         it = self.intent.step_view(obs, a_u)
-        self.window[:, self.t % self.intent.window] = it.scores
-        self.t += 1
         rows = np.arange(len(a_u))
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
@@ -101,7 +97,7 @@ class SharedAssistance:
             alpha = self.learned.step(feats)
         else:
             assert self.handcrafted is not None
-            conf, margin = window_confidence(self.window.sum(axis=1))
+            conf, margin = window_confidence(self.intent.window_sums)
             conf = np.where(carry, 1.0, conf)
             margin = np.where(carry, 1.0, margin)
             alpha = self.handcrafted.alpha(conf, margin)

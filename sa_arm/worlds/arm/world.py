@@ -152,6 +152,10 @@ class ArmWorld:
         return self.view()
 
     # --- sensing ---------------------------------------------------------------------------------
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arm joint positions [rad] and velocities [rad/s], (7,) each (physics)."""
+        return self.data.qpos[self._qadr].copy(), self.data.qvel[self._dadr].copy()
+
     def ee_position(self) -> np.ndarray:
         """Gripper frame position in the base frame (3,) [m] (physics)."""
         return self.data.site_xpos[self._site].copy()
@@ -306,8 +310,7 @@ class ArmWorld:
         return self._result(info)
 
     def _result(self, info: dict[str, Any]) -> StepResult:
-        info["q"] = self.data.qpos[self._qadr].copy()
-        info["qdot"] = self.data.qvel[self._dadr].copy()
+        info["q"], info["qdot"] = self.joint_state()
         info["ee_position"] = self.ee_position()
         info["ee_target"] = self.controller.target.copy()
         return StepResult(self.view(), self.done, self.outcome, info)
