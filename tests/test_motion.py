@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from sa_arm.errors import CheckpointError, InvalidCommandError
-from sa_arm.policy.motion import MotionNet, MotionNetConfig, MotionPolicy
+from sa_arm.policy.motion import MotionNet, MotionNetConfig, MotionPolicy, motion_features
 
 
 def _inputs(*lead):
@@ -48,6 +48,26 @@ def test_numpy_policy_matches_torch_module_batched_and_single():
     one = policy.act(p[2].numpy(), v[2].numpy(), goal[2].numpy(), obs[2].numpy())
     assert one.shape == (2,)
     np.testing.assert_allclose(one, ref[2], atol=1e-5)
+
+
+def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near_rows():
+    net = MotionNet(MotionNetConfig(hidden=(32, 32)))
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0, 0.3)
+        net.in_mean.normal_()
+        net.in_std.uniform_(0.5, 2.0)
+        net.out_std.fill_(0.3)
+    p, v, goal, obs = _inputs(1000)
+    with torch.inference_mode():
+        ref = net(p, v, goal, obs)
+        raw = net.forward_features(motion_features(p, v, goal, obs))
+    shielded = (ref != raw).any(-1)
+    assert shielded.sum() > 10  # the case below exercises the shield, not just the MLP
+    got = net.infer(p, v, goal, obs, chunk=128)  # 1000 rows: 7 full chunks and a partial one
+    torch.testing.assert_close(got, ref, atol=1e-5, rtol=1e-5)
+    with pytest.raises(InvalidCommandError, match="position"):
+        net.infer(p[None], v[None], goal[None], obs[None])
 
 
 def test_more_than_three_obstacles_is_an_error_not_a_truncation():

@@ -5,8 +5,12 @@ Figures (each ``{"median", "p99", "unit"}``):
 - ``expert.optimize_ms``: one trajectory (horizon 60 at DT, three obstacles, random start state
   over the workspace, goal an object or the place location) [ms], on this process's core;
 - ``motion.infer_us``: one batch-1 :meth:`MotionPolicy.act` call, numpy in and out [us];
-- ``motion.batch_states_per_s``: states per second of the batched torch forward pass (batches of
-  4096, one thread) [1/s].
+- ``motion.batch_states_per_s``: states per second of batched inference,
+  :meth:`MotionNet.infer <sa_arm.policy.motion.MotionNet.infer>` on batches of 4096, one thread
+  [1/s];
+- ``motion.forward_states_per_s``: the same batches through the differentiable
+  :meth:`MotionNet.forward <sa_arm.policy.motion.MotionNet.forward>` under
+  ``torch.inference_mode`` (the same run's baseline for the figure above) [1/s].
 """
 
 from __future__ import annotations
@@ -95,15 +99,20 @@ def bench_motion(
     vt = torch.rand(batch, 2) * 0.2
     gt = torch.rand(batch, 2) * 0.4
     ot = torch.as_tensor(obstacles, dtype=torch.float32).expand(batch, 3, 6)
-    rates = []
+    rates, forward = [], []
     with torch.inference_mode():
         net(pt, vt, gt, ot)
-        for _ in range(repeats):
+        net.infer(pt, vt, gt, ot)
+        for _ in range(repeats):  # alternate, so both see the same machine load
+            t0 = time.perf_counter()
+            net.infer(pt, vt, gt, ot)
+            rates.append(batch / (time.perf_counter() - t0))
             t0 = time.perf_counter()
             net(pt, vt, gt, ot)
-            rates.append(batch / (time.perf_counter() - t0))
+            forward.append(batch / (time.perf_counter() - t0))
     torch.set_num_threads(previous)
     return {
         "motion.infer_us": _figure(single, "us"),
-        "motion.batch_states_per_s": _figure(rates, "1/s"),
+        "motion.batch_states_per_s": {**_figure(rates, "1/s"), "batch": batch},
+        "motion.forward_states_per_s": {**_figure(forward, "1/s"), "batch": batch},
     }

@@ -108,6 +108,22 @@ def shield_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray
     return u
 
 
+def shield_rows(features: torch.Tensor) -> torch.Tensor:
+    """Indices of the rows of motion features (B, N_FEATURES) that have a present obstacle
+    within :data:`D_ACTIVE` of the gripper.
+
+    Reads the obstacle blocks ``[present, is_box, c - p, sx, sy]`` of
+    :func:`sa_arm.policy.motion.motion_features`. A conservative bound (centre distance minus
+    the disc radius or the box half-diagonal), so no row the shield would change is left out;
+    the shield is the identity on the others.
+    """
+    obs = features[:, 6:].reshape(features.shape[0], -1, 6)
+    size = obs[..., 4:6]
+    bound = torch.where(obs[..., 1] > 0.5, size.norm(dim=-1), size[..., 0])
+    near = (obs[..., 2:4].norm(dim=-1) - bound < D_ACTIVE) & (obs[..., 0] > 0.5)
+    return near.any(-1).nonzero().flatten()
+
+
 def shield_torch(
     p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
 ) -> torch.Tensor:
