@@ -42,6 +42,35 @@ def test_sequences_follow_the_goal_of_each_phase(episodes: str) -> None:
         np.testing.assert_allclose(s.objects[i, :n][held, s.target[i]], s.position[i, :n][held])
 
 
+def test_mirror_augmentation_reflects_the_scene_about_the_midline(episodes: str) -> None:
+    from sa_arm.constants import WORKSPACE_SIZE
+    from sa_arm.policy.intent_train import _Batch
+
+    s = load_sequences(episodes)
+    rows = np.arange(len(s))
+
+    class _AlwaysFlip:  # gen stand-in: no slot permutation (identity order), every row flipped
+        def random(self, shape):
+            if isinstance(shape, int):
+                return np.zeros(shape)
+            return np.broadcast_to(np.arange(shape[-1], dtype=float), shape)
+
+    plain = _Batch(s, rows, None)
+    flipped = _Batch(s, rows, _AlwaysFlip(), mirror=True)  # type: ignore[arg-type]
+    w = WORKSPACE_SIZE[0]
+    m = plain.mask
+    np.testing.assert_allclose(
+        flipped.goal_position[..., 0][m], w - plain.goal_position[..., 0][m], atol=1e-6
+    )
+    np.testing.assert_allclose(flipped.goal_position[..., 1], plain.goal_position[..., 1])
+    np.testing.assert_allclose(flipped.objects[..., 0][m], w - plain.objects[..., 0][m], atol=1e-6)
+    # Features: p_x -> W - p_x, v_x -> -v_x, a_u,x -> -a_u,x; distances and progress unchanged.
+    f, g = plain.features[m], flipped.features[m]
+    np.testing.assert_allclose(g[:, 0], w - f[:, 0], atol=1e-6)
+    np.testing.assert_allclose(g[:, [2, 4]], -f[:, [2, 4]], atol=1e-6)
+    np.testing.assert_allclose(g[:, [1, 3, 5]], f[:, [1, 3, 5]], atol=1e-6)
+
+
 def test_gaussian_target_is_a_normalised_blob_on_the_goal() -> None:
     net = IntentNet(IntentNetConfig(hidden=4, channels=(2, 2)))
     tx, ty = target_axes(torch.tensor([[0.2071, 0.05]]), 1.0, net)

@@ -13,6 +13,12 @@ A second term (weight ``score_weight``) trains the read-out itself: in reach ste
 **Augmentation.** Object slots (and obstacle slots) are permuted per sequence each epoch: the
 slot order means nothing, and the spatial target does not depend on it.
 
+**Mirror augmentation** (``mirror``). The scene distribution and the person model are symmetric
+under the reflection ``x -> W - x`` of the workspace (start, objects and place are sampled
+over x ranges centred on ``W / 2``, obstacles likewise, and the participant has no handedness),
+so each sequence is reflected with probability 1/2 per epoch: positions, objects, place and
+obstacle centres map to ``W - x``, velocities and commands to ``-x``; the target blob follows.
+
 **Validation.** Whole participants are held out (``val_participants`` of the 19), so the
 validation accuracy measures generalisation to new people, as the evaluation on the held-out
 split does. Training is deterministic for a seed (fixed threads, seeded generators).
@@ -29,6 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.intent import (
     N_OBJECTS,
@@ -63,6 +70,8 @@ class IntentTrainConfig:
         window: ``k`` of the goal prediction, stored for the predictor [steps]; 0 chooses it
             from :data:`WINDOW_CHOICES` by the mean validation accuracy over the reach fractions.
         val_participants: Training participants held out for validation [-].
+        mirror: Reflect each sequence about the workspace's vertical midline with
+            probability 1/2 per epoch (module docstring).
         seed: Seed of the split, initialisation, batches and augmentation.
         threads: Torch intra-op threads (1: the 2 cores are shared; 2 oversubscribe under load) [-].
         max_episodes: Use only the first episodes (0: all) (small test runs).
@@ -82,6 +91,7 @@ class IntentTrainConfig:
     score_weight: float = 1.0
     window: int = 0
     val_participants: int = 2
+    mirror: bool = False
     seed: int = 0
     threads: int = 1
     max_episodes: int = 0
@@ -100,7 +110,13 @@ WINDOW_CHOICES: tuple[int, ...] = (1, 3, 5, 10)
 class _Batch:
     """Torch tensors of a batch of sequences, cropped to its longest episode."""
 
-    def __init__(self, s: IntentSequences, rows: np.ndarray, gen: np.random.Generator | None):
+    def __init__(
+        self,
+        s: IntentSequences,
+        rows: np.ndarray,
+        gen: np.random.Generator | None,
+        mirror: bool = False,
+    ):
         t = int(s.lengths[rows].max())
         objects = s.objects[rows, :t]
         sides = s.sides[rows]
@@ -119,13 +135,29 @@ class _Batch:
             operm = np.argsort(gen.random(obstacles.shape[:2]), axis=1)
             obstacles = np.take_along_axis(obstacles, operm[..., None], axis=1)
         pos = s.position[rows, :t]
-        place = np.broadcast_to(s.place[rows, None], pos.shape)
+        vel = s.velocity[rows, :t]
+        a_u = s.a_u[rows, :t]
+        place = s.place[rows]
+        goal_position = s.goal_position[rows, :t]
+        if gen is not None and mirror:
+            flip = gen.random(len(rows)) < 0.5
+            width = WORKSPACE_SIZE[0]
+            pos, vel, a_u = _reflect(pos, flip, width), _reflect(vel, flip), _reflect(a_u, flip)
+            objects = _reflect(objects, flip, width)
+            place = _reflect(place, flip, width)
+            goal_position = _reflect(goal_position, flip, width)
+            obstacles = obstacles.copy()
+            centre_x = obstacles[..., 2]
+            obstacles[..., 2] = np.where(
+                flip[:, None] & (obstacles[..., 0] > 0.5), width - centre_x, centre_x
+            )
+        place = np.broadcast_to(place[:, None], pos.shape)
         obs_t = np.broadcast_to(obstacles[:, None], (len(rows), t, *obstacles.shape[1:]))
         start = np.broadcast_to(pos[:, :1], pos.shape)
         feats = intent_features(
             pos,
-            s.velocity[rows, :t],
-            s.a_u[rows, :t],
+            vel,
+            a_u,
             objects,
             place,
             s.held[rows, :t],
@@ -140,8 +172,17 @@ class _Batch:
         self.sides = torch.as_tensor(np.repeat(sides[:, None], t, axis=1), dtype=f32)
         self.mask = torch.as_tensor(s.mask[rows, :t])
         self.reach = torch.as_tensor(s.phase[rows, :t] == int(Phase.REACH)) & self.mask
-        self.goal_position = torch.as_tensor(s.goal_position[rows, :t], dtype=f32)
+        self.goal_position = torch.as_tensor(goal_position, dtype=f32)
         self.goal_index = torch.as_tensor(goal_index)
+
+
+def _reflect(a: np.ndarray, flip: np.ndarray, width: float | None = None) -> np.ndarray:
+    """``a[..., 0]`` of the rows ``flip`` (B,) reflected: ``width - x`` for points [m] (with
+    ``width``), ``-x`` for vectors (without)."""
+    out = np.array(a, dtype=float, copy=True)
+    x = out[flip, ..., 0]
+    out[flip, ..., 0] = (width - x) if width is not None else -x
+    return out
 
 
 def target_axes(goal: torch.Tensor, sigma_cells: float, net: IntentNet) -> tuple[Any, Any]:
@@ -249,7 +290,8 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         order = gen.permutation(len(train))
         running = 0.0
         for b in range(steps_per_epoch):
-            batch = _Batch(train, order[b * cfg.batch_size : (b + 1) * cfg.batch_size], gen)
+            rows = order[b * cfg.batch_size : (b + 1) * cfg.batch_size]
+            batch = _Batch(train, rows, gen, cfg.mirror)
             keep = torch.rand(batch.mask.shape, generator=tgen) < cfg.decode_fraction
             loss = heatmap_loss(net, batch, cfg.target_sigma, keep, cfg.score_weight)
             opt.zero_grad(set_to_none=True)
