@@ -11,6 +11,8 @@ clears is taken, the side preferred by the person winning ties.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
@@ -22,6 +24,8 @@ _S = np.linspace(0.0, 1.0, 13)[1:-1]
 _B0 = (1 - _S) ** 2
 _B1 = 2 * _S * (1 - _S)
 _B2 = _S**2
+_ORDERED_BULGES = np.stack([BULGES, -BULGES], axis=-1).reshape(-1)
+"""Candidate bulges ordered by size, the preferred side (+) first."""
 
 
 def bezier(p0: np.ndarray, c: np.ndarray, p2: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -44,32 +48,70 @@ def bezier_length(p0: np.ndarray, c: np.ndarray, p2: np.ndarray) -> np.ndarray:
     return (2 * (a + b) + chord) / 3
 
 
-def _min_clearance(points: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-    """Smallest distance of points [R, ..., P, 2] to obstacles [R, 3, 6] and the workspace edge.
+class ObstacleTerms(NamedTuple):
+    """Obstacle slots in a form that one distance formula serves for discs and boxes.
 
-    A point outside the workspace counts as negative clearance. Returns [R, ...] [m]. Computed
-    slot by slot on flat (R, M) arrays (this runs inside the batched operator step).
+    The distance of a point to slot ``k`` is ``|max(|p - centre| - half, 0)| +
+    min(max(|p - centre| - half), 0) - offset``: a box has ``half`` its half-extents and
+    ``offset`` 0; a disc has ``half`` 0 and ``offset`` its radius (the box terms then reduce to
+    ``|p - centre|``, exactly); an empty slot has ``offset = -inf`` (distance ``+inf``). The
+    values are bit-identical to :func:`sa_arm.geometry.sdf_obstacles`.
+
+    Attributes:
+        centre: Centres (R, K, 1, 2) [m].
+        half: Box half-extents, 0 for discs and empty slots (R, K, 1, 2) [m].
+        offset: Disc radii, 0 for boxes, ``-inf`` for empty slots (R, K, 1) [m].
+    """
+
+    centre: np.ndarray
+    half: np.ndarray
+    offset: np.ndarray
+
+    @staticmethod
+    def of(obstacles: np.ndarray) -> ObstacleTerms:
+        """Terms of obstacle encodings (R, K, 6)."""
+        present = obstacles[:, :, 0:1] > 0.5
+        box = obstacles[:, :, 1:2] > 0.5
+        centre = np.where(present, obstacles[:, :, 2:4], 0.0)
+        half = np.where(present & box, obstacles[:, :, 4:6], 0.0)
+        offset = np.where(present, np.where(box, 0.0, obstacles[:, :, 4:5]), -np.inf)
+        return ObstacleTerms(centre[:, :, None], half[:, :, None], offset)
+
+    def take(self, rows: np.ndarray) -> ObstacleTerms:
+        """The terms of ``rows`` only."""
+        return ObstacleTerms(self.centre[rows], self.half[rows], self.offset[rows])
+
+
+def obstacle_distance(points: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
+    """Distance of points (R, M, 2) to the nearest obstacle, per slot (R, K, M) [m].
+
+    Negative inside; ``+inf`` for empty slots.
+    """
+    d = np.subtract(points[:, None], terms.centre)
+    np.abs(d, out=d)
+    d -= terms.half  # q = |p - centre| - half
+    out = np.maximum(d, 0.0)
+    out *= out
+    dist = np.add(out[..., 0], out[..., 1])
+    np.sqrt(dist, out=dist)
+    inner = np.maximum(d[..., 0], d[..., 1])
+    np.minimum(inner, 0.0, out=inner)
+    dist += inner
+    dist -= terms.offset
+    return dist
+
+
+def _min_clearance(points: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
+    """Smallest distance of points [R, ..., P, 2] to obstacles and the workspace edge.
+
+    A point outside the workspace counts as negative clearance. Returns [R, ...] [m].
     """
     shape = points.shape
     pts = points.reshape(shape[0], -1, 2)
-    x, y = pts[..., 0], pts[..., 1]
-    best = np.minimum(np.minimum(x, _WS[0] - x), np.minimum(y, _WS[1] - y))
-    for k in range(obstacles.shape[1]):
-        o = obstacles[:, k]
-        present = o[:, 0] > 0.5
-        if not present.any():
-            continue
-        dx = np.abs(x - o[:, 2:3])
-        dy = np.abs(y - o[:, 3:4])
-        sx, sy = o[:, 4:5], o[:, 5:6]
-        disc = np.sqrt(dx * dx + dy * dy) - sx
-        qx, qy = dx - sx, dy - sy
-        box = np.sqrt(np.maximum(qx, 0.0) ** 2 + np.maximum(qy, 0.0) ** 2) + np.minimum(
-            np.maximum(qx, qy), 0.0
-        )
-        d = np.where((o[:, 1] > 0.5)[:, None], box, disc)
-        best = np.minimum(best, np.where(present[:, None], d, np.inf))
-    return best.reshape(shape[:-1]).min(axis=-1)
+    edge = np.minimum(pts, _WS - pts).reshape(shape[0], -1, shape[-2] * 2).min(axis=-1)
+    d = obstacle_distance(pts, terms)
+    d = d.reshape(shape[0], d.shape[1], -1, shape[-2]).min(axis=(1, 3))
+    return np.minimum(edge, d).reshape(shape[:-2])
 
 
 def plan_control_point(
@@ -79,6 +121,7 @@ def plan_control_point(
     clearance: np.ndarray,
     curvature: np.ndarray,
     left_first: np.ndarray,
+    terms: ObstacleTerms | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Control points of the paths ``p0 -> p2`` for R rows.
 
@@ -90,6 +133,7 @@ def plan_control_point(
             start's and end's own clearance where those are closer.
         curvature: Free-space bulge of each row (R,), as a fraction of the chord length.
         left_first: Whether each row passes on the left when both sides are as short (R,).
+        terms: ``ObstacleTerms.of(obstacles)``, if the caller has it already.
 
     Returns:
         Control points (R, 2) [m], and the indices of the rows for which no candidate clears
@@ -104,44 +148,37 @@ def plan_control_point(
     none = np.zeros(0, dtype=np.int64)
     if not (obstacles[:, :, 0] > 0.5).any():
         return c, none
-    ends = np.stack([p0, p2], axis=1)
-    need = np.minimum(clearance, 0.8 * _min_clearance(ends[:, :, None, :], obstacles).min(-1))
+    if terms is None:
+        terms = ObstacleTerms.of(obstacles)
+    # The start, the end and the free-space path, in one pass: (R, 2 + S).
+    pts = np.empty((p0.shape[0], 2 + _S.size, 2))
+    pts[:, 0] = p0
+    pts[:, 1] = p2
+    pts[:, 2:] = _B0[:, None] * p0[:, None] + _B1[:, None] * c[:, None] + _B2[:, None] * p2[:, None]
+    clear = _min_clearance(pts[:, :, None], terms)
+    need = np.minimum(clearance, 0.8 * clear[:, :2].min(-1))
     need = np.maximum(need, 0.0)
-    pts = (
-        _B0[None, :, None] * p0[:, None]
-        + _B1[None, :, None] * c[:, None]
-        + _B2[None, :, None] * p2[:, None]
-    )
-    blocked = np.flatnonzero(_min_clearance(pts, obstacles) < need)
+    blocked = np.flatnonzero(clear[:, 2:].min(-1) < need)
     if blocked.size == 0:
         return c, none
     c = c.copy()
-    failed = []
-    # Small bulges first; only rows they do not clear try the larger ones.
-    for bulges in (BULGES[:3], BULGES):
-        r = blocked
-        sign = np.where(left_first[r], 1.0, -1.0)
-        # Candidates ordered by |bulge|, preferred side first: (R, 2J).
-        bulge = np.stack([bulges[None, :] * sign[:, None], -bulges[None, :] * sign[:, None]], -1)
-        bulge = bulge.reshape(r.size, -1)
-        cand = mid[r, None, :] + normal[r, None, :] * (bulge * length[r, None])[..., None]
-        pts = (
-            _B0[None, None, :, None] * p0[r, None, None]
-            + _B1[None, None, :, None] * cand[:, :, None]
-            + _B2[None, None, :, None] * p2[r, None, None]
-        )
-        clear = _min_clearance(pts, obstacles[r])  # (R, 2J)
-        ok = clear >= need[r, None]
-        cleared = ok.any(axis=1)
-        best = np.where(cleared, np.argmax(ok, axis=1), np.argmax(clear, axis=1))
-        c[r] = cand[np.arange(r.size), best]
-        if bulges is BULGES:
-            best_clear = clear[np.arange(r.size), best]
-            failed.append(r[best_clear < np.minimum(MIN_SAFE_CLEARANCE, need[r])])
-        blocked = r[~cleared]
-        if blocked.size == 0:
-            break
-    return c, np.concatenate(failed) if failed else none
+    # Every candidate at once, ordered by |bulge|, preferred side first: (R, 2J). The smallest
+    # that clears wins; where none clears, the one with the most clearance.
+    r = blocked
+    bulge = _ORDERED_BULGES * np.where(left_first[r], 1.0, -1.0)[:, None]
+    cand = mid[r, None, :] + normal[r, None, :] * (bulge * length[r, None])[..., None]
+    pts = (
+        _B0[None, None, :, None] * p0[r, None, None]
+        + _B1[None, None, :, None] * cand[:, :, None]
+        + _B2[None, None, :, None] * p2[r, None, None]
+    )
+    clear = _min_clearance(pts, terms.take(r))  # (R, 2J)
+    need = need[r]
+    ok = clear >= need[:, None]
+    best = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))
+    i = np.arange(r.size)
+    c[r] = cand[i, best]
+    return c, r[clear[i, best] < np.minimum(MIN_SAFE_CLEARANCE, need)]
 
 
 MIN_SAFE_CLEARANCE = 0.006
@@ -180,8 +217,9 @@ def plan_via_point(
     leg1 = p0[:, None, None, :] + (q[:, :, None, :] - p0[:, None, None, :]) * seg
     leg1 = np.concatenate([leg1, q[:, :, None, :]], axis=2)
     leg2 = q[:, :, None, :] + (p2[:, None, None, :] - q[:, :, None, :]) * seg
-    clear1 = np.where(present, _min_clearance(leg1, obstacles), -np.inf)
-    clear2 = _min_clearance(leg2, obstacles)
+    terms = ObstacleTerms.of(obstacles)
+    clear1 = np.where(present, _min_clearance(leg1, terms), -np.inf)
+    clear2 = _min_clearance(leg2, terms)
     route = np.linalg.norm(q - p0[:, None], axis=-1) + np.linalg.norm(p2[:, None] - q, axis=-1)
     far = np.linalg.norm(q - p0[:, None], axis=-1) >= 2.0 * clearance[:, None]
     ok1 = (clear1 >= MIN_SAFE_CLEARANCE) & far
