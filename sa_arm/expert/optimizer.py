@@ -9,15 +9,30 @@ Levenberg-Marquardt style, each solving the banded normal equations with
 Initialisation is the exact solution of the quadratic part (smoothness + goal tracking; one banded
 solve). If that ends infeasible (a clearance local minimum through an obstacle), the solver
 restarts from the shortest free polyline around the obstacles (:mod:`sa_arm.expert.detour`),
-re-timed to the world's limits, and keeps the best feasible solution. The returned trajectory is
-always checked against the hard limits; anything infeasible or unconverged says so in
-:attr:`TrajectoryResult.converged` and :attr:`TrajectoryResult.status`.
+re-timed to the world's limits, and keeps the best feasible solution.
+
+Only if both of those fail (about 0.3 % of the expert-dataset problems), the *fallback* runs, so a
+problem solved by them gets the very same trajectory as without it. Its initialisation brakes the
+start velocity to rest along its own direction and then follows the shortest free polyline from
+that stopping point (the detour above ignores the start velocity's direction, and the large first
+steps it causes can carry the path through a thin obstacle). Its LM iterations are capped in step
+length (:attr:`SolverConfig.fallback_max_step`, so no step tunnels through an obstacle) and get a
+larger budget. If that stationary point still breaks a hard limit by a little (typically the
+workspace edge: in a gap between an obstacle and the edge narrower than the preferred clearance,
+the soft preferred-clearance term outweighs the soft workspace hinge), the weights of the violated
+limits are raised by :attr:`SolverConfig.escalation_factor` and LM continues from there (a penalty
+continuation), up to :attr:`SolverConfig.escalation_rounds` times. Such a result is a stationary
+point of the problem with the raised weights; its status says so, and its reported cost is that
+of the original problem.
+
+The returned trajectory is always checked against the hard limits; anything infeasible or
+unconverged says so in :attr:`TrajectoryResult.converged` and :attr:`TrajectoryResult.status`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg import LinAlgError, solveh_banded
@@ -37,6 +52,10 @@ from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
 
 FEASIBILITY_TOL = 1e-6
 """Tolerance of the hard-limit checks [m], [m/s], [m/s^2]."""
+DETOUR_EXTRA_CLEARANCE = 0.003
+"""Clearance of the detour polylines beyond the hinge's target ``margin + margin_slack`` [m]."""
+RETIME_ACCEL_FRACTION = 0.8
+"""Fraction of the acceleration target the re-timed initialisations change speed by [-]."""
 
 
 class InfeasibleProblemError(SaArmError, ValueError):
@@ -55,6 +74,19 @@ class SolverConfig:
         damping: Initial Marquardt damping, relative to the diagonal of J^T J [-].
         line_search_steps: Step halvings tried before the damping is raised [-].
         detours: Try via-point initialisations around blocking obstacles.
+        fallback: When the direct and the detour attempts both fail, try the brake-then-detour
+            initialisation with capped steps and limit-weight escalation (module docstring);
+            only with ``detours``.
+        fallback_iterations: Iterations of each fallback LM run [-].
+        fallback_line_search_steps: Damping increases tried per fallback LM iteration [-] (the
+            damping grows 4-fold per try; 40 tries span 24 decades, enough to find a decrease
+            from any non-stationary point, where 20 can stall a capped step near a hinge).
+        fallback_max_step: Largest position change of one fallback LM step, any coordinate [m];
+            well below the thinnest obstacle's half-width plus the margin (2.2 cm), so that a
+            step cannot jump across an obstacle.
+        escalation_factor: Factor on the weight of each violated hard limit per escalation
+            round [-].
+        escalation_rounds: Escalation rounds at most [-].
     """
 
     problem: ProblemConfig = field(default_factory=ProblemConfig)
@@ -64,6 +96,12 @@ class SolverConfig:
     damping: float = 1e-3
     line_search_steps: int = 20
     detours: bool = True
+    fallback: bool = True
+    fallback_iterations: int = 300
+    fallback_line_search_steps: int = 40
+    fallback_max_step: float = 0.005
+    escalation_factor: float = 10.0
+    escalation_rounds: int = 3
 
 
 @dataclass(frozen=True)
@@ -96,11 +134,13 @@ class TrajectoryResult:
         velocities: Velocities ``v_t`` (T+1, 2) [m/s]; ``v_0`` the start velocity.
         commands: Commands ``u_t`` (T+1, 2) [m/s] that drive the planar world from
             ``(x_t, v_t)`` to ``(x_{t+1}, v_{t+1})`` (the motion network's labels).
-        cost: Final value of half the squared residual sum [-].
+        cost: Final value of half the squared residual sum, with the weights of ``cfg`` also
+            after a fallback escalation [-].
         violation: Hard-limit excess of the returned trajectory.
         converged: The solver stopped on its tolerances *and* the trajectory is feasible.
         iterations: LM iterations in total over all initialisations [-].
-        status: Why the solver stopped, in words.
+        status: Why the solver stopped, in words; names the fallback (and any raised weights)
+            when it ran.
     """
 
     positions: np.ndarray
@@ -161,19 +201,32 @@ def _violation(P: np.ndarray, obs: np.ndarray, cfg: ProblemConfig) -> Violation:
 
 
 def _solve_lm(
-    res: Residuals, z0: np.ndarray, cfg: SolverConfig
+    res: Residuals,
+    z0: np.ndarray,
+    cfg: SolverConfig,
+    max_iterations: int | None = None,
+    max_step: float = math.inf,
+    line_search_steps: int | None = None,
 ) -> tuple[np.ndarray, float, int, str]:
-    """Levenberg-Marquardt from ``z0`` (T-1, 2); returns (z, cost, iterations, status)."""
+    """Levenberg-Marquardt from ``z0`` (T-1, 2); returns (z, cost, iterations, status).
+
+    Args:
+        max_iterations: Iteration budget (default ``cfg.max_iterations``) [-].
+        max_step: Steps whose largest coordinate change exceeds this are shortened to it [m].
+        line_search_steps: Damping increases per iteration (default ``cfg.line_search_steps``).
+    """
+    budget = cfg.max_iterations if max_iterations is None else max_iterations
+    tries = cfg.line_search_steps if line_search_steps is None else line_search_steps
     z = z0
     terms = res.cost_terms(res.padded(z))
     f = res.cost(terms)
     lam = None
-    for it in range(1, cfg.max_iterations + 1):
+    for it in range(1, budget + 1):
         ab, g = res.normal_equations(terms)
         if lam is None:
             lam = cfg.damping
         scale = np.maximum(ab[BANDWIDTH], 1e-6 * float(np.max(ab[BANDWIDTH])))
-        for _ in range(cfg.line_search_steps):
+        for _ in range(tries):
             abd = ab.copy()
             abd[BANDWIDTH] += lam * scale
             try:
@@ -181,6 +234,10 @@ def _solve_lm(
             except LinAlgError:
                 lam *= 10.0
                 continue
+            if max_step < math.inf:
+                longest = float(np.max(np.abs(step)))
+                if longest > max_step:
+                    step *= max_step / longest
             z_new = z + step.reshape(-1, 2)
             t_new = res.cost_terms(res.padded(z_new))
             f_new = res.cost(t_new)
@@ -195,7 +252,7 @@ def _solve_lm(
         lam = max(lam / 10.0, 1e-12)
         if decrease <= cfg.ftol * max(f, 1e-12) or dx <= cfg.xtol:
             return z, f, it, "converged"
-    return z, f, cfg.max_iterations, "iteration limit"
+    return z, f, budget, "iteration limit"
 
 
 def _quadratic_init(res: Residuals, via: list[tuple[int, np.ndarray]], w_via: float) -> np.ndarray:
@@ -220,22 +277,39 @@ def _quadratic_init(res: Residuals, via: list[tuple[int, np.ndarray]], w_via: fl
 def _retime(res: Residuals, path: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
     """Re-time a geometric path so that it respects the world's limits (a feasible-ish init).
 
+    The path starts at the start state with its speed (not its direction). Returns (T-1, 2) [m].
+    """
+    speed = float(np.linalg.norm(res.start_velocity))
+    return _retime_along(res.start, speed, path, res.goal, res.T - 1, cfg)
+
+
+def _retime_along(
+    start: np.ndarray,
+    speed: float,
+    path: np.ndarray,
+    goal: np.ndarray,
+    steps: int,
+    cfg: ProblemConfig,
+) -> np.ndarray:
+    """``steps`` positions along ``start -> path -> goal`` [m] from ``speed`` [m/s].
+
     Simulates the planar world's first-order response along the path's arc length: the command
     is the largest speed that can still brake to rest at the goal, capped at the speed target;
-    the speed change per step is capped by the acceleration target. Returns (T-1, 2) [m].
+    the speed change per step is capped by :data:`RETIME_ACCEL_FRACTION` of the acceleration
+    target. Returns (steps, 2) [m].
     """
-    pts = np.vstack([res.start, path, res.goal])
+    pts = np.vstack([start, path, goal])
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     length = float(arc[-1])
     k = RESPONSE_GAIN
     v_cap = cfg.speed_target
-    dv_cap = 0.8 * cfg.accel_target * DT
+    dv_cap = RETIME_ACCEL_FRACTION * cfg.accel_target * DT
     brake = 0.5 * cfg.accel_target
-    v = min(float(np.linalg.norm(res.start_velocity)), v_cap)
+    v = min(speed, v_cap)
     s = 0.0
-    out = np.empty(res.T - 1)
-    for t in range(res.T - 1):
+    out = np.empty(steps)
+    for t in range(steps):
         cmd = min(v_cap, math.sqrt(2.0 * brake * max(length - s, 0.0)))
         v = v + max(-dv_cap, min(dv_cap, k * (cmd - v)))
         s = min(s + v * DT, length)
@@ -243,13 +317,96 @@ def _retime(res: Residuals, path: np.ndarray, cfg: ProblemConfig) -> np.ndarray:
     return np.stack([np.interp(out, arc, pts[:, 0]), np.interp(out, arc, pts[:, 1])], axis=-1)
 
 
+def _detour_clearance(cfg: ProblemConfig) -> float:
+    """Clearance of the detour polylines from the obstacles [m]."""
+    return cfg.margin + cfg.margin_slack + DETOUR_EXTRA_CLEARANCE
+
+
 def _detour_inits(res: Residuals, cfg: ProblemConfig) -> list[np.ndarray]:
     """The shortest free polyline around the obstacles, re-timed (empty if there is none)."""
-    clearance = cfg.margin + cfg.margin_slack + 0.003
-    pts = shortest_free_path(res.start, res.goal, res.obstacles, clearance)
+    pts = shortest_free_path(res.start, res.goal, res.obstacles, _detour_clearance(cfg))
     if pts is None:
         return []
     return [_retime(res, _resample(pts, res.T), cfg)]
+
+
+def _brake_to_rest(res: Residuals, cfg: ProblemConfig) -> np.ndarray:
+    """Positions (n, 2) [m] of braking from the start state to rest along its velocity.
+
+    The speed falls by :data:`RETIME_ACCEL_FRACTION` of the acceleration target per step, the
+    direction is kept; the last row is the stopping point (empty when the start is at rest).
+    """
+    dv = RETIME_ACCEL_FRACTION * cfg.accel_target * DT
+    p = res.start.copy()
+    v = res.start_velocity.copy()
+    out = []
+    speed = float(np.linalg.norm(v))
+    while speed > 0.0 and len(out) < res.T - 2:
+        slower = max(0.0, speed - dv)
+        v = v * (slower / speed)
+        p = p + v * DT
+        out.append(p.copy())
+        speed = slower
+    return np.array(out).reshape(-1, 2)
+
+
+def _brake_detour_init(res: Residuals, cfg: ProblemConfig) -> np.ndarray | None:
+    """Brake to rest along the start velocity, then the re-timed shortest free polyline.
+
+    Returns (T-1, 2) [m], or ``None`` without a free path from the stopping point.
+    """
+    head = _brake_to_rest(res, cfg)
+    stop = head[-1] if len(head) else res.start
+    pts = shortest_free_path(stop, res.goal, res.obstacles, _detour_clearance(cfg))
+    if pts is None:
+        return None
+    tail = _retime_along(stop, 0.0, pts[1:-1], res.goal, res.T - 1 - len(head), cfg)
+    return np.vstack([head, tail])
+
+
+_ESCALATED = {"speed": "w_limit", "workspace": "w_limit", "accel": "w_accel_limit"}
+"""Weight of :class:`ProblemConfig` that prices each :class:`Violation` field (but clearance)."""
+
+
+def _fallback(res: Residuals, cfg: SolverConfig) -> tuple[np.ndarray | None, str, int]:
+    """The fallback attempt (module docstring): ``(z or None, note, iterations)``.
+
+    ``z`` (T-1, 2) [m] is converged *and* feasible when it is not ``None``.
+    """
+    pc = cfg.problem
+    z0 = _brake_detour_init(res, pc)
+    if z0 is None:
+        return None, "no free path for the fallback", 0
+    solve = {
+        "max_iterations": cfg.fallback_iterations,
+        "max_step": cfg.fallback_max_step,
+        "line_search_steps": cfg.fallback_line_search_steps,
+    }
+    z, _, iterations, status = _solve_lm(res, z0, cfg, **solve)
+    weights = {"w_limit": pc.w_limit, "w_accel_limit": pc.w_accel_limit, "w_clear": pc.w_clear}
+    for rounds in range(cfg.escalation_rounds + 1):
+        if status != "converged":
+            return None, f"fallback: {status}", iterations
+        viol = _violation(res.padded(z), res.obstacles, pc)
+        if viol.feasible:
+            raised = [
+                f"{k} x{v / getattr(pc, k):g}" for k, v in weights.items() if v > getattr(pc, k)
+            ]
+            how = f", {', '.join(raised)}" if raised else ""
+            return z, f"fallback: brake-then-detour init{how}", iterations
+        if rounds == cfg.escalation_rounds:
+            break
+        names = {_ESCALATED[k] for k in _ESCALATED if getattr(viol, k) > FEASIBILITY_TOL}
+        if viol.clearance > FEASIBILITY_TOL:
+            names.add("w_clear")
+        for k in names:
+            weights[k] *= cfg.escalation_factor
+        stiff = Residuals(
+            res.start, res.start_velocity, res.goal, res.obstacles, replace(pc, **weights)
+        )
+        z, _, it, status = _solve_lm(stiff, z, cfg, **solve)
+        iterations += it
+    return None, f"fallback: infeasible after {cfg.escalation_rounds} escalations", iterations
 
 
 def _resample(pts: np.ndarray, n: int) -> np.ndarray:
@@ -309,12 +466,21 @@ def optimize_trajectory(
             candidates += _detour_inits(res, pc)
             tried_detours = True
     assert first is not None
+    note = ""
+    if best is None and cfg.fallback and cfg.detours:
+        z_fb, note, it = _fallback(res, cfg)
+        iterations += it
+        if z_fb is not None:
+            # The cost of the original problem (the escalated weights only steered LM there).
+            best = (res.cost(res.cost_terms(res.padded(z_fb))), z_fb, "converged")
     f, z, status = best if best is not None else first
     P = res.padded(z)
     viol = _violation(P, obs, pc)
     converged = status == "converged" and viol.feasible
     if status == "converged" and not viol.feasible:
         status = f"infeasible local minimum ({viol})"
+    if note:
+        status = f"{status} ({note})"
     positions = P[1:-1]
     velocities = (P[1:-1] - P[:-2]) / DT
     return TrajectoryResult(
