@@ -54,9 +54,9 @@ from sa_arm.operators.params import (
     ParticipantParams,
 )
 from sa_arm.operators.paths import (
-    bezier,
     bezier_length,
-    bezier_tangent,
+    bezier_planes,
+    bezier_tangent_planes,
     plan_control_point,
     plan_via_point,
 )
@@ -100,7 +100,11 @@ class SimulatedParticipants:
         self.delay = np.maximum(_steps(p["feedback_delay"]), 1)
         self.history = int(self.delay.max()) + 2
         self.dwell = np.maximum(_steps(p["dwell"]), 1)
+        self.hesitation_steps = _steps(p["hesitation_duration"])
         self.peak = p["peak_speed"] * MAX_SPEED
+        # Flat index into the (history, N) ring buffer of the sample row i sees at t % history.
+        h = np.arange(self.history)[:, None]
+        self._seen_index = ((h - self.delay) % self.history) * self.n + np.arange(self.n)
 
     def describe(self, i: int) -> dict[str, Any]:
         return {"model": "SimulatedParticipant", **self.params[i].to_dict()}
@@ -125,23 +129,26 @@ class SimulatedParticipants:
             decoy_pick[i] = rng.integers(N_OBJECTS - 1)
         self.target = np.array([s.target for s in scenes])
         self._obstacles_present = any(s.obstacles for s in scenes)
+        self._innovation = np.ascontiguousarray(self.heading_innov.T)  # (T, N): one row a step
         self.left_first = u[:, 0] < p["left_bias"]
         self.hesitate = u[:, 1] < p["hesitation_probability"]
         self.hesitate_at = 1 + (u[:, 2] * 2).astype(np.int64)  # after submovement 1 or 2
         self.decoy = u[:, 3] < p["decoy_probability"]
         self.decoy_object = np.where(decoy_pick >= self.target, decoy_pick + 1, decoy_pick)
         start = np.stack([s.start for s in scenes])
-        self.hist_pos = np.repeat(start[:, None, :], self.history, axis=1)
-        self.hist_vel = np.zeros((n, self.history, 2))
+        # What the person has seen: position x, y and velocity x, y planes, (4, history, N).
+        self.hist = np.zeros((4, self.history, n))
+        self.hist[0:2] = start.T[:, None, :]
         self.t = 0
         self.mode = np.full(n, _WAIT)
         self.wait_until = _steps(p["reaction_time"])
         self.t0 = np.zeros(n, dtype=np.int64)
         self.duration = np.ones(n)
         self.abort_tau = np.ones(n)
-        self.p0 = start.copy()
-        self.c = start.copy()
-        self.p2 = start.copy()
+        # The current submovement's path, as (2, N) x/y planes.
+        self.p0 = start.T.copy()
+        self.c = start.T.copy()
+        self.p2 = start.T.copy()
         self.n_sub = np.zeros(n, dtype=np.int64)
         self.presses = np.zeros(n, dtype=np.int64)
         self.heading = np.zeros(n)
@@ -153,11 +160,9 @@ class SimulatedParticipants:
         t = self.t
         h = self.history
         slot = t % h
-        self.hist_pos[:, slot] = view.position
-        self.hist_vel[:, slot] = view.velocity
-        seen = (t - self.delay) % h
-        seen_pos = self.hist_pos[self.rows, seen]
-        seen_vel = self.hist_vel[self.rows, seen]
+        self.hist[0:2, slot] = view.position.T
+        self.hist[2:4, slot] = view.velocity.T
+        seen = np.take(self.hist.reshape(4, -1), self._seen_index[slot], axis=1)  # (4, N)
         phase = view.phase
         active = (phase == _REACH) | (phase == _CARRY)
         # Phase changes the person sees (grasp closed, object placed): plan anew after a dwell.
@@ -174,7 +179,7 @@ class SimulatedParticipants:
             aborted = ending & (self.abort_tau < 1.0)
             pause = np.where(aborted, 0, self.dwell)
             hes = ending & self.hesitate & (phase == _REACH) & (self.n_sub == self.hesitate_at)
-            pause = pause + np.where(hes, _steps(self._p["hesitation_duration"]), 0)
+            pause = pause + np.where(hes, self.hesitation_steps, 0)
             self.hesitate &= ~hes
             self.mode = np.where(ending, _WAIT, self.mode)
             self.wait_until = np.where(ending, t + pause, self.wait_until)
@@ -182,23 +187,25 @@ class SimulatedParticipants:
         grasp = np.zeros(self.n, dtype=bool)
         deciding = active & (self.mode == _WAIT) & (t >= self.wait_until)
         if deciding.any():
-            grasp = self._decide(np.flatnonzero(deciding), view, seen_pos, seen_vel)
-        # Command.
+            grasp = self._decide(np.flatnonzero(deciding), view, seen)
+        # Command, on x/y planes.
         moving = active & (self.mode == _MOVE)
-        vel = np.zeros((self.n, 2))
         if moving.any():
-            vel = self._submovement_velocity(t, seen_pos) * moving[:, None]
+            vx, vy = self._submovement_velocity(t, seen[0:2]) * moving
+        else:
+            vx = vy = np.zeros(self.n)
         self.heading = (
-            _OU_DECAY * self.heading
-            + _OU_INNOVATION * self.heading_innov[:, min(t, self.max_steps)]
+            _OU_DECAY * self.heading + _OU_INNOVATION * self._innovation[min(t, self.max_steps)]
         )
         angle = self.heading * self._p["heading_noise"]
         cos, sin = np.cos(angle), np.sin(angle)
-        vel = np.stack(
-            [cos * vel[:, 0] - sin * vel[:, 1], sin * vel[:, 0] + cos * vel[:, 1]], axis=-1
-        )
-        speed = np.sqrt(vel[:, 0] ** 2 + vel[:, 1] ** 2)
-        vel *= np.minimum(1.0, MAX_SPEED / np.maximum(speed, 1e-12))[:, None]
+        rx = cos * vx - sin * vy
+        ry = sin * vx + cos * vy
+        speed = np.sqrt(rx**2 + ry**2)
+        scale = np.minimum(1.0, MAX_SPEED / np.maximum(speed, 1e-12))
+        vel = np.empty((self.n, 2))
+        np.multiply(rx, scale, out=vel[:, 0])
+        np.multiply(ry, scale, out=vel[:, 1])
         self.t = t + 1
         return vel, grasp
 
@@ -215,24 +222,26 @@ class SimulatedParticipants:
         tol = np.where(carry, view.place_radius[rows], obj_tol) * self._p["accuracy"][rows]
         return goal, tol, decoy
 
-    def _decide(
-        self, rows: np.ndarray, view: PlanarView, seen_pos: np.ndarray, seen_vel: np.ndarray
-    ) -> np.ndarray:
-        """Press grasp where the gripper looks on the goal, else plan the next submovement."""
+    def _decide(self, rows: np.ndarray, view: PlanarView, seen: np.ndarray) -> np.ndarray:
+        """Press grasp where the gripper looks on the goal, else plan the next submovement.
+
+        ``seen`` holds the seen position and velocity planes (4, N) [m, m/s].
+        """
         grasp = np.zeros(self.n, dtype=bool)
         goal, tol, decoy = self._goal(rows, view)
-        here = seen_pos[rows]
+        seen = seen[:, rows].T  # (R, 4)
+        here = seen[:, 0:2]
         err = np.linalg.norm(goal - here, axis=-1)
         press = (err <= tol) & ~decoy & (self.presses[rows] < 2)
         pr = rows[press]
         grasp[pr] = True
         self.presses[pr] += 1
         self.wait_until[pr] = self.t + self.delay[pr] + 1  # look whether it worked
-        plan = rows[~press]
+        keep = ~press
+        plan = rows[keep]
         if plan.size:
-            self._plan(
-                plan, goal[~press], tol[~press], decoy[~press], seen_pos[plan], seen_vel[plan], view
-            )
+            seen = seen[keep]
+            self._plan(plan, goal[keep], tol[keep], decoy[keep], seen[:, 0:2], seen[:, 2:4], view)
         return grasp
 
     def _plan(
@@ -289,9 +298,9 @@ class SimulatedParticipants:
         z = self.endpoint_noise[rows, k]
         end = goal + approach * (sd_along * z[:, 0])[:, None]
         end += across * (PERPENDICULAR_NOISE_RATIO * sd_along * z[:, 1])[:, None]
-        self.p0[rows] = start
-        self.c[rows] = c + (end - goal) * 0.5
-        self.p2[rows] = end
+        self.p0[:, rows] = start.T
+        self.c[:, rows] = (c + (end - goal) * 0.5).T
+        self.p2[:, rows] = end.T
         self.duration[rows] = duration
         self.t0[rows] = self.t
         self.abort_tau[rows] = np.where(
@@ -302,14 +311,15 @@ class SimulatedParticipants:
         self.presses[rows] = 0
 
     def _submovement_velocity(self, t: int, seen_pos: np.ndarray) -> np.ndarray:
+        """Feed-forward plus corrective velocity of every row, as (2, N) planes [m/s]."""
         tau = np.clip((t - self.t0) * DT / self.duration, 0.0, 1.0)
         s = tau**3 * (10 - 15 * tau + 6 * tau**2)
         ds = 30 * tau**2 * (1 - tau) ** 2
-        v_ff = bezier_tangent(self.p0, self.c, self.p2, s) * (ds / self.duration)[:, None]
+        v_ff = bezier_tangent_planes(self.p0, self.c, self.p2, s) * (ds / self.duration)
         tau_seen = np.clip((t - self.delay - self.t0) * DT / self.duration, 0.0, 1.0)
         s_seen = tau_seen**3 * (10 - 15 * tau_seen + 6 * tau_seen**2)
-        intended = bezier(self.p0, self.c, self.p2, s_seen)
-        return v_ff + (intended - seen_pos) * self._p["feedback_gain"][:, None]
+        intended = bezier_planes(self.p0, self.c, self.p2, s_seen)
+        return v_ff + (intended - seen_pos) * self._p["feedback_gain"]
 
 
 class SimulatedParticipant:

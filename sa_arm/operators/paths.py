@@ -40,6 +40,18 @@ def bezier_tangent(p0: np.ndarray, c: np.ndarray, p2: np.ndarray, s: np.ndarray)
     return 2 * (1 - s) * (c - p0) + 2 * s * (p2 - c)
 
 
+def bezier_planes(p0: np.ndarray, c: np.ndarray, p2: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """:func:`bezier` on x/y planes: points (2, N) [m] at ``s`` (N,); the same values."""
+    return (1 - s) ** 2 * p0 + 2 * s * (1 - s) * c + s**2 * p2
+
+
+def bezier_tangent_planes(
+    p0: np.ndarray, c: np.ndarray, p2: np.ndarray, s: np.ndarray
+) -> np.ndarray:
+    """:func:`bezier_tangent` on x/y planes (2, N) [m]; the same values."""
+    return 2 * (1 - s) * (c - p0) + 2 * s * (p2 - c)
+
+
 def bezier_length(p0: np.ndarray, c: np.ndarray, p2: np.ndarray) -> np.ndarray:
     """Approximate arc length [m]: (2 (|c - p0| + |p2 - c|) + |p2 - p0|) / 3."""
     a = np.linalg.norm(c - p0, axis=-1)
@@ -51,67 +63,86 @@ def bezier_length(p0: np.ndarray, c: np.ndarray, p2: np.ndarray) -> np.ndarray:
 class ObstacleTerms(NamedTuple):
     """Obstacle slots in a form that one distance formula serves for discs and boxes.
 
-    The distance of a point to slot ``k`` is ``|max(|p - centre| - half, 0)| +
-    min(max(|p - centre| - half), 0) - offset``: a box has ``half`` its half-extents and
+    With ``q = |p - centre| - half`` per axis, the distance of a point to a slot is
+    ``|max(q, 0)| + min(max(qx, qy), 0) - offset``: a box has ``half`` its half-extents and
     ``offset`` 0; a disc has ``half`` 0 and ``offset`` its radius (the box terms then reduce to
     ``|p - centre|``, exactly); an empty slot has ``offset = -inf`` (distance ``+inf``). The
-    values are bit-identical to :func:`sa_arm.geometry.sdf_obstacles`.
+    values are bit-identical to :func:`sa_arm.geometry.sdf_obstacles`. Every field is
+    (R, K, 1), to broadcast against points (R, 1, M).
 
     Attributes:
-        centre: Centres (R, K, 1, 2) [m].
-        half: Box half-extents, 0 for discs and empty slots (R, K, 1, 2) [m].
-        offset: Disc radii, 0 for boxes, ``-inf`` for empty slots (R, K, 1) [m].
+        cx: Centre x [m].
+        cy: Centre y [m].
+        hx: Box half-width, 0 for discs and empty slots [m].
+        hy: Box half-height, 0 for discs and empty slots [m].
+        offset: Disc radius, 0 for boxes, ``-inf`` for empty slots [m].
     """
 
-    centre: np.ndarray
-    half: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    hx: np.ndarray
+    hy: np.ndarray
     offset: np.ndarray
 
     @staticmethod
     def of(obstacles: np.ndarray) -> ObstacleTerms:
         """Terms of obstacle encodings (R, K, 6)."""
         present = obstacles[:, :, 0:1] > 0.5
-        box = obstacles[:, :, 1:2] > 0.5
+        box = present & (obstacles[:, :, 1:2] > 0.5)
         centre = np.where(present, obstacles[:, :, 2:4], 0.0)
-        half = np.where(present & box, obstacles[:, :, 4:6], 0.0)
+        half = np.where(box, obstacles[:, :, 4:6], 0.0)
         offset = np.where(present, np.where(box, 0.0, obstacles[:, :, 4:5]), -np.inf)
-        return ObstacleTerms(centre[:, :, None], half[:, :, None], offset)
+        return ObstacleTerms(
+            centre[..., 0:1], centre[..., 1:2], half[..., 0:1], half[..., 1:2], offset
+        )
 
     def take(self, rows: np.ndarray) -> ObstacleTerms:
         """The terms of ``rows`` only."""
-        return ObstacleTerms(self.centre[rows], self.half[rows], self.offset[rows])
+        return ObstacleTerms(*(a[rows] for a in self))
 
 
-def obstacle_distance(points: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
-    """Distance of points (R, M, 2) to the nearest obstacle, per slot (R, K, M) [m].
+def obstacle_distance(x: np.ndarray, y: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
+    """Distance of points (coordinates x, y: (R, M)) to each obstacle slot, (R, K, M) [m].
 
     Negative inside; ``+inf`` for empty slots.
     """
-    d = np.subtract(points[:, None], terms.centre)
-    np.abs(d, out=d)
-    d -= terms.half  # q = |p - centre| - half
-    out = np.maximum(d, 0.0)
-    out *= out
-    dist = np.add(out[..., 0], out[..., 1])
+    qx = np.subtract(x[:, None], terms.cx)
+    np.abs(qx, out=qx)
+    qx -= terms.hx
+    qy = np.subtract(y[:, None], terms.cy)
+    np.abs(qy, out=qy)
+    qy -= terms.hy
+    dist = np.maximum(qx, 0.0)
+    dist *= dist
+    out_y = np.maximum(qy, 0.0)
+    out_y *= out_y
+    dist += out_y
     np.sqrt(dist, out=dist)
-    inner = np.maximum(d[..., 0], d[..., 1])
-    np.minimum(inner, 0.0, out=inner)
-    dist += inner
+    np.maximum(qx, qy, out=qx)
+    np.minimum(qx, 0.0, out=qx)
+    dist += qx
     dist -= terms.offset
     return dist
 
 
-def _min_clearance(points: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
-    """Smallest distance of points [R, ..., P, 2] to obstacles and the workspace edge.
+def _min_clearance(x: np.ndarray, y: np.ndarray, terms: ObstacleTerms) -> np.ndarray:
+    """Smallest distance of points to obstacles and the workspace edge [m].
 
-    A point outside the workspace counts as negative clearance. Returns [R, ...] [m].
+    Args:
+        x: Point x coordinates (R, P, G): P points along each of G paths per row [m].
+        y: Point y coordinates, the same shape [m].
+        terms: The obstacles of the R rows.
+
+    Returns:
+        The smallest clearance along each path, (R, G) [m]; a point outside the workspace
+        counts as negative clearance.
     """
-    shape = points.shape
-    pts = points.reshape(shape[0], -1, 2)
-    edge = np.minimum(pts, _WS - pts).reshape(shape[0], -1, shape[-2] * 2).min(axis=-1)
-    d = obstacle_distance(pts, terms)
-    d = d.reshape(shape[0], d.shape[1], -1, shape[-2]).min(axis=(1, 3))
-    return np.minimum(edge, d).reshape(shape[:-2])
+    shape = x.shape
+    x = x.reshape(shape[0], -1)
+    y = y.reshape(shape[0], -1)
+    d = obstacle_distance(x, y, terms).min(axis=1)
+    np.minimum(d, np.minimum(np.minimum(x, _WS[0] - x), np.minimum(y, _WS[1] - y)), out=d)
+    return d.reshape(shape).min(axis=1)
 
 
 def plan_control_point(
@@ -150,12 +181,17 @@ def plan_control_point(
         return c, none
     if terms is None:
         terms = ObstacleTerms.of(obstacles)
-    # The start, the end and the free-space path, in one pass: (R, 2 + S).
-    pts = np.empty((p0.shape[0], 2 + _S.size, 2))
-    pts[:, 0] = p0
-    pts[:, 1] = p2
-    pts[:, 2:] = _B0[:, None] * p0[:, None] + _B1[:, None] * c[:, None] + _B2[:, None] * p2[:, None]
-    clear = _min_clearance(pts[:, :, None], terms)
+    # The start, the end and the free-space path, in one pass: (R, 2 + S) per coordinate.
+    # (Points are built on x and y planes: the same values, without broadcasting over a
+    # trailing axis of 2.)
+    xy = []
+    for a in range(2):
+        pts = np.empty((p0.shape[0], 2 + _S.size))
+        pts[:, 0] = p0[:, a]
+        pts[:, 1] = p2[:, a]
+        pts[:, 2:] = _B0 * p0[:, a, None] + _B1 * c[:, a, None] + _B2 * p2[:, a, None]
+        xy.append(pts[:, None])
+    clear = _min_clearance(*xy, terms)
     need = np.minimum(clearance, 0.8 * clear[:, :2].min(-1))
     need = np.maximum(need, 0.0)
     blocked = np.flatnonzero(clear[:, 2:].min(-1) < need)
@@ -166,18 +202,20 @@ def plan_control_point(
     # that clears wins; where none clears, the one with the most clearance.
     r = blocked
     bulge = _ORDERED_BULGES * np.where(left_first[r], 1.0, -1.0)[:, None]
-    cand = mid[r, None, :] + normal[r, None, :] * (bulge * length[r, None])[..., None]
-    pts = (
-        _B0[None, None, :, None] * p0[r, None, None]
-        + _B1[None, None, :, None] * cand[:, :, None]
-        + _B2[None, None, :, None] * p2[r, None, None]
-    )
-    clear = _min_clearance(pts, terms.take(r))  # (R, 2J)
+    bulge *= length[r, None]
+    cand = [mid[r, a, None] + normal[r, a, None] * bulge for a in range(2)]  # (R, 2J) each
+    b0, b1, b2 = _B0[:, None], _B1[:, None], _B2[:, None]
+    xy = [
+        b0 * p0[r, a, None, None] + b1 * cand[a][:, None, :] + b2 * p2[r, a, None, None]
+        for a in range(2)
+    ]  # (R, S, 2J) each
+    clear = _min_clearance(*xy, terms.take(r))  # (R, 2J)
     need = need[r]
     ok = clear >= need[:, None]
     best = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))
     i = np.arange(r.size)
-    c[r] = cand[i, best]
+    c[r, 0] = cand[0][i, best]
+    c[r, 1] = cand[1][i, best]
     return c, r[clear[i, best] < np.minimum(MIN_SAFE_CLEARANCE, need)]
 
 
@@ -218,8 +256,10 @@ def plan_via_point(
     leg1 = np.concatenate([leg1, q[:, :, None, :]], axis=2)
     leg2 = q[:, :, None, :] + (p2[:, None, None, :] - q[:, :, None, :]) * seg
     terms = ObstacleTerms.of(obstacles)
-    clear1 = np.where(present, _min_clearance(leg1, terms), -np.inf)
-    clear2 = _min_clearance(leg2, terms)
+    leg1 = leg1.transpose(0, 2, 1, 3)  # (R, points, candidates, 2)
+    leg2 = leg2.transpose(0, 2, 1, 3)
+    clear1 = np.where(present, _min_clearance(leg1[..., 0], leg1[..., 1], terms), -np.inf)
+    clear2 = _min_clearance(leg2[..., 0], leg2[..., 1], terms)
     route = np.linalg.norm(q - p0[:, None], axis=-1) + np.linalg.norm(p2[:, None] - q, axis=-1)
     far = np.linalg.norm(q - p0[:, None], axis=-1) >= 2.0 * clearance[:, None]
     ok1 = (clear1 >= MIN_SAFE_CLEARANCE) & far
