@@ -84,6 +84,9 @@ class PlanarWorldBatch:
             self._obstacles[..., 4],
         )
         self._obs_bound = np.where(self._obstacles[..., 0] > 0.5, bound, -np.inf)
+        self._obs_bound_t = np.ascontiguousarray(self._obs_bound.T)  # (K, N)
+        self._cx_t = np.ascontiguousarray(self._cx.T)
+        self._cy_t = np.ascontiguousarray(self._cy.T)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -139,10 +142,11 @@ class PlanarWorldBatch:
             raise InvalidCommandError(f"a_s: expected shape ({self.n}, 2), got {a_s.shape}")
         if grasp.shape != (self.n,):
             raise InvalidCommandError(f"grasp: expected shape ({self.n},), got {grasp.shape}")
-        bad = ~np.isfinite(a_s).all(axis=1) & ~self.done
-        if bad.any():
-            rows = np.flatnonzero(bad)[:5].tolist()
-            raise InvalidCommandError(f"a_s: NaN or inf in the command of episodes {rows}")
+        if not np.isfinite(a_s).all():
+            bad = ~np.isfinite(a_s).all(axis=1) & ~self.done
+            if bad.any():
+                rows = np.flatnonzero(bad)[:5].tolist()
+                raise InvalidCommandError(f"a_s: NaN or inf in the command of episodes {rows}")
         self._step(a_s, grasp)
         return self.view(), self.done.copy(), self.outcome.copy()
 
@@ -151,16 +155,24 @@ class PlanarWorldBatch:
         phase = self.phase
         # Task rules on the position the operator saw.
         self._apply_grasp(grasp & running)
-        # Command: speed-limited; zero while closing/opening or done.
+        # Command: speed-limited; zero while closing/opening or done. Computed on x and y
+        # columns (the same values as on (N, 2) rows, without broadcasting over an axis of 2).
         moving = (phase == _REACH) | (phase == _CARRY)
-        speed = np.sqrt(a_s[:, 0] ** 2 + a_s[:, 1] ** 2)
+        ax, ay = a_s[:, 0], a_s[:, 1]
+        speed = np.sqrt(ax**2 + ay**2)
         scale = np.where(speed > MAX_SPEED, MAX_SPEED / np.maximum(speed, 1e-12), 1.0)
-        cmd = a_s * (scale * moving)[:, None]
-        dv = (cmd - self.velocity) * RESPONSE_GAIN
-        dv_norm = np.sqrt(dv[:, 0] ** 2 + dv[:, 1] ** 2)
+        scale *= moving
+        vx0, vy0 = self.velocity[:, 0], self.velocity[:, 1]
+        dvx = (ax * scale - vx0) * RESPONSE_GAIN
+        dvy = (ay * scale - vy0) * RESPONSE_GAIN
+        dv_norm = np.sqrt(dvx**2 + dvy**2)
         limit = MAX_ACCEL * DT
-        dv *= np.where(dv_norm > limit, limit / np.maximum(dv_norm, 1e-12), 1.0)[:, None]
-        vel = (self.velocity + dv) * running[:, None]
+        gain = np.where(dv_norm > limit, limit / np.maximum(dv_norm, 1e-12), 1.0)
+        vel = np.empty((self.n, 2))
+        for v0, dv, out in ((vx0, dvx, vel[:, 0]), (vy0, dvy, vel[:, 1])):
+            dv *= gain
+            dv += v0
+            np.multiply(dv, running, out=out)
         delta = vel * DT
         pos = self.position
         new = pos + delta
@@ -178,8 +190,10 @@ class PlanarWorldBatch:
                 inside = scene_sdf(stopped, self._obstacles[rows]) <= 0.0
                 new[rows] = np.where(inside[:, None], pos[rows], stopped)
                 vel[rows] = 0.0
-        clipped = np.clip(new, 0.0, _WS)
-        vel = np.where(clipped != new, 0.0, vel)
+        clipped = np.empty((self.n, 2))
+        for a in range(2):
+            np.clip(new[:, a], 0.0, _WS[a], out=clipped[:, a])
+            vel[clipped[:, a] != new[:, a], a] = 0.0
         self.position = clipped
         self.velocity = vel
         self.contact = contact
@@ -191,16 +205,17 @@ class PlanarWorldBatch:
 
     def _sweep(self, pos: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Rows whose step segment touches an obstacle, and the contact fraction of each."""
-        px = pos[:, 0:1]
-        py = pos[:, 1:2]
-        reach = (np.abs(delta[:, 0]) + np.abs(delta[:, 1]))[:, None] + self._obs_bound
-        near = (self._cx - px) ** 2 + (self._cy - py) ** 2 <= reach * np.abs(reach)
-        rows, slots = np.nonzero(near)
+        px = pos[:, 0]
+        py = pos[:, 1]
+        # Broad phase on (K, N) slot planes; pairs in (row, slot) order.
+        reach = np.abs(delta[:, 0]) + np.abs(delta[:, 1]) + self._obs_bound_t
+        near = (self._cx_t - px) ** 2 + (self._cy_t - py) ** 2 <= reach * np.abs(reach)
+        rows, slots = np.nonzero(near.T)
         if rows.size == 0:
             return None
         args = (
-            pos[rows, 0],
-            pos[rows, 1],
+            px[rows],
+            py[rows],
             delta[rows, 0],
             delta[rows, 1],
             self._cx[rows, slots],
@@ -252,18 +267,26 @@ class PlanarWorldBatch:
     def _advance_phases(self, running: np.ndarray) -> None:
         self.steps = self.steps + running
         timed = running & ((self.phase == _GRASP) | (self.phase == _PLACE))
-        self.timer = np.where(timed, self.timer - 1, self.timer)
-        ended = timed & (self.timer <= 0)
-        self.phase = np.where(ended & (self.phase == _GRASP), _CARRY, self.phase)
-        placed = ended & (self.phase == _PLACE)
-        if placed.any():
-            rows = np.flatnonzero(placed)
-            self.held[rows] = -1
-            self._finish(placed, Outcome.SUCCESS)
-        self._finish(~self.done & (self.steps >= self.max_steps), Outcome.TIMEOUT)
+        if timed.any():
+            self.timer = np.where(timed, self.timer - 1, self.timer)
+            ended = timed & (self.timer <= 0)
+            if ended.any():
+                self.phase = np.where(ended & (self.phase == _GRASP), _CARRY, self.phase)
+                placed = ended & (self.phase == _PLACE)
+                if placed.any():
+                    rows = np.flatnonzero(placed)
+                    self.held[rows] = -1
+                    self._finish(placed, Outcome.SUCCESS)
+        if self.steps.max() >= self.max_steps:
+            self._finish(~self.done & (self.steps >= self.max_steps), Outcome.TIMEOUT)
 
     def _finish(self, rows: np.ndarray, outcome: Outcome) -> None:
         rows = rows & ~self.done
+        if not rows.any():
+            # Nothing ends. (The phase array is still replaced, as when rows end: a caller
+            # holding the old one must not see later in-place phase changes.)
+            self.phase = self.phase.copy()
+            return
         self.outcome = np.where(rows, int(outcome), self.outcome)
         self.phase = np.where(rows, _DONE, self.phase)
         self.done = self.done | rows
