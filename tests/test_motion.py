@@ -7,7 +7,14 @@ import pytest
 import torch
 
 from sa_arm.errors import CheckpointError, InvalidCommandError
-from sa_arm.policy.motion import MotionNet, MotionNetConfig, MotionPolicy, motion_features
+from sa_arm.policy.motion import (
+    N_FEATURES,
+    MotionNet,
+    MotionNetConfig,
+    MotionPolicy,
+    motion_features,
+    motion_features_into,
+)
 
 
 def _inputs(*lead):
@@ -68,6 +75,16 @@ def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near
     torch.testing.assert_close(got, ref, atol=1e-5, rtol=1e-5)
     with pytest.raises(InvalidCommandError, match="position"):
         net.infer(p[None], v[None], goal[None], obs[None])
+
+
+def test_features_written_in_place_are_the_features():
+    p, v, goal, obs = _inputs(300)
+    obs[::3, 2, :] = torch.tensor([0.7, 1.0, 0.3, 0.1, 0.02, 0.05])  # a fractional "present"
+    ref = motion_features(p, v, goal, obs)
+    out = torch.full((300, N_FEATURES), float("nan"))
+    assert torch.equal(motion_features_into(out, p, v, goal, obs), ref)
+    one = obs[0].expand(300, 3, 6)  # one scene for every row, as a broadcast view
+    assert torch.equal(motion_features_into(out, p, v, goal, one), motion_features(p, v, goal, one))
 
 
 def test_more_than_three_obstacles_is_an_error_not_a_truncation():

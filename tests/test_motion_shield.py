@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from sa_arm.policy.motion_shield import shield_np, shield_torch
+from sa_arm.policy.motion_shield import (
+    D_ACTIVE,
+    _sdf_grad_np,
+    near_obstacles,
+    shield_near_,
+    shield_np,
+    shield_torch,
+)
 from sa_arm.scene import Box, Disc, sample_scene
 
 
@@ -59,3 +66,32 @@ def test_torch_twin_matches_numpy():
     np.testing.assert_allclose(got.numpy(), ref, atol=1e-5)  # torch adds 1e-12 under the sqrt
     one = np.stack([shield_np(p[i], v[i], u[i], obs) for i in range(200)])  # batch-1 path
     np.testing.assert_allclose(one, ref, atol=1e-12)
+
+
+def _crowded(n: int, seed: int = 0):
+    """States among discs and boxes (some absent), many within reach of the shield."""
+    g = torch.Generator().manual_seed(seed)
+    p = torch.rand(n, 2, generator=g) * 0.4
+    v = torch.randn(n, 2, generator=g) * 0.3
+    u = torch.randn(n, 2, generator=g) * 0.3
+    o = torch.zeros(n, 3, 6)
+    o[..., 0] = (torch.rand(n, 3, generator=g) > 0.3).float()
+    o[..., 1] = (torch.rand(n, 3, generator=g) > 0.5).float()
+    o[..., 2:4] = torch.rand(n, 3, 2, generator=g) * 0.4
+    o[..., 4:6] = torch.rand(n, 3, 2, generator=g) * 0.06 + 0.01
+    return p, v, u, o
+
+
+def test_shield_on_near_pairs_only_is_the_full_shield():
+    p, v, u, o = _crowded(20_000)
+    ref = shield_torch(p, v, u, o)
+    changed = (ref != u).any(-1)
+    assert 1000 < changed.sum() < 19_000  # both shielded and untouched rows are exercised
+    near = near_obstacles(p, o)
+    assert near.any(-1)[changed].all()  # every changed row is preselected
+    d, _ = _sdf_grad_np(p.double().numpy(), o.double().numpy())  # float64 distances
+    within = torch.as_tensor(d < D_ACTIVE)
+    assert within.sum() > 1000 and near[within].all()  # every pair in reach is preselected
+    assert not near[torch.as_tensor(d > D_ACTIVE + 0.1)].any()  # farther than any box bound
+    got = shield_near_(p, v, u.clone(), o)
+    torch.testing.assert_close(got, ref, atol=1e-6, rtol=1e-6)

@@ -30,7 +30,7 @@ from sa_arm.constants import MAX_OBSTACLES
 from sa_arm.errors import InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
-from sa_arm.policy.motion_shield import shield_np, shield_rows, shield_torch
+from sa_arm.policy.motion_shield import shield_near_, shield_np, shield_torch
 
 KIND = "motion"
 N_FEATURES = 6 + MAX_OBSTACLES * OBSTACLE_FEATURES
@@ -91,6 +91,29 @@ def motion_features(
     return torch.cat([velocity, goal - position, position, obs.flatten(-2)], dim=-1)
 
 
+def motion_features_into(
+    out: torch.Tensor,
+    position: torch.Tensor,
+    velocity: torch.Tensor,
+    goal: torch.Tensor,
+    obstacles: torch.Tensor,
+) -> torch.Tensor:
+    """:func:`motion_features` of states (B, 2) and obstacles (B, 3, 6) written into ``out``
+    (B, N_FEATURES) (no autograd): the same float32 operations, without the concatenations.
+    Returns ``out``."""
+    out[:, 0:2] = velocity
+    torch.sub(goal, position, out=out[:, 2:4])
+    out[:, 4:6] = position
+    obs = out[:, 6:].view(-1, MAX_OBSTACLES, OBSTACLE_FEATURES)
+    present = obstacles[..., 0:1]
+    torch.mul(obstacles, present, out=obs)  # kind, sx, sy times present; the rest overwritten
+    obs[..., 0:1] = present
+    rel = obs[..., 2:4]
+    torch.sub(obstacles[..., 2:4], position[:, None, :], out=rel)
+    rel.mul_(present)
+    return out
+
+
 class MotionNet(nn.Module):
     """MLP pi_r: (position, velocity, goal, obstacles) -> velocity command [m/s].
 
@@ -146,6 +169,19 @@ class MotionNet(nn.Module):
         layers[-1] = (wl * self.out_std, bl * self.out_std)
         return layers
 
+    def _infer_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """:meth:`folded_layers` for :meth:`infer`, the last one transposed ((out, in) weight,
+        (out, 1) bias); cached until a parameter or buffer is replaced or changed in place."""
+        key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
+        cached = self.__dict__.get("_infer_cache")
+        if cached is None or cached[0] != key:
+            layers = self.folded_layers()
+            w, b = layers[-1]
+            layers[-1] = (w.t().contiguous(), b[:, None].contiguous())
+            cached = (key, layers)
+            self.__dict__["_infer_cache"] = cached
+        return cached[1]
+
     @torch.inference_mode()
     def infer(
         self,
@@ -158,11 +194,18 @@ class MotionNet(nn.Module):
         """Batched no-autograd :meth:`forward` for states (B, 2) and obstacles (B, 3, 6).
 
         The same function as :meth:`forward`, equal to float32 rounding (the normalisation is
-        folded into the weights: differences ~1e-5 relative), evaluated faster. Rows go
-        through features and MLP ``chunk`` at a time, so the activations (``chunk`` x width
-        floats) stay in the core's cache, with in-place activations; the clearance shield
-        runs only on rows with an obstacle within
-        :data:`~sa_arm.policy.motion_shield.D_ACTIVE` (it is the identity on the others).
+        folded into the weights: differences ~1e-5 relative), evaluated faster:
+
+        - features written in place into one (B, N_FEATURES) buffer
+          (:func:`motion_features_into`);
+        - the MLP ``chunk`` rows at a time into preallocated activation buffers (``chunk`` x
+          width floats stay in the core's cache), ``addmm(out=)`` then in-place activation;
+          the last layer (width -> 2) is computed transposed, (2, width) @ (width, chunk):
+          ~9 us instead of ~45 us per 1024 rows with MKL on this machine;
+        - the clearance shield only on the (row, obstacle) pairs near enough to act
+          (:func:`~sa_arm.policy.motion_shield.shield_near_`, exactly
+          :func:`~sa_arm.policy.motion_shield.shield_torch` there; the identity elsewhere).
+
         This is the path of ``motion.batch_states_per_s`` in ``sa-arm bench``.
 
         Returns:
@@ -176,25 +219,30 @@ class MotionNet(nn.Module):
                 f"position: expected shape (B, 2), got {tuple(position.shape)}"
             )
         check_obstacles(obstacles)
-        layers = self.folded_layers()
-        act = nn.functional.silu if self.cfg.activation == "silu" else nn.functional.relu
+        layers = self._infer_layers()
+        act = torch.nn.functional.silu if self.cfg.activation == "silu" else torch.relu_
         n = position.shape[0]
-        u = torch.empty(n, 2, dtype=position.dtype)
-        near = []
+        dtype = position.dtype
+        x = motion_features_into(
+            torch.empty(n, N_FEATURES, dtype=dtype), position, velocity, goal, obstacles
+        )
+        rows = min(chunk, n)
+        hidden = [torch.empty(rows, w.shape[1], dtype=dtype) for w, _ in layers[:-1]]
+        w_out, b_out = layers[-1]
+        u_t = torch.empty(w_out.shape[0], n, dtype=dtype)
         for i in range(0, n, chunk):
-            rows = slice(i, i + chunk)
-            h = motion_features(position[rows], velocity[rows], goal[rows], obstacles[rows])
-            if self.cfg.shield:
-                near.append(shield_rows(h) + i)
-            for k, (w, b) in enumerate(layers):
-                h = torch.addmm(b, h, w)
-                if k < len(layers) - 1:
+            h = x[i : i + chunk]
+            m = h.shape[0]
+            for (w, b), buf in zip(layers[:-1], hidden, strict=True):
+                h = torch.addmm(b, h, w, out=buf[:m])
+                if act is torch.relu_:
+                    act(h)
+                else:
                     act(h, inplace=True)
-            u[rows] = h
-        if near:
-            idx = torch.cat(near)
-            if idx.numel():
-                u[idx] = shield_torch(position[idx], velocity[idx], u[idx], obstacles[idx])
+            torch.addmm(b_out, w_out, h.t(), out=u_t[:, i : i + m])
+        u = u_t.t().contiguous()
+        if self.cfg.shield:
+            shield_near_(position, velocity, u, obstacles)
         return u
 
     # --- checkpoints --------------------------------------------------------------------

@@ -108,27 +108,33 @@ def shield_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray
     return u
 
 
-def shield_rows(features: torch.Tensor) -> torch.Tensor:
-    """Indices of the rows of motion features (B, N_FEATURES) that have a present obstacle
-    within :data:`D_ACTIVE` of the gripper.
+NEAR_SLACK = 1e-5
+"""Relative widening of the reach tested by :func:`near_obstacles` [-]: covers the float32
+rounding of the distances (~1e-7 relative), so the preselection never drops a pair the shield
+would change; extra pairs cost time only (the shield is the identity on them)."""
 
-    Reads the obstacle blocks ``[present, is_box, c - p, sx, sy]`` of
-    :func:`sa_arm.policy.motion.motion_features`. A conservative bound (centre distance minus
-    the disc radius or the box half-diagonal), so no row the shield would change is left out;
-    the shield is the identity on the others.
+
+def near_obstacles(position: torch.Tensor, obstacles: torch.Tensor) -> torch.Tensor:
+    """Mask (B, K) of the present obstacles whose surface may be within :data:`D_ACTIVE` of the
+    gripper, for positions (B, 2) [m] and obstacles (B, K, 6).
+
+    A conservative bound: the centre distance is compared with the disc radius or the box
+    half-diagonal plus :data:`D_ACTIVE`, widened by :data:`NEAR_SLACK`, in squares (no square
+    root). Every (row, obstacle) pair on which :func:`shield_torch` acts is in the mask.
     """
-    obs = features[:, 6:].reshape(features.shape[0], -1, 6)
-    size = obs[..., 4:6]
-    bound = torch.where(obs[..., 1] > 0.5, size.norm(dim=-1), size[..., 0])
-    near = (obs[..., 2:4].norm(dim=-1) - bound < D_ACTIVE) & (obs[..., 0] > 0.5)
-    return near.any(-1).nonzero().flatten()
+    rel = obstacles[..., 2:4] - position[:, None, :]
+    r2 = (rel * rel).sum(-1)
+    sx, sy = obstacles[..., 4], obstacles[..., 5]
+    bound = torch.where(obstacles[..., 1] > 0.5, torch.hypot(sx, sy), sx)
+    reach = (bound + D_ACTIVE) * (1.0 + NEAR_SLACK)
+    return (r2 < reach * reach) & (obstacles[..., 0] > 0.5)
 
 
-def shield_torch(
-    p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
-) -> torch.Tensor:
-    """Torch twin of :func:`shield_np`."""
-    rel = p[..., None, :] - obstacles[..., 2:4]
+def _sdf_grad_torch(
+    rel: torch.Tensor, obstacles: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Signed distance (...) [m] and outward normal (..., 2) from gripper-minus-centre vectors
+    ``rel`` (..., 2) [m] to obstacles (..., 6) (present or not)."""
     size = obstacles[..., 4:6]
     is_box = obstacles[..., 1:2] > 0.5
     rn = rel.norm(dim=-1).clamp_min(1e-9)
@@ -139,19 +145,68 @@ def shield_torch(
     qp = q.clamp_min(0.0)
     qn = qp.norm(dim=-1)
     d_box = qn + torch.amax(q, dim=-1).clamp_max(0.0)
-    x_major = (q[..., 0] >= q[..., 1]).to(p.dtype)
+    x_major = (q[..., 0] >= q[..., 1]).to(rel.dtype)
     g_in = sgn * torch.stack([x_major, 1.0 - x_major], dim=-1)
     g_box = torch.where((qn > 0)[..., None], sgn * qp / qn.clamp_min(1e-9)[..., None], g_in)
     d = torch.where(is_box[..., 0], d_box, d_disc)
     n = torch.where(is_box, g_box, g_disc)
+    return d, n
+
+
+def _inward_limit(v: torch.Tensor, n: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
+    """Largest inward command component (...) [m/s] the world can brake before the surface,
+    for velocities (..., 2) [m/s], outward normals (..., 2) and distances (...) [m]."""
+    s = torch.sqrt(2.0 * BRAKE * (d.clamp_max(D_ACTIVE) - D_MIN).clamp_min(0.0) + 1e-12)
+    v_in = -(v * n).sum(-1)
+    return torch.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
+
+
+def _brake(
+    u: torch.Tensor, n: torch.Tensor, c_max: torch.Tensor, active: torch.Tensor
+) -> torch.Tensor:
+    """Commands (..., 2) [m/s] with the inward excess over ``c_max`` removed where ``active``."""
+    excess = -(u * n).sum(-1) - c_max
+    active = active & (excess > 0)
+    return u + torch.where(active, excess, torch.zeros_like(excess))[..., None] * n
+
+
+def shield_torch(
+    p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
+) -> torch.Tensor:
+    """Torch twin of :func:`shield_np`."""
+    d, n = _sdf_grad_torch(p[..., None, :] - obstacles[..., 2:4], obstacles)
     present = obstacles[..., 0] > 0.5
     for k in range(obstacles.shape[-2]):
         nk = n[..., k, :]
         dk = d[..., k]
-        s = torch.sqrt(2.0 * BRAKE * (dk.clamp_max(D_ACTIVE) - D_MIN).clamp_min(0.0) + 1e-12)
-        v_in = -(v * nk).sum(-1)
-        c_max = torch.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
-        excess = -(u * nk).sum(-1) - c_max
-        active = present[..., k] & (dk < D_ACTIVE) & (excess > 0)
-        u = u + torch.where(active, excess, torch.zeros_like(excess))[..., None] * nk
+        c_max = _inward_limit(v, nk, dk)
+        u = _brake(u, nk, c_max, present[..., k] & (dk < D_ACTIVE))
+    return u
+
+
+def shield_near_(
+    p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
+) -> torch.Tensor:
+    """:func:`shield_torch` of commands ``u`` (B, 2) [m/s] in place, evaluated only on the
+    (row, obstacle) pairs of :func:`near_obstacles` (it is the identity on the others).
+
+    Positions (B, 2) [m], velocities (B, 2) [m/s], obstacles (B, K, 6). The same formulas as
+    :func:`shield_torch` on a compact gather of the pairs, obstacle by obstacle in the same
+    order, so the result equals it. Returns ``u``.
+    """
+    near = near_obstacles(p, obstacles)
+    k_of, rows = near.t().nonzero(as_tuple=True)  # obstacle-major: k = 0 pairs first
+    if rows.numel() == 0:
+        return u
+    o = obstacles[rows, k_of]
+    d, n = _sdf_grad_torch(p[rows] - o[:, 2:4], o)
+    c_max = _inward_limit(v[rows], n, d)
+    active = d < D_ACTIVE
+    start = 0
+    for count in near.sum(0).tolist():
+        if count:
+            pairs = slice(start, start + count)
+            r = rows[pairs]
+            u[r] = _brake(u[r], n[pairs], c_max[pairs], active[pairs])
+            start += count
     return u
