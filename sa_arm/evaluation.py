@@ -39,7 +39,7 @@ RESULT_FIELDS = (
 )
 
 
-def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
+def mean_ci95(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
     """Mean and half-width of the Student-t 95 % confidence interval (nan for no data)."""
     x = np.asarray(values, dtype=float)
     if x.size == 0:

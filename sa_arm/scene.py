@@ -18,7 +18,7 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -202,12 +202,15 @@ class Scene:
         for i, o in enumerate(d["obstacles"]):
             kind = o.get("kind") if isinstance(o, dict) else None
             try:
+                # The casts state the (x, y) pairs the format specifies; their length is not
+                # checked here (see Scene.obstacle_array, which needs exactly 6 features).
                 if kind == "disc":
-                    obstacles.append(Disc(tuple(map(float, o["center"])), float(o["radius"])))
+                    center = cast(tuple[float, float], tuple(map(float, o["center"])))
+                    obstacles.append(Disc(center, float(o["radius"])))
                 elif kind == "box":
-                    obstacles.append(
-                        Box(tuple(map(float, o["center"])), tuple(map(float, o["half_extents"])))
-                    )
+                    center = cast(tuple[float, float], tuple(map(float, o["center"])))
+                    half = cast(tuple[float, float], tuple(map(float, o["half_extents"])))
+                    obstacles.append(Box(center, half))
                 else:
                     raise SceneError(f"obstacles[{i}].kind: expected 'disc' or 'box', got {kind!r}")
             except (KeyError, TypeError) as exc:

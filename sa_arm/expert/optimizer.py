@@ -33,8 +33,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TypedDict
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import LinAlgError, solveh_banded
 
 from sa_arm.constants import DT, WORKSPACE_SIZE
@@ -154,7 +156,7 @@ class TrajectoryResult:
 
 
 def _check_inputs(
-    start: object, start_velocity: object, goal: object, obstacles: object, margin: float
+    start: object, start_velocity: object, goal: object, obstacles: ArrayLike, margin: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     p0 = check_finite_vector(start, "start", (2,))
     v0 = check_finite_vector(start_velocity, "start_velocity", (2,))
@@ -339,7 +341,7 @@ def _brake_to_rest(res: Residuals, cfg: ProblemConfig) -> np.ndarray:
     dv = RETIME_ACCEL_FRACTION * cfg.accel_target * DT
     p = res.start.copy()
     v = res.start_velocity.copy()
-    out = []
+    out: list[np.ndarray] = []
     speed = float(np.linalg.norm(v))
     while speed > 0.0 and len(out) < res.T - 2:
         slower = max(0.0, speed - dv)
@@ -364,6 +366,14 @@ def _brake_detour_init(res: Residuals, cfg: ProblemConfig) -> np.ndarray | None:
     return np.vstack([head, tail])
 
 
+class _LMBudget(TypedDict):
+    """Keyword arguments of :func:`_solve_lm` that set the fallback's budget."""
+
+    max_iterations: int | None
+    max_step: float
+    line_search_steps: int | None
+
+
 _ESCALATED = {"speed": "w_limit", "workspace": "w_limit", "accel": "w_accel_limit"}
 """Weight of :class:`ProblemConfig` that prices each :class:`Violation` field (but clearance)."""
 
@@ -377,7 +387,7 @@ def _fallback(res: Residuals, cfg: SolverConfig) -> tuple[np.ndarray | None, str
     z0 = _brake_detour_init(res, pc)
     if z0 is None:
         return None, "no free path for the fallback", 0
-    solve = {
+    solve: _LMBudget = {
         "max_iterations": cfg.fallback_iterations,
         "max_step": cfg.fallback_max_step,
         "line_search_steps": cfg.fallback_line_search_steps,
@@ -402,7 +412,16 @@ def _fallback(res: Residuals, cfg: SolverConfig) -> tuple[np.ndarray | None, str
         for k in names:
             weights[k] *= cfg.escalation_factor
         stiff = Residuals(
-            res.start, res.start_velocity, res.goal, res.obstacles, replace(pc, **weights)
+            res.start,
+            res.start_velocity,
+            res.goal,
+            res.obstacles,
+            replace(
+                pc,
+                w_limit=weights["w_limit"],
+                w_accel_limit=weights["w_accel_limit"],
+                w_clear=weights["w_clear"],
+            ),
         )
         z, _, it, status = _solve_lm(stiff, z, cfg, **solve)
         iterations += it

@@ -191,7 +191,7 @@ def plan_control_point(
         pts[:, 1] = p2[:, a]
         pts[:, 2:] = _B0 * p0[:, a, None] + _B1 * c[:, a, None] + _B2 * p2[:, a, None]
         xy.append(pts[:, None])
-    clear = _min_clearance(*xy, terms)
+    clear = _min_clearance(xy[0], xy[1], terms)
     need = np.minimum(clearance, 0.8 * clear[:, :2].min(-1))
     need = np.maximum(need, 0.0)
     blocked = np.flatnonzero(clear[:, 2:].min(-1) < need)
@@ -209,7 +209,7 @@ def plan_control_point(
         b0 * p0[r, a, None, None] + b1 * cand[a][:, None, :] + b2 * p2[r, a, None, None]
         for a in range(2)
     ]  # (R, S, 2J) each
-    clear = _min_clearance(*xy, terms.take(r))  # (R, 2J)
+    clear = _min_clearance(xy[0], xy[1], terms.take(r))  # (R, 2J)
     need = need[r]
     ok = clear >= need[:, None]
     best = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))

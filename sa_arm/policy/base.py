@@ -18,16 +18,36 @@ import numpy as np
 class PlanarObservation(Protocol):
     """The fields of :class:`sa_arm.worlds.base.PlanarView` a policy may read (batched)."""
 
-    time: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    phase: np.ndarray
-    held: np.ndarray
-    objects: np.ndarray
-    object_sides: np.ndarray
-    place: np.ndarray
-    place_radius: np.ndarray
-    obstacles: np.ndarray
+    # Read-only members (properties), so frozen dataclasses such as PlanarView conform.
+    @property
+    def time(self) -> np.ndarray: ...
+
+    @property
+    def position(self) -> np.ndarray: ...
+
+    @property
+    def velocity(self) -> np.ndarray: ...
+
+    @property
+    def phase(self) -> np.ndarray: ...
+
+    @property
+    def held(self) -> np.ndarray: ...
+
+    @property
+    def objects(self) -> np.ndarray: ...
+
+    @property
+    def object_sides(self) -> np.ndarray: ...
+
+    @property
+    def place(self) -> np.ndarray: ...
+
+    @property
+    def place_radius(self) -> np.ndarray: ...
+
+    @property
+    def obstacles(self) -> np.ndarray: ...
 
 
 @dataclass

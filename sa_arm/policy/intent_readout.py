@@ -40,7 +40,7 @@ def axis_masks(centres: Any, sides: Any, grid: int = INTENT_GRID) -> tuple[Any, 
         ``(mx, my)``, each (..., K, grid), 1.0 under the square and 0.0 elsewhere.
     """
     torch_in = isinstance(centres, torch.Tensor)
-    cc = cell_centres(grid)
+    cc: np.ndarray | torch.Tensor = cell_centres(grid)
     if torch_in:
         cc = torch.tensor(cc, dtype=centres.dtype)
     half = sides[..., None] / 2.0
@@ -74,10 +74,10 @@ def window_sums(scores: Any, k: int) -> Any:
         lag = torch.zeros_like(cs)
         lag[..., k:, :] = cs[..., :-k, :]
         return cs - lag
-    cs = np.cumsum(scores, axis=-2)
-    lag = np.zeros_like(cs)
-    lag[..., k:, :] = cs[..., :-k, :]
-    return cs - lag
+    cs_np = np.cumsum(scores, axis=-2)
+    lag_np = np.zeros_like(cs_np)
+    lag_np[..., k:, :] = cs_np[..., :-k, :]
+    return cs_np - lag_np
 
 
 def goal_and_confidence(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import cast
 
 import meshcat.geometry as g
 import mujoco
@@ -118,9 +119,10 @@ def urdf_visuals() -> tuple[VisualItem, ...]:
                     size,
                     mesh,
                     _origin(vis.find("origin")),
-                    rgba,
+                    # URDF colours are four numbers (the default too); not checked here.
+                    cast(tuple[float, float, float, float], rgba),
                 )
-            )  # type: ignore[arg-type]
+            )
     return tuple(items)
 
 

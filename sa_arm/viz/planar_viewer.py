@@ -73,7 +73,7 @@ class PlanarViewer:
         vis[self.node("place")].set_object(
             shapes.cylinder_z(s.place_radius, 0.001), shapes.material(COLOR_PLACE, opacity=0.7)
         )
-        vis[self.node("place")].set_transform(translation(*s.place, 0.001))
+        vis[self.node("place")].set_transform(translation(s.place[0], s.place[1], 0.001))
         for i, obs in enumerate(s.obstacles):
             path = self.node(f"obstacle_{i}")
             if isinstance(obs, Disc):

@@ -239,7 +239,7 @@ class _Builder:
                 attrs.update(
                     name=name, contype="0", conaffinity="0", group="1", rgba="0.35 0.35 0.38 1"
                 )
-            ET.SubElement(body, "geom", **attrs)
+            ET.SubElement(body, "geom", **attrs)  # type: ignore[arg-type]  # typeshed: ** vs attrib
         if self.options.visuals and link in PLACEHOLDER_GEOMS:
             kind, size, pos = PLACEHOLDER_GEOMS[link]
             ET.SubElement(

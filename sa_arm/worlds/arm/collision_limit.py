@@ -64,6 +64,7 @@ class DisplacementCollisionLimit(mink.CollisionAvoidanceLimit):
         G = np.zeros((n, model.nv))
         rate = min(1.0, dt / self.time_constant)
         floor = -RECOVERY_SPEED * dt
+        indices: np.ndarray | range
         if self.broadphase and n >= self.broadphase_min_pairs:
             indices = self._broadphase_survivors(data)
         else:

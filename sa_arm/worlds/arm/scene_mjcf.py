@@ -58,7 +58,7 @@ def _env_geom(parent: ET.Element, **attrs: str) -> None:
         contype=str(ENV_CONTYPE),
         conaffinity=str(ENV_CONAFFINITY),
         group="2",
-        **attrs,
+        **attrs,  # type: ignore[arg-type]  # typeshed: ** vs attrib
     )
 
 

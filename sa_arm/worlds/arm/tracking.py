@@ -89,9 +89,9 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
     world = ArmWorld(record=True)
     outcomes: dict[str, int] = {}
     sq = 0.0
-    ticks = 0
+    ticks: float = 0  # sums of episode_metrics values (ints at runtime)
     worst_rms = 0.0
-    totals = dict.fromkeys(
+    totals: dict[str, float] = dict.fromkeys(
         (
             "joint_limit_violations",
             "velocity_limit_violations",

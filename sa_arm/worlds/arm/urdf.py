@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -124,8 +125,8 @@ class Robot:
 
 
 # --- rotations ---------------------------------------------------------------------------------
-def rpy_to_matrix(rpy: tuple[float, float, float] | np.ndarray) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw [rad] to a rotation matrix ``Rz Ry Rx``."""
+def rpy_to_matrix(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw [rad] (three numbers) to a rotation matrix ``Rz Ry Rx``."""
     r, p, y = (float(a) for a in rpy)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     return np.array(
