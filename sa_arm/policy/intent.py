@@ -56,6 +56,7 @@ switched off (:data:`CONSTANT_STD`), so the ``open`` model ignores obstacles it 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -190,7 +191,7 @@ def intent_features(
         start: Gripper position at the first step of the episode (..., 2) [m].
     """
     torch_in = isinstance(position, torch.Tensor)
-    cat = torch.cat if torch_in else np.concatenate
+    cat: Callable[..., Any] = torch.cat if torch_in else np.concatenate
     shape = tuple(obstacles.shape)
     if len(shape) < 2 or shape[-2:] != (MAX_OBSTACLES, OBSTACLE_FEATURES):
         raise InvalidCommandError(
@@ -215,7 +216,7 @@ def intent_features(
     progress = norm(objects - start[..., None, :]) - d
     cross = r[..., 0] * velocity[..., None, 1] - r[..., 1] * velocity[..., None, 0]
     ray = abs(cross) / (norm(velocity)[..., None] + v0)
-    stack = torch.stack if torch_in else np.stack
+    stack: Callable[..., Any] = torch.stack if torch_in else np.stack
     per_obj = stack([r[..., 0], r[..., 1], d, cos_v, cos_u, progress, ray], -1)
     rel_obj = per_obj.reshape(*objects.shape[:-2], PER_OBJECT * N_OBJECTS)
     present = obstacles[..., 0:1]
@@ -240,6 +241,11 @@ class IntentNet(nn.Module):
     Args:
         cfg: Architecture.
     """
+
+    # Buffers (register_buffer in __init__), declared for type checkers.
+    in_mean: torch.Tensor
+    in_std: torch.Tensor
+    centres: torch.Tensor
 
     def __init__(self, cfg: IntentNetConfig | None = None) -> None:
         super().__init__()

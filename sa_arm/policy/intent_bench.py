@@ -26,7 +26,13 @@ def _net() -> IntentNet:
     return IntentNet.load(shipped[0]) if shipped else IntentNet().eval()
 
 
-def _inputs(n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
+_Inputs = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray
+]
+"""position, velocity, a_u, objects, place, obstacles, held, object_sides (step's order)."""
+
+
+def _inputs(n: int, seed: int = 0) -> _Inputs:
     rng = np.random.default_rng(seed)
     return (
         rng.uniform(0.0, 0.4, (n, 2)),

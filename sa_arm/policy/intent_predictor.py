@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -89,12 +89,13 @@ class _TapDeconv:
         out = np.empty((n, self.c_out, s, 2, s, 2))
         for a in (0, 1):
             for b in (0, 1):
-                acc = 0.0
+                acc: float | np.ndarray = 0.0
                 for (pa, d), ky in TAP.items():
                     for (pb, e), kx in TAP.items():
                         if pa == a and pb == b:
                             acc = acc + z[:, ky, kx, :, 1 + d : 1 + d + s, 1 + e : 1 + e + s]
-                out[:, :, :, a, :, b] = np.moveaxis(acc, 1, 0)
+                # every (a, b) has four taps, so acc is an array here
+                out[:, :, :, a, :, b] = np.moveaxis(cast(np.ndarray, acc), 1, 0)
         return out.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
 
 

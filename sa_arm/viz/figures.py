@@ -54,7 +54,8 @@ def plot_episode(episode: Episode, out: str | os.PathLike[str], title: str | Non
                 lw=1.5,
             )
         )
-    ax.add_patch(Circle(s.place, s.place_radius, color="tab:green", alpha=0.4))
+    # matplotlib's stubs want a tuple centre; a (2,) array works the same.
+    ax.add_patch(Circle(s.place, s.place_radius, color="tab:green", alpha=0.4))  # type: ignore[arg-type]
     pos = tr.position
     sc = ax.scatter(
         pos[:, 0],

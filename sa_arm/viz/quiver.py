@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.policy.motion import MotionPolicy
 from sa_arm.scene import Scene
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 
 def plot_motion_quiver(
@@ -24,7 +28,7 @@ def plot_motion_quiver(
     goal: np.ndarray | None = None,
     grid: int = 24,
     title: str | None = None,
-    ax: object | None = None,
+    ax: Axes | None = None,
 ) -> Path | None:
     """Draw pi_r's commands at rest over the workspace toward ``goal`` (default: the target).
 
@@ -63,7 +67,7 @@ def plot_motion_quiver(
         np.broadcast_to(obstacles, (len(pts), *obstacles.shape)),
     )
     own = ax is None
-    if own:
+    if ax is None:
         fig, ax = plt.subplots(figsize=(5, 5), dpi=120)
     for o in scene.obstacles:
         if hasattr(o, "radius"):
@@ -85,7 +89,8 @@ def plot_motion_quiver(
             )
         )
         ax.annotate(str(i), c, ha="center", va="center", fontsize=7, zorder=3)
-    ax.add_patch(Circle(scene.place, scene.place_radius, color="tab:green", alpha=0.6))
+    # matplotlib's stubs want a tuple centre; a (2,) array works the same.
+    ax.add_patch(Circle(scene.place, scene.place_radius, color="tab:green", alpha=0.6))  # type: ignore[arg-type]
     speed = np.linalg.norm(cmd, axis=1)
     ax.quiver(
         pts[:, 0],
