@@ -13,7 +13,7 @@ from sa_arm.policy.motion import (
     MotionNetConfig,
     MotionPolicy,
     motion_features,
-    motion_features_into,
+    motion_features_planes,
 )
 
 
@@ -73,18 +73,21 @@ def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near
     assert shielded.sum() > 10  # the case below exercises the shield, not just the MLP
     got = net.infer(p, v, goal, obs, chunk=128)  # 1000 rows: 7 full chunks and a partial one
     torch.testing.assert_close(got, ref, atol=1e-5, rtol=1e-5)
+    two = net.infer(p, v, goal, obs, chunk=128, workers=2)  # two halves, two threads
+    assert torch.equal(two[:500], net.infer(p[:500], v[:500], goal[:500], obs[:500], chunk=128))
+    torch.testing.assert_close(two, ref, atol=1e-5, rtol=1e-5)
     with pytest.raises(InvalidCommandError, match="position"):
         net.infer(p[None], v[None], goal[None], obs[None])
 
 
-def test_features_written_in_place_are_the_features():
+def test_features_in_planes_are_the_features_transposed():
     p, v, goal, obs = _inputs(300)
     obs[::3, 2, :] = torch.tensor([0.7, 1.0, 0.3, 0.1, 0.02, 0.05])  # a fractional "present"
     ref = motion_features(p, v, goal, obs)
-    out = torch.full((300, N_FEATURES), float("nan"))
-    assert torch.equal(motion_features_into(out, p, v, goal, obs), ref)
-    one = obs[0].expand(300, 3, 6)  # one scene for every row, as a broadcast view
-    assert torch.equal(motion_features_into(out, p, v, goal, one), motion_features(p, v, goal, one))
+    out = torch.full((N_FEATURES, 300), float("nan"))
+    planes = obs.permute(1, 2, 0)  # (3, 6, B)
+    got = motion_features_planes(out, p.t(), v.t(), goal.t(), planes)
+    assert torch.equal(got.t(), ref)
 
 
 def test_more_than_three_obstacles_is_an_error_not_a_truncation():

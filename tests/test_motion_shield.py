@@ -8,9 +8,9 @@ import torch
 from sa_arm.policy.motion_shield import (
     D_ACTIVE,
     _sdf_grad_np,
-    near_obstacles,
-    shield_near_,
+    near_planes,
     shield_np,
+    shield_planes_,
     shield_torch,
 )
 from sa_arm.scene import Box, Disc, sample_scene
@@ -87,11 +87,14 @@ def test_shield_on_near_pairs_only_is_the_full_shield():
     ref = shield_torch(p, v, u, o)
     changed = (ref != u).any(-1)
     assert 1000 < changed.sum() < 19_000  # both shielded and untouched rows are exercised
-    near = near_obstacles(p, o)
+    planes = o.permute(2, 1, 0).contiguous()  # (6, 3, B)
+    p_t, v_t = p.t().contiguous(), v.t().contiguous()
+    near = near_planes(p_t, planes).t()  # (B, 3)
     assert near.any(-1)[changed].all()  # every changed row is preselected
     d, _ = _sdf_grad_np(p.double().numpy(), o.double().numpy())  # float64 distances
     within = torch.as_tensor(d < D_ACTIVE)
     assert within.sum() > 1000 and near[within].all()  # every pair in reach is preselected
     assert not near[torch.as_tensor(d > D_ACTIVE + 0.1)].any()  # farther than any box bound
-    got = shield_near_(p, v, u.clone(), o)
+    got = shield_planes_(p_t, v_t, u.t().contiguous(), planes).t()
     torch.testing.assert_close(got, ref, atol=1e-6, rtol=1e-6)
+    assert torch.equal(got[~near.any(-1)], u[~near.any(-1)])  # untouched rows stay bit-exact

@@ -18,6 +18,7 @@ fast numpy inference wrapper (a pure-numpy forward pass from the same weights).
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -30,15 +31,16 @@ from sa_arm.constants import MAX_OBSTACLES
 from sa_arm.errors import InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
-from sa_arm.policy.motion_shield import shield_near_, shield_np, shield_torch
+from sa_arm.policy.motion_shield import shield_np, shield_planes_, shield_torch
 
 KIND = "motion"
 N_FEATURES = 6 + MAX_OBSTACLES * OBSTACLE_FEATURES
 """Input features: velocity, goal - position, position, 3 x [present, is_box, c - p, sx, sy]."""
-INFER_CHUNK = 1024
-"""Rows per MLP pass in :meth:`MotionNet.infer`: 1024 x 128 float32 activations (512 KiB) fit
-the L2 cache; measured here, 4096 rows in one pass ran at 0.54 M states/s, in chunks of 1024 at
-1.3 M states/s (MLP only, one thread)."""
+INFER_CHUNK = 512
+"""Columns per MLP pass in :meth:`MotionNet.infer`: two 128 x 512 float32 activation buffers
+(512 KiB) and the weights stay in the core's 2 MiB L2. Measured here on 4096 states, whole
+infer, one thread: chunks of 256 / 512 / 1024 / 2048 / 4096 ran at 0.89 / 1.01 / 0.97 / 0.89 /
+0.73 M states/s."""
 
 
 @dataclass(frozen=True)
@@ -91,27 +93,38 @@ def motion_features(
     return torch.cat([velocity, goal - position, position, obs.flatten(-2)], dim=-1)
 
 
-def motion_features_into(
+def motion_features_planes(
     out: torch.Tensor,
     position: torch.Tensor,
     velocity: torch.Tensor,
     goal: torch.Tensor,
     obstacles: torch.Tensor,
 ) -> torch.Tensor:
-    """:func:`motion_features` of states (B, 2) and obstacles (B, 3, 6) written into ``out``
-    (B, N_FEATURES) (no autograd): the same float32 operations, without the concatenations.
-    Returns ``out``."""
-    out[:, 0:2] = velocity
-    torch.sub(goal, position, out=out[:, 2:4])
-    out[:, 4:6] = position
-    obs = out[:, 6:].view(-1, MAX_OBSTACLES, OBSTACLE_FEATURES)
-    present = obstacles[..., 0:1]
+    """:func:`motion_features` transposed, written into ``out`` (N_FEATURES, B) (no autograd):
+    one contiguous row per feature, for states (2, B) [m], [m/s], [m] and obstacles (3, 6, B)
+    in the same planar layout. The same float32 operations as :func:`motion_features` (equal
+    bit for bit), on rows of B floats instead of rows of 2 or 6. Returns ``out``."""
+    out[0:2] = velocity
+    torch.sub(goal, position, out=out[2:4])
+    out[4:6] = position
+    obs = out[6:].view(MAX_OBSTACLES, OBSTACLE_FEATURES, -1)
+    present = obstacles[:, 0:1]
     torch.mul(obstacles, present, out=obs)  # kind, sx, sy times present; the rest overwritten
-    obs[..., 0:1] = present
-    rel = obs[..., 2:4]
-    torch.sub(obstacles[..., 2:4], position[:, None, :], out=rel)
+    obs[:, 0:1] = present
+    rel = obs[:, 2:4]
+    torch.sub(obstacles[:, 2:4], position[None], out=rel)
     rel.mul_(present)
     return out
+
+
+_BACKGROUND: list[ThreadPoolExecutor] = []
+
+
+def _background() -> ThreadPoolExecutor:
+    """The one background thread of ``MotionNet.infer(workers=2)``, started on first use."""
+    if not _BACKGROUND:
+        _BACKGROUND.append(ThreadPoolExecutor(1, thread_name_prefix="motion-infer"))
+    return _BACKGROUND[0]
 
 
 class MotionNet(nn.Module):
@@ -170,14 +183,16 @@ class MotionNet(nn.Module):
         return layers
 
     def _infer_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """:meth:`folded_layers` for :meth:`infer`, the last one transposed ((out, in) weight,
-        (out, 1) bias); cached until a parameter or buffer is replaced or changed in place."""
+        """:meth:`folded_layers` transposed for :meth:`infer`: (W (out, in), b (out, 1));
+        cached until a parameter or buffer is replaced or changed in place."""
         key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
         cached = self.__dict__.get("_infer_cache")
         if cached is None or cached[0] != key:
-            layers = self.folded_layers()
-            w, b = layers[-1]
-            layers[-1] = (w.t().contiguous(), b[:, None].contiguous())
+            layers = [
+                (w.t().contiguous(), b[:, None].contiguous()) for w, b in self.folded_layers()
+            ]
+            w0, b0 = layers[0]
+            layers[0] = (torch.cat([w0, b0], 1), b0)  # bias as the weight of a row of ones
             cached = (key, layers)
             self.__dict__["_infer_cache"] = cached
         return cached[1]
@@ -190,60 +205,108 @@ class MotionNet(nn.Module):
         goal: torch.Tensor,
         obstacles: torch.Tensor,
         chunk: int = INFER_CHUNK,
+        workers: int = 1,
     ) -> torch.Tensor:
         """Batched no-autograd :meth:`forward` for states (B, 2) and obstacles (B, 3, 6).
 
         The same function as :meth:`forward`, equal to float32 rounding (the normalisation is
-        folded into the weights: differences ~1e-5 relative), evaluated faster:
+        folded into the weights: differences ~1e-5 relative), evaluated faster in a planar
+        layout, one contiguous row of B floats per feature / unit (torch ops on rows of 2 or
+        6 floats, or broadcast over them, cost 10-90 us per 4096 rows here, on rows of B ~2):
 
-        - features written in place into one (B, N_FEATURES) buffer
-          (:func:`motion_features_into`);
-        - the MLP ``chunk`` rows at a time into preallocated activation buffers (``chunk`` x
-          width floats stay in the core's cache), ``addmm(out=)`` then in-place activation;
-          the last layer (width -> 2) is computed transposed, (2, width) @ (width, chunk):
-          ~9 us instead of ~45 us per 1024 rows with MKL on this machine;
-        - the clearance shield only on the (row, obstacle) pairs near enough to act
-          (:func:`~sa_arm.policy.motion_shield.shield_near_`, exactly
-          :func:`~sa_arm.policy.motion_shield.shield_torch` there; the identity elsewhere).
+        - obstacles transposed once to (6, 3, B), features written into one (N_FEATURES, B)
+          buffer (:func:`motion_features_planes`, bit-identical to :func:`motion_features`);
+        - the MLP transposed, ``h <- act(W h + b)`` with h (width, ``chunk``), ``chunk``
+          columns at a time into preallocated buffers (they stay in the core's cache),
+          ``addmm(out=)`` then in-place activation; the last layer lands in (2, B);
+        - the clearance shield only on the (obstacle, row) pairs near enough to act
+          (:func:`~sa_arm.policy.motion_shield.shield_planes_`, the formulas of
+          :func:`~sa_arm.policy.motion_shield.shield_torch`; the identity elsewhere).
 
-        This is the path of ``motion.batch_states_per_s`` in ``sa-arm bench``.
+        With ``workers`` = 2 the batch is cut in two halves, the second evaluated by a
+        background Python thread (torch releases the GIL inside its ops) while the calling
+        thread does the first, so the pass uses two cores; each worker uses the process's
+        torch intra-op threads. This is the path of ``motion.batch_states_per_s`` in
+        ``sa-arm bench``.
 
         Returns:
             Velocity commands (B, 2) [m/s].
 
         Raises:
-            InvalidCommandError: ``position`` is not (B, 2), or obstacles not (B, 3, 6).
+            InvalidCommandError: ``position`` is not (B, 2), or obstacles not (B, 3, 6), or
+                ``workers`` not 1 or 2.
         """
         if position.ndim != 2 or position.shape[-1] != 2:
             raise InvalidCommandError(
                 f"position: expected shape (B, 2), got {tuple(position.shape)}"
             )
         check_obstacles(obstacles)
+        if workers not in (1, 2):
+            raise InvalidCommandError(f"workers: expected 1 or 2, got {workers}")
+        n = position.shape[0]
+        u = torch.empty(n, 2, dtype=position.dtype)
+        if workers == 1 or n < 2 * chunk:
+            self._infer_into(u, position, velocity, goal, obstacles, chunk)
+            return u
+        half = slice(n // 2, n)
+        future = _background().submit(
+            self._infer_into,
+            u[half],
+            position[half],
+            velocity[half],
+            goal[half],
+            obstacles[half],
+            chunk,
+        )
+        first = slice(0, n // 2)
+        self._infer_into(
+            u[first], position[first], velocity[first], goal[first], obstacles[first], chunk
+        )
+        future.result()
+        return u
+
+    @torch.inference_mode()
+    def _infer_into(
+        self,
+        u: torch.Tensor,
+        position: torch.Tensor,
+        velocity: torch.Tensor,
+        goal: torch.Tensor,
+        obstacles: torch.Tensor,
+        chunk: int,
+    ) -> None:
+        """The pass of :meth:`infer` on one block of rows, commands written into ``u`` (B, 2)."""
         layers = self._infer_layers()
-        act = torch.nn.functional.silu if self.cfg.activation == "silu" else torch.relu_
+        relu = self.cfg.activation != "silu"
         n = position.shape[0]
         dtype = position.dtype
-        x = motion_features_into(
-            torch.empty(n, N_FEATURES, dtype=dtype), position, velocity, goal, obstacles
-        )
-        rows = min(chunk, n)
-        hidden = [torch.empty(rows, w.shape[1], dtype=dtype) for w, _ in layers[:-1]]
+        o_t = obstacles.permute(2, 1, 0).contiguous()  # (6, 3, B)
+        x = torch.empty(N_FEATURES + 5, n, dtype=dtype)  # features, ones, p and v planes
+        x[N_FEATURES] = 1.0
+        x[N_FEATURES + 1 : N_FEATURES + 3] = position.t()
+        x[N_FEATURES + 3 :] = velocity.t()
+        p_t, v_t = x[N_FEATURES + 1 : N_FEATURES + 3], x[N_FEATURES + 3 :]
+        motion_features_planes(x[:N_FEATURES], p_t, v_t, goal.t(), o_t.transpose(0, 1))
+        cols = min(chunk, n)
+        # Two activation buffers, written in turn (layer k reads one and writes the other).
+        size = max(w.shape[0] for w, _ in layers[:-1]) * cols
+        hidden = [torch.empty(size, dtype=dtype) for _ in range(2)]
         w_out, b_out = layers[-1]
         u_t = torch.empty(w_out.shape[0], n, dtype=dtype)
         for i in range(0, n, chunk):
-            h = x[i : i + chunk]
-            m = h.shape[0]
-            for (w, b), buf in zip(layers[:-1], hidden, strict=True):
-                h = torch.addmm(b, h, w, out=buf[:m])
-                if act is torch.relu_:
-                    act(h)
+            h = x[: N_FEATURES + 1, i : i + chunk]
+            m = h.shape[1]
+            for k, (w, b) in enumerate(layers[:-1]):
+                out = hidden[k % 2][: w.shape[0] * m].view(-1, m)
+                h = torch.mm(w, h, out=out) if k == 0 else torch.addmm(b, w, h, out=out)
+                if relu:
+                    h.relu_()
                 else:
-                    act(h, inplace=True)
-            torch.addmm(b_out, w_out, h.t(), out=u_t[:, i : i + m])
-        u = u_t.t().contiguous()
+                    nn.functional.silu(h, inplace=True)
+            torch.addmm(b_out, w_out, h, out=u_t[:, i : i + m])
         if self.cfg.shield:
-            shield_near_(position, velocity, u, obstacles)
-        return u
+            shield_planes_(p_t, v_t, u_t, o_t)
+        u.copy_(u_t.t())
 
     # --- checkpoints --------------------------------------------------------------------
     def save(

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from sa_arm.expert.problem import RESPONSE_GAIN
+from sa_arm.geometry import OBSTACLE_FEATURES
 
 BRAKE = 1.0
 """Deceleration the shield plans with [m/s^2] (half the world's limit: margin for the lag)."""
@@ -109,25 +110,9 @@ def shield_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, obstacles: np.ndarray
 
 
 NEAR_SLACK = 1e-5
-"""Relative widening of the reach tested by :func:`near_obstacles` [-]: covers the float32
+"""Relative widening of the reach tested by :func:`near_planes` [-]: covers the float32
 rounding of the distances (~1e-7 relative), so the preselection never drops a pair the shield
 would change; extra pairs cost time only (the shield is the identity on them)."""
-
-
-def near_obstacles(position: torch.Tensor, obstacles: torch.Tensor) -> torch.Tensor:
-    """Mask (B, K) of the present obstacles whose surface may be within :data:`D_ACTIVE` of the
-    gripper, for positions (B, 2) [m] and obstacles (B, K, 6).
-
-    A conservative bound: the centre distance is compared with the disc radius or the box
-    half-diagonal plus :data:`D_ACTIVE`, widened by :data:`NEAR_SLACK`, in squares (no square
-    root). Every (row, obstacle) pair on which :func:`shield_torch` acts is in the mask.
-    """
-    rel = obstacles[..., 2:4] - position[:, None, :]
-    r2 = (rel * rel).sum(-1)
-    sx, sy = obstacles[..., 4], obstacles[..., 5]
-    bound = torch.where(obstacles[..., 1] > 0.5, torch.hypot(sx, sy), sx)
-    reach = (bound + D_ACTIVE) * (1.0 + NEAR_SLACK)
-    return (r2 < reach * reach) & (obstacles[..., 0] > 0.5)
 
 
 def _sdf_grad_torch(
@@ -184,29 +169,88 @@ def shield_torch(
     return u
 
 
-def shield_near_(
+def near_planes(p: torch.Tensor, obstacles: torch.Tensor) -> torch.Tensor:
+    """Mask (K, B) of the present obstacles whose surface may be within :data:`D_ACTIVE` of the
+    gripper, in the planar layout: positions (2, B) [m], obstacles (6, K, B) (one contiguous
+    row over the batch per feature and slot).
+
+    A conservative bound: the centre distance is compared with the disc radius or the box
+    half-diagonal plus :data:`D_ACTIVE`, widened by :data:`NEAR_SLACK`, in squares. Every
+    (obstacle, row) pair on which :func:`shield_torch` acts is in the mask.
+    """
+    rx = obstacles[2] - p[0]
+    ry = obstacles[3] - p[1]
+    sx, sy = obstacles[4], obstacles[5]
+    # Disc radius or box half-diagonal, squared.
+    bound2 = sx * sx + (sy * sy) * (obstacles[1] > 0.5)
+    reach = (torch.sqrt(bound2) + D_ACTIVE) * (1.0 + NEAR_SLACK)
+    return (rx * rx + ry * ry < reach * reach) & (obstacles[0] > 0.5)
+
+
+def _sdf_grad_xy(
+    rx: torch.Tensor, ry: torch.Tensor, o: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """:func:`_sdf_grad_torch` on x / y planes: gripper-minus-centre (P,) [m] and obstacle rows
+    (6, P); returns distance (P,) [m] and outward normal components (P,), (P,)."""
+    sx, sy = o[4], o[5]
+    is_box = o[1] > 0.5
+    rn = torch.sqrt(rx * rx + ry * ry).clamp_min_(1e-9)
+    d_disc = rn - sx
+    qx = rx.abs() - sx
+    qy = ry.abs() - sy
+    gx = torch.where(rx >= 0, 1.0, -1.0)
+    gy = torch.where(ry >= 0, 1.0, -1.0)
+    qpx = qx.clamp_min(0.0)
+    qpy = qy.clamp_min(0.0)
+    qn = torch.sqrt(qpx * qpx + qpy * qpy)
+    d_box = qn + torch.maximum(qx, qy).clamp_max_(0.0)
+    outside = qn > 0
+    x_major = qx >= qy
+    qn_safe = qn.clamp_min(1e-9)
+    nbx = torch.where(outside, gx * qpx / qn_safe, gx * x_major)
+    nby = torch.where(outside, gy * qpy / qn_safe, gy * ~x_major)
+    d = torch.where(is_box, d_box, d_disc)
+    nx = torch.where(is_box, nbx, rx / rn)
+    ny = torch.where(is_box, nby, ry / rn)
+    return d, nx, ny
+
+
+def shield_planes_(
     p: torch.Tensor, v: torch.Tensor, u: torch.Tensor, obstacles: torch.Tensor
 ) -> torch.Tensor:
-    """:func:`shield_torch` of commands ``u`` (B, 2) [m/s] in place, evaluated only on the
-    (row, obstacle) pairs of :func:`near_obstacles` (it is the identity on the others).
+    """:func:`shield_torch` in place in the planar layout, only on the (obstacle, row) pairs
+    of :func:`near_planes` (the shield is the identity on the others).
 
-    Positions (B, 2) [m], velocities (B, 2) [m/s], obstacles (B, K, 6). The same formulas as
-    :func:`shield_torch` on a compact gather of the pairs, obstacle by obstacle in the same
-    order, so the result equals it. Returns ``u``.
+    Positions (2, B) [m], velocities (2, B) [m/s], commands ``u`` (2, B) [m/s], obstacles
+    (6, K, B), contiguous. The formulas of :func:`shield_torch` on x / y components of a
+    compact gather of the pairs, obstacle by obstacle in the same order: equal to it to
+    float32 rounding. Returns ``u``.
     """
-    near = near_obstacles(p, obstacles)
-    k_of, rows = near.t().nonzero(as_tuple=True)  # obstacle-major: k = 0 pairs first
-    if rows.numel() == 0:
+    n = p.shape[1]
+    near = near_planes(p, obstacles)
+    flat = near.view(-1).nonzero().squeeze(1)  # k * B + row, obstacle-major
+    if flat.numel() == 0:
         return u
-    o = obstacles[rows, k_of]
-    d, n = _sdf_grad_torch(p[rows] - o[:, 2:4], o)
-    c_max = _inward_limit(v[rows], n, d)
+    rows = flat.remainder(n)
+    o = obstacles.view(OBSTACLE_FEATURES, -1).index_select(1, flat)  # (6, P)
+    pp = p.index_select(1, rows)
+    vv = v.index_select(1, rows)
+    d, nx, ny = _sdf_grad_xy(pp[0] - o[2], pp[1] - o[3], o)
+    s = torch.sqrt(2.0 * BRAKE * (d.clamp_max(D_ACTIVE) - D_MIN).clamp_min_(0.0) + 1e-12)
+    v_in = -(vv[0] * nx + vv[1] * ny)
+    c_max = torch.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
     active = d < D_ACTIVE
     start = 0
-    for count in near.sum(0).tolist():
+    for count in near.sum(1).tolist():
         if count:
             pairs = slice(start, start + count)
             r = rows[pairs]
-            u[r] = _brake(u[r], n[pairs], c_max[pairs], active[pairs])
+            uk = u.index_select(1, r)
+            kx, ky = nx[pairs], ny[pairs]
+            excess = -(uk[0] * kx + uk[1] * ky) - c_max[pairs]
+            fix = excess.where(active[pairs] & (excess > 0), 0.0)
+            uk[0] += fix * kx
+            uk[1] += fix * ky
+            u.index_copy_(1, r, uk)
             start += count
     return u
