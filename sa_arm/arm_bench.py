@@ -23,7 +23,7 @@ def _decisions(control_rate: float, n: int, mode: str) -> np.ndarray:
     scene = eval_scene_set("open")[0]
     world = ArmWorld(control_rate=control_rate)
     assist = build_mode(mode, ModeConfig("open"))
-    out = []
+    out: list[float] = []
     while len(out) < n:
         view = PlanarView.stack([world.reset(scene)])
         person = SimulatedParticipants([participants("heldout")[0]])

@@ -213,7 +213,7 @@ class _Recorder:
         self.has_scores = False
         self._last_pos: np.ndarray | None = None
         if enabled:
-            self.buf = {
+            self.buf: dict[str, np.ndarray] = {
                 k: np.zeros((max_steps + 1, n, *shape), dtype=dt)
                 for k, (shape, dt) in self.FIELDS.items()
             }

@@ -136,7 +136,7 @@ def pad(episodes: list[LabelledEpisode]) -> dict[str, torch.Tensor]:
     t_max = max(len(e) for e in episodes)
     b = len(episodes)
     f = episodes[0].features.shape[1]
-    out = {
+    out: dict[str, np.ndarray] = {
         "features": np.zeros((b, t_max, f), np.float32),
         "a_u": np.zeros((b, t_max, 2)),
         "a_r": np.zeros((b, t_max, 2)),

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -56,7 +57,7 @@ def intent_metrics(
     reach_lengths: np.ndarray,
     window: int,
     fractions: Sequence[float] = FRACTIONS,
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """Accuracy at each fraction, ECE and last change fraction of per-step scores (B, T, 4)."""
     g, conf = predict_goal(scores, window)
     target = np.asarray(target)

@@ -22,7 +22,7 @@ import numpy as np
 from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode
-from sa_arm.operators.base import Operator, validate_command
+from sa_arm.operators.base import Operator, OperatorCommand, validate_command
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
@@ -79,8 +79,8 @@ class ScriptedAdapter:
 
         self._op = ScriptedOperator(scene)
 
-    def act(self, view: PlanarView) -> tuple[np.ndarray, bool]:
-        return self._op.act(view)
+    def act(self, view: PlanarView) -> OperatorCommand:
+        return OperatorCommand(*self._op.act(view))
 
 
 def make_operator(kind: str, participant: str, seed: int) -> Operator:
