@@ -6,11 +6,17 @@ Figures (each ``{"median", "p99", "unit"}``):
   over the workspace, goal an object or the place location) [ms], on this process's core;
 - ``motion.infer_us``: one batch-1 :meth:`MotionPolicy.act` call, numpy in and out [us];
 - ``motion.batch_states_per_s``: states per second of batched inference,
-  :meth:`MotionNet.infer <sa_arm.policy.motion.MotionNet.infer>` on batches of 4096, one thread
-  [1/s];
+  :meth:`MotionNet.infer <sa_arm.policy.motion.MotionNet.infer>` on batches of 4096, one
+  thread (``threads``: 1) [1/s];
+- ``motion.batch_states_per_s_2threads``: the same call with ``workers=2``, the two halves of
+  each batch on two Python threads, i.e. the machine's two cores (``threads``: 2) [1/s]; on a
+  machine whose other core is busy it can be slower than the one-thread figure;
 - ``motion.forward_states_per_s``: the same batches through the differentiable
   :meth:`MotionNet.forward <sa_arm.policy.motion.MotionNet.forward>` under
-  ``torch.inference_mode`` (the same run's baseline for the figure above) [1/s].
+  ``torch.inference_mode`` (the same run's baseline for the figures above) [1/s].
+
+The three batched figures are timed in turn in one loop, so they see the same machine load;
+all are float32 (``infer`` equals ``forward`` to float32 rounding).
 """
 
 from __future__ import annotations
@@ -71,8 +77,9 @@ def bench_motion(
 ) -> dict[str, dict[str, Any]]:
     """Time batch-1 numpy inference and batched torch inference of the shipped motion policy.
 
-    Both include the clearance shield. ``threads`` torch threads for the batched pass (on a
-    shared machine one thread was faster than two).
+    Both include the clearance shield. ``threads`` torch intra-op threads for the batched
+    passes (on a shared machine one thread was faster than two); the two-thread figure uses
+    ``MotionNet.infer(workers=2)`` on top of them.
     """
     import torch
 
@@ -99,20 +106,33 @@ def bench_motion(
     vt = torch.rand(batch, 2) * 0.2
     gt = torch.rand(batch, 2) * 0.4
     ot = torch.as_tensor(obstacles, dtype=torch.float32).expand(batch, 3, 6)
-    rates, forward = [], []
+    rates, rates2, forward = [], [], []
     with torch.inference_mode():
         net(pt, vt, gt, ot)
         net.infer(pt, vt, gt, ot)
-        for _ in range(repeats):  # alternate, so both see the same machine load
+        net.infer(pt, vt, gt, ot, workers=2)
+        for _ in range(repeats):  # alternate, so all see the same machine load
             t0 = time.perf_counter()
             net.infer(pt, vt, gt, ot)
             rates.append(batch / (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            net.infer(pt, vt, gt, ot, workers=2)
+            rates2.append(batch / (time.perf_counter() - t0))
             t0 = time.perf_counter()
             net(pt, vt, gt, ot)
             forward.append(batch / (time.perf_counter() - t0))
     torch.set_num_threads(previous)
     return {
         "motion.infer_us": _figure(single, "us"),
-        "motion.batch_states_per_s": {**_figure(rates, "1/s"), "batch": batch},
-        "motion.forward_states_per_s": {**_figure(forward, "1/s"), "batch": batch},
+        "motion.batch_states_per_s": {**_figure(rates, "1/s"), "batch": batch, "threads": threads},
+        "motion.batch_states_per_s_2threads": {
+            **_figure(rates2, "1/s"),
+            "batch": batch,
+            "threads": 2 * threads,
+        },
+        "motion.forward_states_per_s": {
+            **_figure(forward, "1/s"),
+            "batch": batch,
+            "threads": threads,
+        },
     }
