@@ -183,7 +183,7 @@ class MotionNet(nn.Module):
         return layers
 
     def _infer_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """:meth:`folded_layers` transposed for :meth:`infer`: (W (out, in), b (out, 1));
+        """:meth:`folded_layers` transposed for :meth:`infer`: ([W | b] (out, in + 1), b (out, 1));
         cached until a parameter or buffer is replaced or changed in place."""
         key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
         cached = self.__dict__.get("_infer_cache")
@@ -191,8 +191,8 @@ class MotionNet(nn.Module):
             layers = [
                 (w.t().contiguous(), b[:, None].contiguous()) for w, b in self.folded_layers()
             ]
-            w0, b0 = layers[0]
-            layers[0] = (torch.cat([w0, b0], 1), b0)  # bias as the weight of a row of ones
+            # Each bias as the weight of a row of ones appended to the layer's input.
+            layers = [(torch.cat([w, b], 1), b) for w, b in layers]
             cached = (key, layers)
             self.__dict__["_infer_cache"] = cached
         return cached[1]
@@ -217,8 +217,10 @@ class MotionNet(nn.Module):
         - obstacles transposed once to (6, 3, B), features written into one (N_FEATURES, B)
           buffer (:func:`motion_features_planes`, bit-identical to :func:`motion_features`);
         - the MLP transposed, ``h <- act(W h + b)`` with h (width, ``chunk``), ``chunk``
-          columns at a time into preallocated buffers (they stay in the core's cache),
-          ``addmm(out=)`` then in-place activation; the last layer lands in (2, B);
+          columns at a time into two preallocated buffers (they stay in the core's cache),
+          ``mm(out=)`` with each bias folded in as the weight of a row of ones under the
+          input (no bias copy per call), then in-place activation; the last layer lands in
+          (2, B);
         - the clearance shield only on the (obstacle, row) pairs near enough to act
           (:func:`~sa_arm.policy.motion_shield.shield_planes_`, the formulas of
           :func:`~sa_arm.policy.motion_shield.shield_torch`; the identity elsewhere).
@@ -288,22 +290,25 @@ class MotionNet(nn.Module):
         p_t, v_t = x[N_FEATURES + 1 : N_FEATURES + 3], x[N_FEATURES + 3 :]
         motion_features_planes(x[:N_FEATURES], p_t, v_t, goal.t(), o_t.transpose(0, 1))
         cols = min(chunk, n)
-        # Two activation buffers, written in turn (layer k reads one and writes the other).
-        size = max(w.shape[0] for w, _ in layers[:-1]) * cols
+        # Two activation buffers, written in turn (layer k reads one and writes the other),
+        # each with a row of ones under the activations for the next layer's bias.
+        size = (max(w.shape[0] for w, _ in layers[:-1]) + 1) * cols
         hidden = [torch.empty(size, dtype=dtype) for _ in range(2)]
-        w_out, b_out = layers[-1]
+        w_out, _ = layers[-1]
         u_t = torch.empty(w_out.shape[0], n, dtype=dtype)
         for i in range(0, n, chunk):
             h = x[: N_FEATURES + 1, i : i + chunk]
             m = h.shape[1]
-            for k, (w, b) in enumerate(layers[:-1]):
-                out = hidden[k % 2][: w.shape[0] * m].view(-1, m)
-                h = torch.mm(w, h, out=out) if k == 0 else torch.addmm(b, w, h, out=out)
+            for k, (w, _) in enumerate(layers[:-1]):
+                buf = hidden[k % 2][: (w.shape[0] + 1) * m].view(-1, m)
+                buf[-1] = 1.0
+                h = torch.mm(w, h, out=buf[:-1])
                 if relu:
                     h.relu_()
                 else:
                     nn.functional.silu(h, inplace=True)
-            torch.addmm(b_out, w_out, h, out=u_t[:, i : i + m])
+                h = buf
+            torch.mm(w_out, h, out=u_t[:, i : i + m])
         if self.cfg.shield:
             shield_planes_(p_t, v_t, u_t, o_t)
         u.copy_(u_t.t())
