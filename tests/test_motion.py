@@ -78,6 +78,12 @@ def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near
     torch.testing.assert_close(two, ref, atol=1e-5, rtol=1e-5)
     with pytest.raises(InvalidCommandError, match="position"):
         net.infer(p[None], v[None], goal[None], obs[None])
+    with torch.no_grad():  # new weights after a first call: the folded copy is refreshed
+        net.mlp[0].bias.add_(0.5)
+        net.out_std.mul_(2.0)
+    with torch.inference_mode():
+        ref = net(p, v, goal, obs)
+    torch.testing.assert_close(net.infer(p, v, goal, obs, chunk=128), ref, atol=1e-5, rtol=1e-5)
 
 
 def test_features_in_planes_are_the_features_transposed():
