@@ -13,12 +13,13 @@ checked to be reachable from the start through free space with a clearance of at
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -202,18 +203,25 @@ class Scene:
         for i, o in enumerate(d["obstacles"]):
             kind = o.get("kind") if isinstance(o, dict) else None
             try:
-                # The casts state the (x, y) pairs the format specifies; their length is not
-                # checked here (see Scene.obstacle_array, which needs exactly 6 features).
                 if kind == "disc":
-                    center = cast(tuple[float, float], tuple(map(float, o["center"])))
-                    obstacles.append(Disc(center, float(o["radius"])))
+                    center = _pair(o["center"], f"obstacles[{i}].center")
+                    radius = float(o["radius"])
+                    if not (math.isfinite(radius) and radius > 0):
+                        raise SceneError(f"obstacles[{i}].radius: expected > 0 m, got {radius}")
+                    obstacles.append(Disc(center, radius))
                 elif kind == "box":
-                    center = cast(tuple[float, float], tuple(map(float, o["center"])))
-                    half = cast(tuple[float, float], tuple(map(float, o["half_extents"])))
+                    center = _pair(o["center"], f"obstacles[{i}].center")
+                    half = _pair(o["half_extents"], f"obstacles[{i}].half_extents")
+                    if min(half) <= 0:
+                        raise SceneError(
+                            f"obstacles[{i}].half_extents: expected > 0 m, got {list(half)}"
+                        )
                     obstacles.append(Box(center, half))
                 else:
                     raise SceneError(f"obstacles[{i}].kind: expected 'disc' or 'box', got {kind!r}")
-            except (KeyError, TypeError) as exc:
+            except (KeyError, TypeError, ValueError) as exc:
+                if isinstance(exc, SceneError):
+                    raise
                 raise SceneError(f"obstacles[{i}]: malformed ({exc!r})") from None
         return cls(
             objects=np.asarray(d["objects"], dtype=float),
@@ -403,3 +411,11 @@ def eval_scene_set(family: str) -> list[Scene]:
     check_family(family)
     path = files("sa_arm.assets").joinpath("scenes", f"{family}.json")
     return load_scene_set(Path(str(path)))
+
+
+def _pair(value: Any, name: str) -> tuple[float, float]:
+    """A finite ``(x, y)`` pair [m] from JSON, or a :class:`SceneError` naming ``name``."""
+    items = tuple(float(v) for v in value)
+    if len(items) != 2 or not all(math.isfinite(v) for v in items):
+        raise SceneError(f"{name}: expected two finite numbers, got {list(value)}")
+    return (items[0], items[1])

@@ -75,6 +75,27 @@ def test_bad_scene_fields_are_named(tmp_path):
         load_scene_set(path)
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("center", [0.1, 0.2, 0.3], r"obstacles\[0\]\.center: expected two finite numbers"),
+        ("center", [0.1, float("nan")], r"obstacles\[0\]\.center: expected two finite numbers"),
+        ("center", "ab", r"obstacles\[0\]: malformed"),
+        ("half_extents", [0.02], r"obstacles\[0\]\.half_extents: expected two finite"),
+        ("half_extents", [0.02, -0.01], r"obstacles\[0\]\.half_extents: expected > 0"),
+        ("radius", 0.0, r"obstacles\[0\]\.radius: expected > 0"),
+    ],
+)
+def test_malformed_obstacles_are_named_on_load(field, value, message):
+    d = sample_scene("open", 1).to_dict()
+    kind = "disc" if field == "radius" else "box"
+    box = {"kind": "box", "center": [0.2, 0.2], "half_extents": [0.02, 0.03]}
+    disc = {"kind": "disc", "center": [0.2, 0.2], "radius": 0.03}
+    d["obstacles"] = [{**(disc if kind == "disc" else box), field: value}]
+    with pytest.raises(SceneError, match=message):
+        Scene.from_dict(d)
+
+
 def test_scene_set_file_round_trip(tmp_path):
     scenes = sample_scenes("obstacles", 4, 2)
     save_scene_set(tmp_path / "s.json", scenes)
