@@ -29,7 +29,7 @@ import numpy as np
 
 from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
 from sa_arm.expert.sampling import sample_goal, sample_start
-from sa_arm.scene import sample_scene
+from sa_arm.scene import Scene, sample_scene
 
 
 def _figure(samples: list[float] | np.ndarray, unit: str) -> dict[str, Any]:
@@ -41,7 +41,7 @@ def bench_optimizer(problems: int = 200, seed: int = 0) -> dict[str, dict[str, A
     """Time :func:`optimize_trajectory` on problems in scenes with three obstacles."""
     cfg = SolverConfig()
     rng = np.random.default_rng(seed)
-    scenes = []
+    scenes: list[Scene] = []
     s = 0
     while len(scenes) < 40:
         scene = sample_scene("obstacles", 900_000 + s)

@@ -134,6 +134,10 @@ class MotionNet(nn.Module):
         cfg: Architecture.
     """
 
+    in_mean: torch.Tensor
+    in_std: torch.Tensor
+    out_std: torch.Tensor
+
     def __init__(self, cfg: MotionNetConfig | None = None) -> None:
         super().__init__()
         self.cfg = cfg or MotionNetConfig()
