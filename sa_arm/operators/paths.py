@@ -198,25 +198,51 @@ def plan_control_point(
     if blocked.size == 0:
         return c, none
     c = c.copy()
-    # Every candidate at once, ordered by |bulge|, preferred side first: (R, 2J). The smallest
-    # that clears wins; where none clears, the one with the most clearance.
+    # The candidates in order of |bulge|, preferred side first: (R, 2J). The smallest that
+    # clears wins; where none clears, the one with the most clearance. The smallest
+    # _FIRST_CANDIDATES are evaluated for every row, the rest only for rows none of those
+    # clears: the same choice as evaluating all at once (clearance is per candidate).
     r = blocked
     bulge = _ORDERED_BULGES * np.where(left_first[r], 1.0, -1.0)[:, None]
     bulge *= length[r, None]
     cand = [mid[r, a, None] + normal[r, a, None] * bulge for a in range(2)]  # (R, 2J) each
-    b0, b1, b2 = _B0[:, None], _B1[:, None], _B2[:, None]
-    xy = [
-        b0 * p0[r, a, None, None] + b1 * cand[a][:, None, :] + b2 * p2[r, a, None, None]
-        for a in range(2)
-    ]  # (R, S, 2J) each
-    clear = _min_clearance(xy[0], xy[1], terms.take(r))  # (R, 2J)
     need = need[r]
+    rows_terms = terms.take(r)
+    clear = np.empty(bulge.shape)
+    first = slice(0, _FIRST_CANDIDATES)
+    clear[:, first] = _candidate_clearance(p0[r], p2[r], cand, first, rows_terms)
     ok = clear >= need[:, None]
+    open_rows = np.flatnonzero(~ok[:, first].any(axis=1))
+    if open_rows.size:
+        rest = slice(_FIRST_CANDIDATES, None)
+        sub = [a[open_rows] for a in cand]
+        clear[open_rows, rest] = _candidate_clearance(
+            p0[r[open_rows]], p2[r[open_rows]], sub, rest, rows_terms.take(open_rows)
+        )
+        ok[open_rows, rest] = clear[open_rows, rest] >= need[open_rows, None]
+    else:
+        clear[:, _FIRST_CANDIDATES:] = -np.inf  # never read: a first candidate clears
     best = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(clear, axis=1))
     i = np.arange(r.size)
     c[r, 0] = cand[0][i, best]
     c[r, 1] = cand[1][i, best]
     return c, r[clear[i, best] < np.minimum(MIN_SAFE_CLEARANCE, need)]
+
+
+_FIRST_CANDIDATES = 6
+"""Candidates of :func:`plan_control_point` evaluated for every blocked row (the rest lazily)."""
+
+
+def _candidate_clearance(
+    p0: np.ndarray, p2: np.ndarray, cand: list[np.ndarray], cols: slice, terms: ObstacleTerms
+) -> np.ndarray:
+    """Clearance (R, G) [m] of the curves ``p0 -> cand[a][:, cols] -> p2`` for R rows."""
+    b0, b1, b2 = _B0[:, None], _B1[:, None], _B2[:, None]
+    xy = [
+        b0 * p0[:, a, None, None] + b1 * cand[a][:, None, cols] + b2 * p2[:, a, None, None]
+        for a in range(2)
+    ]  # (R, S, G) each
+    return _min_clearance(xy[0], xy[1], terms)
 
 
 MIN_SAFE_CLEARANCE = 0.006
