@@ -118,6 +118,8 @@ def motion_features_planes(
 
 
 _BACKGROUND: list[ThreadPoolExecutor] = []
+if hasattr(os, "register_at_fork"):  # a forked child has no threads: start its own on use
+    os.register_at_fork(after_in_child=_BACKGROUND.clear)
 
 
 def _background() -> ThreadPoolExecutor:
