@@ -196,6 +196,9 @@ def cmd_evaluate_intent(cfg: Any) -> None:
     for row in payload["results"]:
         acc = "  ".join(f"{k}: {100 * v:5.1f}%" for k, v in row["accuracy"].items())
         print(f"{row['model']:22s} {row['scenes']:9s} {acc}  ECE {row['ece']:.3f}")
+    from sa_arm.policy.intent_eval import format_paired
+
+    print(format_paired(payload.get("paired", [])), end="")
 
 
 def cmd_aggregate(cfg: Any) -> None:

@@ -257,7 +257,7 @@ def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
 
 def _intent_section(cfg: ReportConfig, out: Path) -> list[str]:
     try:
-        from sa_arm.policy.intent_eval import IntentEvalConfig, evaluate_intent
+        from sa_arm.policy.intent_eval import IntentEvalConfig, evaluate_intent, format_paired
     except ImportError:
         return []
     icfg = IntentEvalConfig(
@@ -282,4 +282,10 @@ def _intent_section(cfg: ReportConfig, out: Path) -> list[str]:
             f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
             f"{r['last_change_fraction']:.2f} |"
         )
-    return ["\n".join(lines) + "\n"]
+    sections = ["\n".join(lines) + "\n"]
+    if payload.get("paired"):
+        sections.append(
+            "Paired on the same episodes (accuracy difference in points, McNemar's exact "
+            "p-value):\n\n" + format_paired(payload["paired"])
+        )
+    return sections

@@ -9,9 +9,11 @@ import pytest
 
 from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_scores
 from sa_arm.policy.intent_metrics import (
+    correct_at_fractions,
     expected_calibration_error,
     fraction_step,
     intent_metrics,
+    mcnemar_exact,
 )
 
 CROSS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
@@ -84,3 +86,33 @@ def test_ece_bins() -> None:
     ok = np.array([1, 1, 0, 1])
     # bin 9: acc 1, conf 0.95; bin 3: acc 0.5, conf 0.35 -> 0.5 * 0.05 + 0.5 * 0.15
     assert expected_calibration_error(conf, ok) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(
+    ("b", "c", "p"),
+    [(5, 0, 2 / 32), (3, 1, 10 / 16), (0, 0, 1.0), (2, 2, 1.0), (0, 6, 2 / 64)],
+)
+def test_mcnemar_exact_by_hand(b: int, c: int, p: float) -> None:
+    # b episodes only the first predictor gets right, c only the second, 7 both, 4 neither.
+    first = np.array([True] * b + [False] * c + [True] * 7 + [False] * 4)
+    second = np.array([False] * b + [True] * c + [True] * 7 + [False] * 4)
+    r = mcnemar_exact(first, second)
+    assert r["first_only"] == b and r["second_only"] == c
+    assert r["difference"] == pytest.approx((b - c) / first.size)
+    assert r["p_value"] == pytest.approx(p)
+    if b + c:  # the exact binomial test of scipy, an independent implementation
+        from scipy.stats import binomtest
+
+        assert r["p_value"] == pytest.approx(binomtest(b, b + c, 0.5).pvalue)
+
+
+def test_correct_at_fractions_agrees_with_the_accuracy() -> None:
+    rng = np.random.default_rng(3)
+    scores = rng.random((6, 20, 4))
+    target = rng.integers(0, 4, 6)
+    reach = rng.integers(5, 20, 6)
+    ok = correct_at_fractions(scores, target, reach, 3)
+    acc = intent_metrics(scores, target, reach, 3)["accuracy"]
+    assert set(ok) == set(acc)
+    for f, a in acc.items():
+        assert ok[f].shape == (6,) and ok[f].mean() == pytest.approx(a)

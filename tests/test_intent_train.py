@@ -128,8 +128,19 @@ def test_evaluate_intent_writes_the_contract(tmp_path) -> None:
         progress=False,
     )
     evaluate_intent(cfg)
-    rows = json.loads(out.read_text())["results"]
+    payload = json.loads(out.read_text())
+    rows = payload["results"]
     assert [r["model"] for r in rows] == ["intent_tiny", "bayes", "nearest"]
+    paired = payload["paired"]
+    assert [(p["model"], p["baseline"]) for p in paired] == [
+        ("intent_tiny", "bayes"),
+        ("intent_tiny", "nearest"),
+    ]
+    acc = {r["model"]: r["accuracy"] for r in rows}
+    for p in paired:
+        for f, cell in p["fractions"].items():
+            assert cell["difference"] == pytest.approx(acc[p["model"]][f] - acc[p["baseline"]][f])
+            assert 0.0 <= cell["p_value"] <= 1.0
     for r in rows:
         assert r["scenes"] == "open"
         assert set(r["accuracy"]) == {"0.1", "0.25", "0.5", "0.75", "0.9"}

@@ -29,7 +29,12 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_scores
 from sa_arm.policy.intent_data import IntentSequences, from_episodes
-from sa_arm.policy.intent_metrics import FRACTIONS, intent_metrics
+from sa_arm.policy.intent_metrics import (
+    FRACTIONS,
+    correct_at_fractions,
+    intent_metrics,
+    mcnemar_exact,
+)
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.intent_train import WINDOW_CHOICES
 
@@ -128,8 +133,11 @@ def _row(model: str, family: str, metrics: dict[str, Any], **extra: Any) -> dict
     return {"model": model, "scenes": family, **metrics, **extra}
 
 
-def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
-    """The result rows of one scene family."""
+def evaluate_family(
+    cfg: IntentEvalConfig, family: str
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The result rows of one scene family, and the paired comparisons (every network against
+    every baseline, McNemar's exact test per fraction; :func:`mcnemar_exact`)."""
     from sa_arm.scene import check_family, eval_scene_set, sample_scenes
 
     check_family(family)
@@ -154,6 +162,7 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
     )
     beta = fit_beta(fit.position, fit.objects, fit.target, fit.reach_lengths)["beta"]
     rows = []
+    correct: dict[str, dict[str, np.ndarray]] = {}
     paths = cfg.checkpoints.split(",") if cfg.checkpoints else shipped_checkpoints()
     n = len(s)
     any_scene = eval_scene_set(family)[0]
@@ -163,6 +172,7 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
         t0 = time.perf_counter()
         scores = predictor_scores(pred, s)
         m = intent_metrics(scores, s.target, s.reach_lengths, pred.window)
+        correct[pred.name] = correct_at_fractions(scores, s.target, s.reach_lengths, pred.window)
         rows.append(
             _row(
                 pred.name,
@@ -174,16 +184,32 @@ def evaluate_family(cfg: IntentEvalConfig, family: str) -> list[dict[str, Any]]:
                 seconds=round(time.perf_counter() - t0, 2),
             )
         )
+    networks = list(correct)
     baselines = {
         "bayes": lambda q: bayes_scores(q.position, q.objects, beta),
         "nearest": lambda q: nearest_scores(q.position, q.velocity, q.objects),
     }
     for name, scores_of in baselines.items():
         k = cfg.window or best_window(scores_of(fit), fit)
-        m = intent_metrics(scores_of(s), s.target, s.reach_lengths, k)
+        base = scores_of(s)
+        m = intent_metrics(base, s.target, s.reach_lengths, k)
+        correct[name] = correct_at_fractions(base, s.target, s.reach_lengths, k)
         extra = {"beta": beta} if name == "bayes" else {}
         rows.append(_row(name, family, m, episodes=n, window=k, **extra))
-    return rows
+    paired = [
+        {
+            "model": net,
+            "baseline": name,
+            "scenes": family,
+            "episodes": n,
+            "fractions": {
+                f: mcnemar_exact(correct[net][f], correct[name][f]) for f in correct[net]
+            },
+        }
+        for net in networks
+        for name in baselines
+    ]
+    return rows, paired
 
 
 def best_window(scores: np.ndarray, s: IntentSequences) -> int:
@@ -202,16 +228,24 @@ def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
 
     Returns:
         ``{"results": [{"model", "scenes", "accuracy": {"0.1", ...}, "ece",
-        "last_change_fraction", ...}, ...], "config": {...}}``.
+        "last_change_fraction", ...}, ...], "paired": [{"model", "baseline", "scenes",
+        "episodes", "fractions": {"0.1": {"difference", "first_only", "second_only",
+        "p_value"}, ...}}, ...], "config": {...}}`` (``first`` is the network).
     """
     from sa_arm.evaluation import write_json
     from sa_arm.operators.population import participants
 
     participants(cfg.participants)  # validates the split name
     families = [f.strip() for f in cfg.scenes.split(",") if f.strip()]
-    rows = [r for fam in families for r in evaluate_family(cfg, fam)]
+    rows: list[dict[str, Any]] = []
+    paired: list[dict[str, Any]] = []
+    for fam in families:
+        fam_rows, fam_paired = evaluate_family(cfg, fam)
+        rows += fam_rows
+        paired += fam_paired
     payload = {
         "results": rows,
+        "paired": paired,
         "config": {**cfg.__dict__, "fractions": list(FRACTIONS), "sa_arm_version": __version__},
     }
     if cfg.json:
@@ -229,4 +263,18 @@ def format_table(rows: list[dict[str, Any]]) -> str:
             f"| {r['model']} | {r['scenes']} | {acc} | {r['ece']:.3f} | "
             f"{r['last_change_fraction']:.2f} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def format_paired(paired: list[dict[str, Any]]) -> str:
+    """A markdown table of the paired comparisons: accuracy difference [points] (p-value)."""
+    head = "| network - baseline | scenes | " + " | ".join(f"@{f}" for f in FRACTIONS) + " |"
+    lines = [head, "|" + "---|" * (len(FRACTIONS) + 2)]
+    for p in paired:
+        cells = " | ".join(
+            f"{100 * p['fractions'][str(f)]['difference']:+.1f} "
+            f"(p {p['fractions'][str(f)]['p_value']:.2g})"
+            for f in FRACTIONS
+        )
+        lines.append(f"| {p['model']} - {p['baseline']} | {p['scenes']} | {cells} |")
     return "\n".join(lines) + "\n"

@@ -12,6 +12,10 @@ For an episode with a reach phase of ``R`` steps (steps ``0 .. R-1``, until the 
 - **last change fraction**: ``(t_c + 1) / R`` where ``t_c`` is the last reach step at which
   ``g*`` differs from the step before (0 if it never changes), averaged over episodes: how much
   of the reach must be seen before the prediction settles.
+- **paired comparison** of two predictors on the same episodes at each fraction (McNemar's
+  exact test): with ``b`` the episodes only the first gets right and ``c`` those only the
+  second gets right, the accuracy difference is ``(b - c) / n`` and the two-sided p-value is
+  ``min(1, 2 P[X <= min(b, c)])`` for ``X ~ Binomial(b + c, 1/2)`` (1 when ``b + c = 0``).
 """
 
 from __future__ import annotations
@@ -49,6 +53,46 @@ def expected_calibration_error(
         if sel.any():
             ece += sel.mean() * abs(ok[sel].mean() - conf[sel].mean())
     return float(ece)
+
+
+def correct_at_fractions(
+    scores: np.ndarray,
+    target: np.ndarray,
+    reach_lengths: np.ndarray,
+    window: int,
+    fractions: Sequence[float] = FRACTIONS,
+) -> dict[str, np.ndarray]:
+    """Per episode, whether ``g*`` at each fraction of the reach is the target: {f: (B,) bool}."""
+    g, _ = predict_goal(scores, window)
+    target = np.asarray(target)
+    out = {}
+    for f in fractions:
+        steps = np.array([fraction_step(f, int(r)) for r in reach_lengths], dtype=int)
+        out[str(f)] = g[np.arange(len(g)), steps] == target
+    return out
+
+
+def mcnemar_exact(first: np.ndarray, second: np.ndarray) -> dict[str, float]:
+    """McNemar's exact test of two predictors' per-episode correctness (same episodes).
+
+    Returns:
+        ``difference`` (accuracy of ``first`` minus ``second``), ``first_only`` (b),
+        ``second_only`` (c) and the two-sided ``p_value``.
+    """
+    a = np.asarray(first, dtype=bool)
+    b = np.asarray(second, dtype=bool)
+    if a.shape != b.shape:
+        raise ValueError(f"paired correctness: shapes differ, {a.shape} and {b.shape}")
+    n10 = int(np.sum(a & ~b))
+    n01 = int(np.sum(~a & b))
+    m = n10 + n01
+    tail = sum(math.comb(m, k) for k in range(min(n10, n01) + 1)) / 2.0**m if m else 0.5
+    return {
+        "difference": (n10 - n01) / a.size if a.size else 0.0,
+        "first_only": float(n10),
+        "second_only": float(n01),
+        "p_value": min(1.0, 2.0 * tail) if m else 1.0,
+    }
 
 
 def intent_metrics(
