@@ -178,40 +178,55 @@ def near_planes(p: torch.Tensor, obstacles: torch.Tensor) -> torch.Tensor:
     half-diagonal plus :data:`D_ACTIVE`, widened by :data:`NEAR_SLACK`, in squares. Every
     (obstacle, row) pair on which :func:`shield_torch` acts is in the mask.
     """
-    rx = obstacles[2] - p[0]
-    ry = obstacles[3] - p[1]
-    sx, sy = obstacles[4], obstacles[5]
+    return torch.from_numpy(_near_np(p.numpy(), obstacles.numpy()))
+
+
+def _near_np(p: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """:func:`near_planes` on numpy arrays (numpy's per-call cost is a third of torch's)."""
+    rx = o[2] - p[0]
+    ry = o[3] - p[1]
+    sx, sy = o[4], o[5]
     # Disc radius or box half-diagonal, squared.
-    bound2 = sx * sx + (sy * sy) * (obstacles[1] > 0.5)
-    reach = (torch.sqrt(bound2) + D_ACTIVE) * (1.0 + NEAR_SLACK)
-    return (rx * rx + ry * ry < reach * reach) & (obstacles[0] > 0.5)
+    bound2 = sy * sy
+    bound2 *= o[1] > 0.5
+    bound2 += sx * sx
+    reach = np.sqrt(bound2, out=bound2)
+    reach += D_ACTIVE
+    reach *= 1.0 + NEAR_SLACK
+    reach *= reach
+    rx *= rx
+    ry *= ry
+    rx += ry
+    near = rx < reach
+    near &= o[0] > 0.5
+    return near
 
 
 def _sdf_grad_xy(
-    rx: torch.Tensor, ry: torch.Tensor, o: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """:func:`_sdf_grad_torch` on x / y planes: gripper-minus-centre (P,) [m] and obstacle rows
-    (6, P); returns distance (P,) [m] and outward normal components (P,), (P,)."""
+    rx: np.ndarray, ry: np.ndarray, o: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_sdf_grad_torch` on x / y planes (numpy): gripper-minus-centre (P,) [m] and
+    obstacle rows (6, P); returns distance (P,) [m] and outward normal components (P,), (P,)."""
     sx, sy = o[4], o[5]
     is_box = o[1] > 0.5
-    rn = torch.sqrt(rx * rx + ry * ry).clamp_min_(1e-9)
-    d_disc = rn - sx
-    qx = rx.abs() - sx
-    qy = ry.abs() - sy
-    gx = torch.where(rx >= 0, 1.0, -1.0)
-    gy = torch.where(ry >= 0, 1.0, -1.0)
-    qpx = qx.clamp_min(0.0)
-    qpy = qy.clamp_min(0.0)
-    qn = torch.sqrt(qpx * qpx + qpy * qpy)
-    d_box = qn + torch.maximum(qx, qy).clamp_max_(0.0)
+    rn = np.sqrt(rx * rx + ry * ry)
+    np.maximum(rn, 1e-9, out=rn)
+    qx = np.abs(rx) - sx
+    qy = np.abs(ry) - sy
+    gx = np.where(rx >= 0, 1.0, -1.0).astype(rx.dtype)
+    gy = np.where(ry >= 0, 1.0, -1.0).astype(ry.dtype)
+    qpx = np.maximum(qx, 0.0)
+    qpy = np.maximum(qy, 0.0)
+    qn = np.sqrt(qpx * qpx + qpy * qpy)
+    d_box = qn + np.minimum(np.maximum(qx, qy), 0.0)
     outside = qn > 0
     x_major = qx >= qy
-    qn_safe = qn.clamp_min(1e-9)
-    nbx = torch.where(outside, gx * qpx / qn_safe, gx * x_major)
-    nby = torch.where(outside, gy * qpy / qn_safe, gy * ~x_major)
-    d = torch.where(is_box, d_box, d_disc)
-    nx = torch.where(is_box, nbx, rx / rn)
-    ny = torch.where(is_box, nby, ry / rn)
+    qn_safe = np.maximum(qn, 1e-9)
+    nbx = np.where(outside, gx * qpx / qn_safe, gx * x_major)
+    nby = np.where(outside, gy * qpy / qn_safe, gy * ~x_major)
+    d = np.where(is_box, d_box, rn - sx)
+    nx = np.where(is_box, nbx, rx / rn)
+    ny = np.where(is_box, nby, ry / rn)
     return d, nx, ny
 
 
@@ -222,35 +237,48 @@ def shield_planes_(
     of :func:`near_planes` (the shield is the identity on the others).
 
     Positions (2, B) [m], velocities (2, B) [m/s], commands ``u`` (2, B) [m/s], obstacles
-    (6, K, B), contiguous. The formulas of :func:`shield_torch` on x / y components of a
-    compact gather of the pairs, obstacle by obstacle in the same order: equal to it to
+    (6, K, B), contiguous CPU tensors (no autograd). The formulas of :func:`shield_torch` on
+    x / y components of a compact gather of the pairs, obstacle by obstacle in the same order,
+    evaluated by numpy on views of the tensors' memory: equal to :func:`shield_torch` to
     float32 rounding. Returns ``u``.
     """
+    _shield_planes_np(p.numpy(), v.numpy(), u.numpy(), obstacles.numpy())
+    return u
+
+
+def _shield_planes_np(p: np.ndarray, v: np.ndarray, u: np.ndarray, o: np.ndarray) -> None:
+    """:func:`shield_planes_` on numpy arrays, ``u`` changed in place."""
     n = p.shape[1]
-    near = near_planes(p, obstacles)
-    flat = near.view(-1).nonzero().squeeze(1)  # k * B + row, obstacle-major
-    if flat.numel() == 0:
-        return u
-    rows = flat.remainder(n)
-    o = obstacles.view(OBSTACLE_FEATURES, -1).index_select(1, flat)  # (6, P)
-    pp = p.index_select(1, rows)
-    vv = v.index_select(1, rows)
-    d, nx, ny = _sdf_grad_xy(pp[0] - o[2], pp[1] - o[3], o)
-    s = torch.sqrt(2.0 * BRAKE * (d.clamp_max(D_ACTIVE) - D_MIN).clamp_min_(0.0) + 1e-12)
+    near = _near_np(p, o)
+    counts = near.sum(axis=1)
+    flat = np.flatnonzero(near)  # k * B + row, obstacle-major
+    if flat.size == 0:
+        return
+    rows = flat % n
+    oo = o.reshape(OBSTACLE_FEATURES, -1)[:, flat]  # (6, P)
+    pp = p[:, rows]
+    vv = v[:, rows]
+    d, nx, ny = _sdf_grad_xy(pp[0] - oo[2], pp[1] - oo[3], oo)
+    s = np.minimum(d, D_ACTIVE)
+    s -= D_MIN
+    np.maximum(s, 0.0, out=s)
+    s *= 2.0 * BRAKE
+    s += 1e-12
+    np.sqrt(s, out=s)
     v_in = -(vv[0] * nx + vv[1] * ny)
-    c_max = torch.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
+    c_max = np.minimum(s, v_in + (s - v_in) / RESPONSE_GAIN)
     active = d < D_ACTIVE
     start = 0
-    for count in near.sum(1).tolist():
+    for count in counts.tolist():
         if count:
             pairs = slice(start, start + count)
             r = rows[pairs]
-            uk = u.index_select(1, r)
             kx, ky = nx[pairs], ny[pairs]
-            excess = -(uk[0] * kx + uk[1] * ky) - c_max[pairs]
-            fix = excess.where(active[pairs] & (excess > 0), 0.0)
-            uk[0] += fix * kx
-            uk[1] += fix * ky
-            u.index_copy_(1, r, uk)
+            ux, uy = u[0, r], u[1, r]
+            excess = -(ux * kx + uy * ky) - c_max[pairs]
+            fix = np.where(active[pairs] & (excess > 0), excess, 0.0).astype(u.dtype)
+            ux += fix * kx
+            uy += fix * ky
+            u[0, r] = ux
+            u[1, r] = uy
             start += count
-    return u
