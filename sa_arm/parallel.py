@@ -37,9 +37,22 @@ def _progress(total: int, desc: str, enabled: bool) -> Any:
     return tqdm(total=total, desc=desc, disable=not enabled, leave=False, dynamic_ncols=True)
 
 
+WORKER_THREADS_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-count variables set to 1 in workers, for any process they start."""
+
+
 def _init_worker() -> None:
-    # One BLAS/torch thread per worker: the pool supplies the parallelism.
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    """One BLAS / OpenMP / torch thread per worker: the pool supplies the parallelism.
+
+    numpy is already imported when a forkserver or Ray worker gets here, so environment
+    variables no longer reach its OpenBLAS (measured: 2 threads per worker on a 2-core machine,
+    i.e. 4 threads on 2 cores); ``threadpoolctl`` limits the loaded libraries themselves.
+    """
+    for name in WORKER_THREADS_ENV:
+        os.environ[name] = "1"
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
     try:
         import torch
 
