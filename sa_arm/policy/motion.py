@@ -302,12 +302,15 @@ class MotionNet(nn.Module):
         hidden = [torch.empty(size, dtype=dtype) for _ in range(2)]
         w_out, _ = layers[-1]
         u_t = torch.empty(w_out.shape[0], n, dtype=dtype)
+        ones_set: list[tuple[int, int] | None] = [None, None]  # (rows, m) of each ones row
         for i in range(0, n, chunk):
             h = x[: N_FEATURES + 1, i : i + chunk]
             m = h.shape[1]
             for k, (w, _) in enumerate(layers[:-1]):
                 buf = hidden[k % 2][: (w.shape[0] + 1) * m].view(-1, m)
-                buf[-1] = 1.0
+                if ones_set[k % 2] != (w.shape[0], m):  # mm writes only buf[:-1]
+                    buf[-1] = 1.0
+                    ones_set[k % 2] = (w.shape[0], m)
                 h = torch.mm(w, h, out=buf[:-1])
                 if relu:
                     h.relu_()
