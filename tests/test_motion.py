@@ -86,6 +86,24 @@ def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near
     torch.testing.assert_close(net.infer(p, v, goal, obs, chunk=128), ref, atol=1e-5, rtol=1e-5)
 
 
+def test_infer_calls_are_independent_of_earlier_calls():
+    """Work buffers are reused between calls: no value of one call may reach the next."""
+    net = MotionNet(MotionNetConfig(hidden=(32, 32)))
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0, 0.3)
+    a = _inputs(600)
+    b = tuple(t.flip(0).clone() for t in _inputs(600))
+    b[3][:, :, 0] = 0.0  # no obstacles at all in the second batch
+    first = net.infer(*a, chunk=128)
+    other = net.infer(*b, chunk=128)
+    assert torch.equal(net.infer(*a, chunk=128), first)
+    assert torch.equal(net.infer(*b, chunk=128), other)
+    small = net.infer(*(t[:100] for t in a), chunk=128)  # another size, then the first again
+    assert torch.equal(small, net.infer(*(t[:100] for t in a), chunk=128))
+    assert torch.equal(net.infer(*a, chunk=128), first)
+
+
 def test_features_in_planes_are_the_features_transposed():
     p, v, goal, obs = _inputs(300)
     obs[::3, 2, :] = torch.tensor([0.7, 1.0, 0.3, 0.1, 0.02, 0.05])  # a fractional "present"

@@ -18,6 +18,8 @@ fast numpy inference wrapper (a pure-numpy forward pass from the same weights).
 from __future__ import annotations
 
 import os
+import threading
+from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -117,9 +119,55 @@ def motion_features_planes(
     return out
 
 
+_WORK: OrderedDict[tuple[Any, ...], tuple[torch.Tensor, ...]] = OrderedDict()
+_WORK_ENTRIES = 4
+"""Work-buffer sets :meth:`MotionNet.infer` keeps (the most recently used)."""
+_WORK_LOCK = threading.Lock()
+
+
+def _work_buffers(
+    n: int, cols: int, width: int, out: int, dtype: torch.dtype
+) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor], torch.Tensor]:
+    """Work buffers of one :meth:`MotionNet.infer` pass over ``n`` rows, reused across calls
+    of the same size on the same thread (a fresh ~1.3 MB per 4096-row call costs page faults
+    that were ~5 % of the pass here): obstacle planes (6, 3, n), the feature / ones / p / v
+    planes (N_FEATURES + 5, n), two activation buffers of ``(width + 1) * cols`` floats (layer
+    k reads one and writes the other, each with a row of ones under the activations for the
+    next layer's bias), and the output planes (out, n). Every element is written before it is
+    read in each pass."""
+    key = (threading.get_ident(), n, cols, width, out, dtype)
+    with _WORK_LOCK:
+        bufs = _WORK.get(key)
+        if bufs is None:
+            bufs = (
+                torch.empty(OBSTACLE_FEATURES, MAX_OBSTACLES, n, dtype=dtype),
+                torch.empty(N_FEATURES + 5, n, dtype=dtype),
+                torch.empty((width + 1) * cols, dtype=dtype),
+                torch.empty((width + 1) * cols, dtype=dtype),
+                torch.empty(out, n, dtype=dtype),
+            )
+            _WORK[key] = bufs
+            while len(_WORK) > _WORK_ENTRIES:
+                _WORK.popitem(last=False)
+        else:
+            _WORK.move_to_end(key)
+    return bufs[0], bufs[1], [bufs[2], bufs[3]], bufs[4]
+
+
 _BACKGROUND: list[ThreadPoolExecutor] = []
-if hasattr(os, "register_at_fork"):  # a forked child has no threads: start its own on use
-    os.register_at_fork(after_in_child=_BACKGROUND.clear)
+
+
+def _after_fork_in_child() -> None:
+    """A forked child has no threads: it starts its own background thread on use, and gets
+    a fresh work-buffer lock (another thread may have held the parent's at the fork)."""
+    global _WORK_LOCK
+    _BACKGROUND.clear()
+    _WORK.clear()
+    _WORK_LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _background() -> ThreadPoolExecutor:
@@ -288,20 +336,16 @@ class MotionNet(nn.Module):
         relu = self.cfg.activation != "silu"
         n = position.shape[0]
         dtype = position.dtype
-        o_t = obstacles.permute(2, 1, 0).contiguous()  # (6, 3, B)
-        x = torch.empty(N_FEATURES + 5, n, dtype=dtype)  # features, ones, p and v planes
+        cols = min(chunk, n)
+        width = max(w.shape[0] for w, _ in layers[:-1])
+        w_out, _ = layers[-1]
+        o_t, x, hidden, u_t = _work_buffers(n, cols, width, w_out.shape[0], dtype)
+        o_t.copy_(obstacles.permute(2, 1, 0))  # (6, 3, B)
         x[N_FEATURES] = 1.0
         x[N_FEATURES + 1 : N_FEATURES + 3] = position.t()
         x[N_FEATURES + 3 :] = velocity.t()
         p_t, v_t = x[N_FEATURES + 1 : N_FEATURES + 3], x[N_FEATURES + 3 :]
         motion_features_planes(x[:N_FEATURES], p_t, v_t, goal.t(), o_t.transpose(0, 1))
-        cols = min(chunk, n)
-        # Two activation buffers, written in turn (layer k reads one and writes the other),
-        # each with a row of ones under the activations for the next layer's bias.
-        size = (max(w.shape[0] for w, _ in layers[:-1]) + 1) * cols
-        hidden = [torch.empty(size, dtype=dtype) for _ in range(2)]
-        w_out, _ = layers[-1]
-        u_t = torch.empty(w_out.shape[0], n, dtype=dtype)
         ones_set: list[tuple[int, int] | None] = [None, None]  # (rows, m) of each ones row
         for i in range(0, n, chunk):
             h = x[: N_FEATURES + 1, i : i + chunk]
