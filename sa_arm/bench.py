@@ -2,7 +2,8 @@
 
 Every figure is ``{"median", "p99", "unit"}``; timings use ``time.perf_counter_ns`` after a
 warm-up. A machine baseline (a fixed numpy workload, ``baseline.numpy_us``) is measured in the
-same run, so figures from noisy machines can be compared as ratios to it. Subsystems add
+same run, so figures from noisy machines can be compared as ratios to it. BLAS libraries run
+one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``). Subsystems add
 figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
 whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
 """
@@ -122,8 +123,31 @@ PROVIDERS: tuple[str, ...] = (
 
 def run_bench(only: str | None = None) -> dict[str, Any]:
     """Run every provider (or those whose path contains ``only``); returns the bench payload."""
+    from threadpoolctl import threadpool_limits
+
     figures: dict[str, Figure] = {}
     skipped: dict[str, str] = {}
+    # One BLAS thread, as the figures are per core: a second OpenBLAS thread only spins on the
+    # other core after each call (and the providers set torch's threads themselves).
+    with threadpool_limits(BENCH_BLAS_THREADS, user_api="blas"):
+        _run_providers(only, figures, skipped)
+    machine = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "blas_threads": BENCH_BLAS_THREADS,
+        "numpy": np.__version__,
+        "sa_arm": __version__,
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    return {"figures": figures, "machine": machine, "skipped": skipped}
+
+
+BENCH_BLAS_THREADS = 1
+"""BLAS (OpenBLAS / MKL) threads during ``sa-arm bench`` [-]."""
+
+
+def _run_providers(only: str | None, figures: dict[str, Figure], skipped: dict[str, str]) -> None:
     for spec in PROVIDERS:
         if only and only not in spec:
             continue
@@ -137,12 +161,3 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
             figures.update(fn())
         except CheckpointError as exc:
             skipped[spec] = f"needs a checkpoint: {exc}"
-    machine = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpus": os.cpu_count(),
-        "numpy": np.__version__,
-        "sa_arm": __version__,
-        "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
-    }
-    return {"figures": figures, "machine": machine, "skipped": skipped}

@@ -1,0 +1,31 @@
+"""``sa-arm bench``: the JSON contract, and BLAS limited to one thread while providers run."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+import sa_arm.bench as bench
+
+
+def _blas_probe() -> dict[str, Any]:
+    from threadpoolctl import threadpool_info
+
+    blas = [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+    return {"probe.blas_threads": {"median": float(max(blas)), "p99": 0.0, "unit": "threads"}}
+
+
+def test_bench_contract_and_one_blas_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(
+        bench,
+        "PROVIDERS",
+        ("sa_arm.bench:baseline_figures", "test_bench:_blas_probe", "no_such_module:f"),
+    )
+    monkeypatch.syspath_prepend(__file__.rsplit("/", 1)[0])
+    out = bench.run_bench()
+    base = out["figures"]["baseline.numpy_us"]
+    assert set(base) >= {"median", "p99", "unit"} and base["median"] > 0
+    assert out["figures"]["probe.blas_threads"]["median"] == 1.0
+    assert out["machine"]["blas_threads"] == 1
+    assert "no_such_module:f" in out["skipped"]
