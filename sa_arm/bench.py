@@ -121,6 +121,10 @@ PROVIDERS: tuple[str, ...] = (
 )
 
 
+BENCH_BLAS_THREADS = 1
+"""BLAS (OpenBLAS / MKL) threads during ``sa-arm bench`` [-]."""
+
+
 def run_bench(only: str | None = None) -> dict[str, Any]:
     """Run every provider (or those whose path contains ``only``); returns the bench payload."""
     from threadpoolctl import threadpool_limits
@@ -141,10 +145,6 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
         "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     return {"figures": figures, "machine": machine, "skipped": skipped}
-
-
-BENCH_BLAS_THREADS = 1
-"""BLAS (OpenBLAS / MKL) threads during ``sa-arm bench`` [-]."""
 
 
 def _run_providers(only: str | None, figures: dict[str, Figure], skipped: dict[str, str]) -> None:

@@ -219,9 +219,9 @@ class Scene:
                     obstacles.append(Box(center, half))
                 else:
                     raise SceneError(f"obstacles[{i}].kind: expected 'disc' or 'box', got {kind!r}")
+            except SceneError:
+                raise
             except (KeyError, TypeError, ValueError) as exc:
-                if isinstance(exc, SceneError):
-                    raise
                 raise SceneError(f"obstacles[{i}]: malformed ({exc!r})") from None
         return cls(
             objects=np.asarray(d["objects"], dtype=float),

@@ -64,7 +64,13 @@ def correct_at_fractions(
 ) -> dict[str, np.ndarray]:
     """Per episode, whether ``g*`` at each fraction of the reach is the target: {f: (B,) bool}."""
     g, _ = predict_goal(scores, window)
-    target = np.asarray(target)
+    return _correct(g, np.asarray(target), reach_lengths, fractions)
+
+
+def _correct(
+    g: np.ndarray, target: np.ndarray, reach_lengths: np.ndarray, fractions: Sequence[float]
+) -> dict[str, np.ndarray]:
+    """Whether goals ``g`` (B, T) at each fraction of the reach are ``target``: {f: (B,)}."""
     out = {}
     for f in fractions:
         steps = np.array([fraction_step(f, int(r)) for r in reach_lengths], dtype=int)
@@ -105,10 +111,7 @@ def intent_metrics(
     """Accuracy at each fraction, ECE and last change fraction of per-step scores (B, T, 4)."""
     g, conf = predict_goal(scores, window)
     target = np.asarray(target)
-    acc = {}
-    for f in fractions:
-        steps = np.array([fraction_step(f, int(r)) for r in reach_lengths])
-        acc[str(f)] = float(np.mean(g[np.arange(len(g)), steps] == target))
+    acc = {f: float(np.mean(ok)) for f, ok in _correct(g, target, reach_lengths, fractions).items()}
     confs, oks, last = [], [], []
     for i, r in enumerate(np.asarray(reach_lengths, dtype=int)):
         gi = g[i, :r]

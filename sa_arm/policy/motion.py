@@ -236,17 +236,14 @@ class MotionNet(nn.Module):
         layers[-1] = (wl * self.out_std, bl * self.out_std)
         return layers
 
-    def _infer_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """:meth:`folded_layers` transposed for :meth:`infer`: ([W | b] (out, in + 1), b (out, 1));
-        cached until a parameter or buffer is replaced or changed in place."""
+    def _infer_layers(self) -> list[torch.Tensor]:
+        """:meth:`folded_layers` transposed for :meth:`infer`, each bias as the weight of a row
+        of ones appended to the layer's input: ``[W | b]`` (out, in + 1); cached until a
+        parameter or buffer is replaced or changed in place."""
         key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
         cached = self.__dict__.get("_infer_cache")
         if cached is None or cached[0] != key:
-            layers = [
-                (w.t().contiguous(), b[:, None].contiguous()) for w, b in self.folded_layers()
-            ]
-            # Each bias as the weight of a row of ones appended to the layer's input.
-            layers = [(torch.cat([w, b], 1), b) for w, b in layers]
+            layers = [torch.cat([w.t(), b[:, None]], 1) for w, b in self.folded_layers()]
             cached = (key, layers)
             self.__dict__["_infer_cache"] = cached
         return cached[1]
@@ -337,8 +334,8 @@ class MotionNet(nn.Module):
         n = position.shape[0]
         dtype = position.dtype
         cols = min(chunk, n)
-        width = max(w.shape[0] for w, _ in layers[:-1])
-        w_out, _ = layers[-1]
+        width = max(w.shape[0] for w in layers[:-1])
+        w_out = layers[-1]
         o_t, x, hidden, u_t = _work_buffers(n, cols, width, w_out.shape[0], dtype)
         o_t.copy_(obstacles.permute(2, 1, 0))  # (6, 3, B)
         x[N_FEATURES] = 1.0
@@ -350,7 +347,7 @@ class MotionNet(nn.Module):
         for i in range(0, n, chunk):
             h = x[: N_FEATURES + 1, i : i + chunk]
             m = h.shape[1]
-            for k, (w, _) in enumerate(layers[:-1]):
+            for k, w in enumerate(layers[:-1]):
                 buf = hidden[k % 2][: (w.shape[0] + 1) * m].view(-1, m)
                 if ones_set[k % 2] != (w.shape[0], m):  # mm writes only buf[:-1]
                     buf[-1] = 1.0
