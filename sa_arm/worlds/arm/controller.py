@@ -15,7 +15,7 @@ One control tick (period ``dt`` [s], 2 ms by default):
    ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
    CollisionAvoidanceLimit (:class:`~sa_arm.worlds.arm.collision_limit.
    DisplacementCollisionLimit`: gripper and hand vs. table and obstacles, the held-block proxy
-   vs. obstacles), solver daqp.
+   vs. obstacles), solver daqp (called directly: :mod:`sa_arm.worlds.arm.qp`).
    ``q_cmd += v dt``.
    The IK target is the smoothed target, but at most
    :data:`~sa_arm.worlds.arm.constants.IK_STEP_LIMIT` from the commanded frame.
@@ -60,6 +60,7 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
+from sa_arm.worlds.arm.qp import solve_ik_step
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
@@ -111,6 +112,7 @@ class TaskSpaceController:
         )
         self.posture_task = mink.PostureTask(ik_model, cost=IK_POSTURE_COST)
         self.posture_task.set_target(np.asarray(READY_POSTURE))
+        self._tasks: list[mink.tasks.BaseTask] = [self.frame_task, self.posture_task]
         lim = arm_limits()
         env = [
             ik_model.geom(i).name
@@ -306,14 +308,7 @@ class TaskSpaceController:
         goal = self.target if dist <= IK_STEP_LIMIT else frame + lead * (IK_STEP_LIMIT / dist)
         task.set_target(mink.SE3(np.concatenate([self._quat, goal])))
         try:
-            v = mink.solve_ik(
-                cfg,
-                [task, self.posture_task],
-                self.dt,
-                "daqp",
-                damping=IK_DAMPING,
-                limits=self.limits,
-            )
+            v = solve_ik_step(cfg, self._tasks, self.dt, IK_DAMPING, self.limits)
         except mink.NoSolutionFound:
             report.no_solution = True
             v = np.zeros(7)
