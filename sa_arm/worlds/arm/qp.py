@@ -45,11 +45,8 @@ def solve_ik_step(
         mink.NoSolutionFound: DAQP reports the problem infeasible or did not converge.
     """
     problem = mink.build_ik(configuration, tasks, dt, damping, list(limits))
-    if problem.G is None:
-        G = np.zeros((0, problem.q.size))
-        h = np.zeros(0)
-    else:
-        G, h = problem.G, problem.h
+    G = np.zeros((0, problem.q.size)) if problem.G is None else np.asarray(problem.G)
+    h = np.zeros(0) if problem.h is None else np.asarray(problem.h)
     m = G.shape[0]
     x, _obj, exitflag, _info = daqp.solve(
         problem.P, problem.q, G, h, np.full(m, LOWER_UNBOUNDED), np.zeros(m, dtype=c_int)
