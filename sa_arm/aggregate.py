@@ -15,6 +15,7 @@ killed run resumes: finished rounds are skipped, a round's missing episodes are 
 
 from __future__ import annotations
 
+import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ import torch
 from sa_arm import __version__
 from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
 from sa_arm.data import EpisodeFile, EpisodeWriter
+from sa_arm.data.atomic import fsync_path, temp_path
 from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
 from sa_arm.operators.population import participants_of
@@ -102,6 +104,17 @@ def round_specs(cfg: AggregateConfig, r: int, n: int) -> list[EpisodeSpec]:
         )
         for i in range(n)
     ]
+
+
+def _copy_atomic(src: Path, target: Path) -> None:
+    """Copy ``src`` onto ``target`` through a temporary file and :func:`os.replace`."""
+    tmp = temp_path(target)
+    try:
+        shutil.copyfile(src, tmp)
+        fsync_path(tmp)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _key(r: int, i: int) -> str:
@@ -264,7 +277,11 @@ class Aggregation:
         return self.summary
 
     def install(self) -> list[str]:
-        """Copy round checkpoints to ``assets/checkpoints`` as the shipped defaults."""
+        """Copy round checkpoints to ``assets/checkpoints`` as the shipped defaults.
+
+        Each copy goes to a temporary file next to its target and is renamed onto it, so a
+        run killed while installing leaves every shipped checkpoint whole (old or new).
+        """
         dest = checkpoint_dir()
         stem = arbitration_stem(self.cfg.scenes, self.cfg.blend)
         written = []
@@ -272,10 +289,10 @@ class Aggregation:
             src = self.checkpoint(r)
             if src.exists():
                 target = dest / f"{stem}_r{r}.pt"
-                shutil.copyfile(src, target)
+                _copy_atomic(src, target)
                 written.append(str(target))
         final = self.checkpoint(self.cfg.rounds)
-        shutil.copyfile(final, dest / f"{stem}.pt")
+        _copy_atomic(final, dest / f"{stem}.pt")
         written.append(str(dest / f"{stem}.pt"))
         self.summary["installed"] = written
         return written

@@ -1,5 +1,7 @@
 """The shared policy, hand-crafted arbiters, arbiter training and aggregation (small nets)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -281,3 +283,27 @@ def test_live_loop_falls_back_to_direct_control_without_a_checkpoint(tmp_path, c
     np.testing.assert_array_equal(out.a_s, a_u)
     assert out.fallback.all() and not out.alpha.any()
     assert "falling back to direct control" in caplog.text
+
+
+def test_install_copy_killed_midway_leaves_the_shipped_checkpoint_whole(tmp_path, monkeypatch):
+    import shutil
+
+    import sa_arm.aggregate as agg
+
+    shipped = tmp_path / "arbitration_open.pt"
+    shipped.write_bytes(b"old checkpoint")
+    new = tmp_path / "round_4.pt"
+    new.write_bytes(b"new checkpoint, longer than the old one")
+
+    def dies_halfway(src, dst):  # writes half of the file, then the process "dies"
+        Path(dst).write_bytes(Path(src).read_bytes()[:10])
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(shutil, "copyfile", dies_halfway)
+    with pytest.raises(KeyboardInterrupt):
+        agg._copy_atomic(new, shipped)
+    assert shipped.read_bytes() == b"old checkpoint"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arbitration_open.pt", "round_4.pt"]
+    monkeypatch.undo()
+    agg._copy_atomic(new, shipped)
+    assert shipped.read_bytes() == new.read_bytes()

@@ -15,8 +15,10 @@ Steps (each skipped when its output exists, so a killed run resumes):
 5. Learned arbitration by hindsight data aggregation, per scene family, with the intent model
    trained on ``open`` only (the paper's setting): pretraining on 100 direct-control episodes,
    then 4 rounds of 30 shared-control episodes, each warm-started from the last
-   (``sa-arm aggregate ... --install``). The round checkpoints are shipped as
-   ``arbitration_<family>_r<R>.pt`` and the final one as ``arbitration_<family>.pt``.
+   (``sa-arm aggregate ... --install``), once with the paper's geometric blend and once with
+   the linear blend (``--blend linear``, the ``learned-linear`` mode). The round checkpoints are
+   shipped as ``arbitration_<family>[_linear]_r<R>.pt`` and the final ones as
+   ``arbitration_<family>[_linear].pt``.
 """
 
 from __future__ import annotations
@@ -144,22 +146,25 @@ def intent() -> None:
 
 def arbitration() -> None:
     for family in ("open", "obstacles"):
-        if (CK / f"arbitration_{family}.pt").exists():
-            continue
-        sa_arm(
-            "aggregate",
-            "--scenes",
-            family,
-            "--out",
-            str(ROOT / "runs" / f"aggregate_{family}"),
-            "--rounds",
-            "4",
-            "--episodes-per-round",
-            "30",
-            "--pretrain-episodes",
-            "100",
-            "--install",
-        )
+        for blend, suffix in (("geometric", ""), ("linear", "_linear")):
+            if (CK / f"arbitration_{family}{suffix}.pt").exists():
+                continue
+            sa_arm(
+                "aggregate",
+                "--scenes",
+                family,
+                "--blend",
+                blend,
+                "--out",
+                str(ROOT / "runs" / f"aggregate_{family}{suffix}"),
+                "--rounds",
+                "4",
+                "--episodes-per-round",
+                "30",
+                "--pretrain-episodes",
+                "100",
+                "--install",
+            )
 
 
 STEPS = {"data": data, "motion": motion, "intent": intent, "arbitration": arbitration}
