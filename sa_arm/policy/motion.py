@@ -39,10 +39,11 @@ KIND = "motion"
 N_FEATURES = 6 + MAX_OBSTACLES * OBSTACLE_FEATURES
 """Input features: velocity, goal - position, position, 3 x [present, is_box, c - p, sx, sy]."""
 INFER_CHUNK = 512
-"""Columns per MLP pass in :meth:`MotionNet.infer`: two 128 x 512 float32 activation buffers
-(512 KiB) and the weights stay in the core's 2 MiB L2. Measured here on 4096 states, whole
-infer, one thread: chunks of 256 / 512 / 1024 / 2048 / 4096 ran at 0.89 / 1.01 / 0.97 / 0.89 /
-0.73 M states/s."""
+"""Columns per MLP pass in :meth:`MotionNet.infer`: the two (width + 1) x 512 float32 activation
+buffers (2 x 258 KiB at width 128) and the weights stay in the core's 2 MiB L2. Measured here on
+4096 states, whole infer, one thread, interleaved: with 3 x 128 hidden units chunks of 256 /
+512 / 1024 / 2048 / 4096 ran at 0.89 / 1.01 / 0.97 / 0.89 / 0.73 M states/s; with the shipped
+2 x 128, 1.53 / 1.63 / 1.55 / 1.46 / 1.36 M states/s (another core busy)."""
 
 
 @dataclass(frozen=True)
@@ -50,12 +51,15 @@ class MotionNetConfig:
     """Architecture of :class:`MotionNet`.
 
     Attributes:
-        hidden: Widths of the hidden layers [-].
+        hidden: Widths of the hidden layers [-]. The default 2 x 128 was chosen among 3 x 128,
+            3 x 96, 2 x 128 and 3 x 64 on closed-loop rollouts in 2,000 scenes apart from the
+            training and evaluation sets (``training/motion.md``, section 2c): the best success
+            rate of the three narrower nets, at 1.5x the batched throughput of 3 x 128.
         activation: ``silu`` or ``relu``.
         shield: Apply the clearance shield (:mod:`sa_arm.policy.motion_shield`) to the output.
     """
 
-    hidden: tuple[int, ...] = (128, 128, 128)
+    hidden: tuple[int, ...] = (128, 128)
     activation: str = "silu"
     shield: bool = True
 
