@@ -52,6 +52,7 @@ _LAZY: dict[str, str] = {
     "transfer": "sa_arm.transfer",
     "AggregateConfig": "sa_arm.aggregate",
     "aggregate": "sa_arm.aggregate",
+    "compare_losses": "sa_arm.loss_comparison",
     "optimize_trajectory": "sa_arm.expert",
 }
 

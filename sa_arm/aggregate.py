@@ -256,7 +256,7 @@ class Aggregation:
                 entry["resumed"] = True
             self.summary["rounds"].append(entry)
         elif not self.checkpoint(0).exists():
-            shutil.copyfile(cfg.start, self.checkpoint(0))
+            _copy_atomic(Path(cfg.start), self.checkpoint(0))
         for r in range(1, cfg.rounds + 1):
             entry = {"round": r}
             if self.checkpoint(r).exists():

@@ -9,6 +9,8 @@ Contents (held-out participants throughout; shipped default checkpoints unless o
   a_u / a_r / a_s, and alpha, confidence and grasp over time (Fig. 3).
 - Fig. 2: intent heatmaps over an episode, and the motion policy's quiver with and without
   obstacles.
+- Training loss: the paper's hindsight-alpha MSE against the action-space loss through the
+  blend, paired on the same episodes (:mod:`sa_arm.loss_comparison`).
 - Intent inference against the baselines, and the transfer to the arm.
 
 With ``--reuse`` the JSON results already in ``out/`` are read instead of recomputed.
@@ -41,6 +43,8 @@ class ReportConfig:
         seed: Run seed.
         reuse: Read results already in ``out`` instead of recomputing them.
         transfer: Include the arm transfer section (the slow part).
+        loss_comparison: Include the training-loss comparison (two aggregation runs, about
+            a minute each, kept in ``out/loss_runs`` and resumed).
         backend: ``process``, ``ray`` or ``serial``.
         workers: Worker processes.
     """
@@ -52,6 +56,7 @@ class ReportConfig:
     seed: int = 0
     reuse: bool = False
     transfer: bool = True
+    loss_comparison: bool = True
     backend: str = "process"
     workers: int | None = None
 
@@ -164,6 +169,31 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     ):
         if key in figs:
             sections.append(f"## {title}\n\n![{title}]({Path(figs[key]).relative_to(out)})\n")
+    if cfg.loss_comparison:
+        from sa_arm.loss_comparison import compare_losses
+
+        losses = _cached(
+            out / "loss_comparison.json",
+            cfg.reuse,
+            lambda: compare_losses(
+                e1["open"],
+                out / "loss_runs",
+                cfg.episodes,
+                cfg.seed,
+                cfg.rounds,
+                cfg.backend,
+                cfg.workers,
+            ),
+        )
+        sections += [
+            "## Training loss: hindsight-alpha MSE against the action-space loss (open)\n",
+            "Both arbiters by the same aggregation recipe (100 direct + 4 x 30 shared episodes, "
+            "training participants); the action-loss arbiter is trained through the blend on "
+            "|a_s - a_h|^2.\n",
+            markdown_table(losses["results"]),
+            "\nPaired (action loss - alpha MSE), completion time on episodes both completed:\n",
+            _paired(losses["paired"]),
+        ]
     intent = _intent_section(cfg, out)
     sections += intent
     if cfg.transfer:
