@@ -55,6 +55,13 @@ def test_numpy_policy_matches_torch_module_batched_and_single():
     one = policy.act(p[2].numpy(), v[2].numpy(), goal[2].numpy(), obs[2].numpy())
     assert one.shape == (2,)
     np.testing.assert_allclose(one, ref[2], atol=1e-5)
+    # A batch of one (the live loops' shape) takes the one-state path: the batch's row, to
+    # float32 rounding (a vector-matrix product sums in another order than a matrix product).
+    for i in range(7):
+        row = policy.act(*(t[i : i + 1].numpy() for t in (p, v, goal, obs)))
+        assert row.shape == (1, 2)
+        np.testing.assert_allclose(row[0], got[i], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(row[0], ref[i], atol=1e-5)
 
 
 def test_batched_infer_is_the_forward_function_in_chunks_with_the_shield_on_near_rows():

@@ -53,35 +53,39 @@ def arbitration_features(
     carrying: np.ndarray,
     goal: np.ndarray,
 ) -> np.ndarray:
-    """Features (..., 19) of the table in the module docstring (numpy, float32)."""
-    nu = np.linalg.norm(a_u, axis=-1)
-    nr = np.linalg.norm(a_r, axis=-1)
+    """Features (..., 19) of the table in the module docstring (numpy, float32).
+
+    Written column by column into one array (the same float64 arithmetic as
+    :func:`arbitration_features_torch`, then one cast), because at batch 1 the cost is the
+    number of numpy calls.
+    """
+    ux, uy = a_u[..., 0], a_u[..., 1]
+    rx, ry = a_r[..., 0], a_r[..., 1]
+    nu = np.sqrt(ux * ux + uy * uy)
+    nr = np.sqrt(rx * rx + ry * ry)
     ok = (nu > 1e-6) & (nr > 1e-6)
     denom = np.where(ok, nu * nr, 1.0)
-    cos = np.where(ok, np.sum(a_u * a_r, axis=-1) / denom, 0.0)
-    sin = np.where(ok, (a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]) / denom, 0.0)
     s = np.maximum(np.asarray(scores, dtype=float), 0.0)
     total = s.sum(axis=-1, keepdims=True)
     p = np.where(total > 0, s / np.where(total > 0, total, 1.0), 1.0 / N_OBJECTS)
     top = np.sort(p, axis=-1)
-    feats = [
-        position / _WS - 0.5,
-        velocity / MAX_SPEED,
-        a_u / MAX_SPEED,
-        a_r / MAX_SPEED,
-        cos[..., None],
-        sin[..., None],
-        (nu / MAX_SPEED)[..., None],
-        p,
-        top[..., -1:],
-        top[..., -1:] - top[..., -2:-1],
-        np.asarray(carrying, dtype=float)[..., None],
-        (np.linalg.norm(goal - position, axis=-1) / _DIAG)[..., None],
-    ]
-    out = np.concatenate(feats, axis=-1).astype(np.float32)
+    out = np.empty((*nu.shape, N_FEATURES))
+    out[..., 0:2] = position / _WS - 0.5
+    out[..., 2:4] = velocity / MAX_SPEED
+    out[..., 4:6] = a_u / MAX_SPEED
+    out[..., 6:8] = a_r / MAX_SPEED
+    out[..., 8] = np.where(ok, (ux * rx + uy * ry) / denom, 0.0)
+    out[..., 9] = np.where(ok, (ux * ry - uy * rx) / denom, 0.0)
+    out[..., 10] = nu / MAX_SPEED
+    out[..., 11 : 11 + N_OBJECTS] = p
+    out[..., 15] = top[..., -1]
+    out[..., 16] = top[..., -1] - top[..., -2]
+    out[..., 17] = carrying
+    d = goal - position
+    out[..., 18] = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]) / _DIAG
     if not np.isfinite(out).all():
         raise InvalidCommandError("arbitration features: NaN or inf in the inputs")
-    return out
+    return out.astype(np.float32)
 
 
 def arbitration_features_torch(
