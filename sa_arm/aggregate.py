@@ -151,6 +151,11 @@ class Aggregation:
             "sa_arm_version": __version__,
         }
 
+    @property
+    def shared_mode(self) -> str:
+        """The mode of the shared-control rounds: ``learned``, or ``learned-linear``."""
+        return "learned-linear" if self.cfg.blend == "linear" else "learned"
+
     def checkpoint(self, r: int) -> Path:
         return self.out / f"round_{r}.pt"
 
@@ -172,7 +177,7 @@ class Aggregation:
     def collect(self, r: int, n: int) -> dict[str, Any]:
         """Run the missing episodes of round ``r``; returns their summary (all n episodes)."""
         specs = round_specs(self.cfg, r, n)
-        mode = "direct" if r == 0 else "learned"
+        mode = "direct" if r == 0 else self.shared_mode
         checkpoints = {"intent": str(self.intent_path), "motion": str(self.motion_path)}
         if r > 0:
             checkpoints["arbitration"] = str(self.checkpoint(r - 1))
@@ -201,7 +206,7 @@ class Aggregation:
         with EpisodeFile(self.episodes_path) as f:
             attrs = [a for a in (f.episode_attrs(k) for k in f.names) if a.get("key") in keys]
         return summarize(
-            attrs, "planar", self.cfg.scenes, "direct" if r == 0 else f"learned@{r - 1}"
+            attrs, "planar", self.cfg.scenes, "direct" if r == 0 else f"{self.shared_mode}@{r - 1}"
         )
 
     def labelled(self, upto: int) -> list[LabelledEpisode]:

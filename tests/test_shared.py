@@ -307,3 +307,21 @@ def test_install_copy_killed_midway_leaves_the_shipped_checkpoint_whole(tmp_path
     monkeypatch.undo()
     agg._copy_atomic(new, shipped)
     assert shipped.read_bytes() == new.read_bytes()
+
+
+def test_arbiter_of_the_other_blend_is_refused_naming_both(tmp_path):
+    from sa_arm.errors import CheckpointError
+    from sa_arm.modes import ModeConfig, build_mode
+
+    _, _, arbiter = small_nets()
+    trained = {"intent_grid": 28, "motion_encoding": [3, 6]}
+    for blend, wrong_mode, right_mode in (
+        ("geometric", "learned-linear", "learned"),
+        ("linear", "learned@2", "learned-linear@2"),
+    ):
+        path = tmp_path / f"{blend}.pt"
+        arbiter.save(path, "hash", {**trained, "blend": blend})
+        config = ModeConfig("open", {"arbitration": str(path)})
+        with pytest.raises(CheckpointError, match=f"trained for the {blend} blend"):
+            build_mode(wrong_mode, config)
+        assert build_mode(right_mode, config).blend_name == blend

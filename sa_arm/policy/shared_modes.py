@@ -55,13 +55,19 @@ def arbitration_stem(scenes: str, blend: str) -> str:
     return f"arbitration_{scenes}" + ("_linear" if blend == "linear" else "")
 
 
+def mode_blend(name: str) -> str:
+    """The blend of a learned mode: ``linear`` for ``learned-linear[@R]``, else ``geometric``."""
+    m = _ROUND.match(name)
+    base = m.group(1) if m else name
+    return "linear" if base == "learned-linear" else "geometric"
+
+
 def arbitration_path(config: ModeConfig, name: str) -> Any:
     """The arbitration checkpoint of ``learned[-linear]`` or ``learned[-linear]@R``."""
     if config.checkpoints.get("arbitration"):
         return default_checkpoint("arbitration", config.scenes, config.checkpoints)
     m = _ROUND.match(name)
-    base = m.group(1) if m else name
-    stem = arbitration_stem(config.scenes, "linear" if base == "learned-linear" else "geometric")
+    stem = arbitration_stem(config.scenes, mode_blend(name))
     path = checkpoint_dir() / (f"{stem}_r{int(m.group(2))}.pt" if m else f"{stem}.pt")
     if not path.exists():
         raise CheckpointError(
@@ -98,7 +104,14 @@ def _learned(config: ModeConfig, name: str) -> SharedAssistance:
     path = arbitration_path(config, name)
     net, trained_with = ArbitrationNet.load(path)
     check_trained_with(path, trained_with, intent)
-    return SharedAssistance(intent, motion, net, blend=trained_with.get("blend", "geometric"))
+    blend = trained_with.get("blend", "geometric")
+    if blend != mode_blend(name):
+        # alpha means another thing under the other blend: the mode name would mislabel it
+        raise CheckpointError(
+            f"{path}: arbiter trained for the {blend} blend, mode {name!r} uses the "
+            f"{mode_blend(name)} blend (learned: geometric, learned-linear: linear)"
+        )
+    return SharedAssistance(intent, motion, net, blend=blend)
 
 
 for _name in HANDCRAFTED:
