@@ -1,6 +1,7 @@
 """Reproduce every shipped checkpoint in ``assets/checkpoints/`` in the paper's setting.
 
-    python training/train_all.py            # everything (about an hour on 2 cores)
+    python training/train_all.py            # everything (about 20 min on 2 cores: the steps
+                                            # measured on 2026-12-15 sum to 18-20 min)
     python training/train_all.py --only arbitration
 
 Steps (each skipped when its output exists, so a killed run resumes):
