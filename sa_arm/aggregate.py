@@ -15,7 +15,6 @@ killed run resumes: finished rounds are skipped, a round's missing episodes are 
 
 from __future__ import annotations
 
-import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -27,7 +26,7 @@ import torch
 from sa_arm import __version__
 from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
 from sa_arm.data import EpisodeFile, EpisodeWriter
-from sa_arm.data.atomic import fsync_path, temp_path
+from sa_arm.data.atomic import replacing
 from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
 from sa_arm.operators.population import participants_of
@@ -107,14 +106,9 @@ def round_specs(cfg: AggregateConfig, r: int, n: int) -> list[EpisodeSpec]:
 
 
 def _copy_atomic(src: Path, target: Path) -> None:
-    """Copy ``src`` onto ``target`` through a temporary file and :func:`os.replace`."""
-    tmp = temp_path(target)
-    try:
+    """Copy ``src`` onto ``target`` crash-safely (:func:`sa_arm.data.atomic.replacing`)."""
+    with replacing(target, copy=False) as tmp:
         shutil.copyfile(src, tmp)
-        fsync_path(tmp)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _key(r: int, i: int) -> str:

@@ -55,9 +55,8 @@ def arbitration_features(
 ) -> np.ndarray:
     """Features (..., 19) of the table in the module docstring (numpy, float32).
 
-    Written column by column into one array (the same float64 arithmetic as
-    :func:`arbitration_features_torch`, then one cast), because at batch 1 the cost is the
-    number of numpy calls.
+    Computed in float64 and written column by column into one array, then cast once: at
+    batch 1 the cost is the number of numpy calls.
     """
     ux, uy = a_u[..., 0], a_u[..., 1]
     rx, ry = a_r[..., 0], a_r[..., 1]

@@ -104,12 +104,12 @@ def _learned(config: ModeConfig, name: str) -> SharedAssistance:
     path = arbitration_path(config, name)
     net, trained_with = ArbitrationNet.load(path)
     check_trained_with(path, trained_with, intent)
-    blend = trained_with.get("blend", "geometric")
-    if blend != mode_blend(name):
+    blend, expected = trained_with.get("blend", "geometric"), mode_blend(name)
+    if blend != expected:
         # alpha means another thing under the other blend: the mode name would mislabel it
         raise CheckpointError(
             f"{path}: arbiter trained for the {blend} blend, mode {name!r} uses the "
-            f"{mode_blend(name)} blend (learned: geometric, learned-linear: linear)"
+            f"{expected} blend (learned: geometric, learned-linear: linear)"
         )
     return SharedAssistance(intent, motion, net, blend=blend)
 
