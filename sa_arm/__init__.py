@@ -33,6 +33,7 @@ _LAZY: dict[str, str] = {
     "MotionPolicy": "sa_arm.policy.motion",
     "ArbitrationNet": "sa_arm.policy.arbitration",
     "SharedAssistance": "sa_arm.policy.shared",
+    "CeilingAssistance": "sa_arm.policy.ceiling",
     "SharedPolicy": "sa_arm.policy.shared",
     "build_mode": "sa_arm.modes",
     "mode_names": "sa_arm.modes",

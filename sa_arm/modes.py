@@ -103,6 +103,7 @@ def _load_builtin_modes() -> None:
     _LOADED = True
     # Imported here, not at the top: these modules import this one to register themselves.
     import sa_arm.policy.autonomy
+    import sa_arm.policy.ceiling
     import sa_arm.policy.shared_modes  # noqa: F401
 
 

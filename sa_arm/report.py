@@ -20,15 +20,25 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sa_arm.evaluation import markdown_table, write_json
+from sa_arm.evaluation import markdown_table, paired_comparison, write_json
 
 SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
+CEILING = ("hindsight", "oracle-geometric", "hindsight-linear", "oracle-linear")
+"""Oracle rows of E1 (:mod:`sa_arm.policy.ceiling`): what each blend reaches given the true goal."""
+CEILING_NOTE = (
+    "Oracle rows (given the true goal, like `autonomy`; `sa_arm/policy/ceiling.py`): "
+    "`hindsight[-linear]` plays the hindsight alpha the learned arbiter is trained to imitate "
+    "(its label policy: `learned - hindsight` near 0 means the arbiter learned what it was "
+    "taught); `oracle-geometric` / `oracle-linear` assist fully toward the true goal. A "
+    "learned mode cannot be expected to beat its blend's oracle rows.\n"
+)
 
 
 @dataclass(frozen=True)
@@ -119,7 +129,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
 
     out = Path(cfg.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    modes = ["direct", *SHARED_MODES, "learned", "learned-linear", "autonomy"]
+    modes = ["direct", *SHARED_MODES, "learned", "learned-linear", *CEILING, "autonomy"]
     e1 = {
         s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes))
         for s in ("open", "obstacles")
@@ -148,6 +158,9 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         sections += [
             f"### {s}\n",
             markdown_table(e1[s]["results"]),
+            "\n" + CEILING_NOTE,
+            "\nPaired (oracle row - direct), completion time on episodes both completed:\n",
+            _paired(_against(e1[s], CEILING, "direct")),
             "\nPaired (learned - other), completion time on episodes both completed:\n",
             _paired(e1[s]["paired"]),
         ]
@@ -219,6 +232,21 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     tmp.write_text(text)
     os.replace(tmp, out / "report.md")
     return {"report": str(out / "report.md"), "figures": figs}
+
+
+def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[str, Any]:
+    """Paired comparisons ``mode - base`` from an evaluation's per-episode lists."""
+    episodes = result["episodes"]
+
+    def rows(mode: str) -> list[dict[str, Any]]:
+        cols = episodes[mode]
+        return [dict(zip(cols, values, strict=True)) for values in zip(*cols.values(), strict=True)]
+
+    return {
+        f"{m}-vs-{base}": paired_comparison(rows(m), rows(base))
+        for m in modes
+        if m in episodes and base in episodes
+    }
 
 
 def _paired(paired: dict[str, Any]) -> str:

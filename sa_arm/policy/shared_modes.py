@@ -40,7 +40,8 @@ def motion_encoding() -> list[int]:
     return [MAX_OBSTACLES, OBSTACLE_FEATURES]
 
 
-def _networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
+def networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
+    """The default (or overridden) intent predictor and motion policy of the scene family."""
     intent = IntentPredictor.from_checkpoint(
         default_checkpoint("intent", config.scenes, config.checkpoints)
     )
@@ -95,12 +96,12 @@ def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPr
 
 
 def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
-    intent, motion = _networks(config)
+    intent, motion = networks(config)
     return SharedAssistance(intent, motion, HANDCRAFTED[name])
 
 
 def _learned(config: ModeConfig, name: str) -> SharedAssistance:
-    intent, motion = _networks(config)
+    intent, motion = networks(config)
     path = arbitration_path(config, name)
     net, trained_with = ArbitrationNet.load(path)
     check_trained_with(path, trained_with, intent)
