@@ -186,8 +186,9 @@ class IntentPredictor:
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
         self.start = np.zeros((self.n, 2))
         self.t = 0
-        self._mask_key: tuple[bytes, bytes] | None = None
+        self._mask_key: tuple[bytes, bytes, bytes] | None = None
         self._masks: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._rasters: tuple[np.ndarray, np.ndarray] | None = None
 
     def step(
         self,
@@ -246,10 +247,11 @@ class IntentPredictor:
             if object_sides is None
             else np.asarray(object_sides, float).reshape(n, N_OBJECTS)
         )
-        heat = self._advance(x, obj, place_)
-        key = (obj.tobytes(), sides.tobytes())
+        key = (obj.tobytes(), sides.tobytes(), place_.tobytes())
         if key != self._mask_key:  # objects only move when held
             self._mask_key, self._masks = key, axis_masks(obj, sides, self.grid)
+            self._rasters = self._goal_rasters(obj, place_) if self._skip else None
+        heat = self._advance(x)
         mx, my = self._masks
         scores = ((mx @ heat) * my).sum(-1)
         self._buf[:, self.t % self.window] = scores
@@ -313,7 +315,19 @@ class IntentPredictor:
         x[:, k + 3 :] = o.reshape(n, -1)
         return x
 
-    def _advance(self, x: np.ndarray, objects: np.ndarray, place: np.ndarray) -> np.ndarray:
+    def _goal_rasters(
+        self, objects: np.ndarray, place: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The separable Gaussian rasters of the candidate goals: x and y factors (N, 5, G).
+
+        Cached by :meth:`step` while the objects and the place location stay put.
+        """
+        goals = np.concatenate([objects, place[:, None]], axis=1)
+        ex = np.exp(-0.5 * ((self._centres[0] - goals[..., 0:1]) / self._sigma) ** 2)
+        ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
+        return ex, ey
+
+    def _advance(self, x: np.ndarray) -> np.ndarray:
         """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
         z = np.tanh(x @ self._wx + self.h @ self._wh + self._b)
         hd = self.hidden
@@ -326,11 +340,9 @@ class IntentPredictor:
         y = np.maximum(h @ self._wfc + self._bfc, 0.0)
         y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
         logits = self._d2(np.maximum(y, 0.0))[:, 0]
-        if self._skip:
+        if self._rasters is not None:
+            ex, ey = self._rasters
             beta = h @ self._wb + self._bb
-            goals = np.concatenate([objects, place[:, None]], axis=1)
-            ex = np.exp(-0.5 * ((self._centres[0] - goals[..., 0:1]) / self._sigma) ** 2)
-            ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
             logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
         flat = logits.reshape(len(h), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))
