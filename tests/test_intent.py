@@ -76,11 +76,14 @@ def _sequence(b: int, t: int, seed: int = 1) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     obstacles = np.zeros((b, t, 3, 6))
     obstacles[:, :, 0] = [1.0, 1.0, 0.2, 0.18, 0.05, 0.02]
+    position = rng.uniform(0, 0.4, (b, t, 2))
+    objects = np.repeat(rng.uniform(0, 0.4, (b, 1, 4, 2)), t, 1)
+    objects[:, t // 2 :, 2] = position[:, t // 2 :]  # the held object moves with the gripper
     return {
-        "position": rng.uniform(0, 0.4, (b, t, 2)),
+        "position": position,
         "velocity": rng.normal(0, 0.1, (b, t, 2)),
         "a_u": rng.normal(0, 0.1, (b, t, 2)),
-        "objects": np.repeat(rng.uniform(0, 0.4, (b, 1, 4, 2)), t, 1),
+        "objects": objects,
         "place": np.repeat(rng.uniform(0, 0.4, (b, 1, 2)), t, 1),
         "held": np.where(np.arange(t) < t // 2, -1, 2)[None].repeat(b, 0),
         "obstacles": obstacles,
