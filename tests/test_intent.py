@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -90,9 +91,11 @@ def _sequence(b: int, t: int, seed: int = 1) -> dict[str, np.ndarray]:
     }
 
 
-@pytest.mark.parametrize("scene_skip", [True, False])
-def test_stateful_numpy_step_equals_batched_torch_forward(scene_skip: bool) -> None:
-    net = _random_net(scene_skip=scene_skip)
+@pytest.mark.parametrize(("scene_skip", "object_hidden"), [(True, 0), (False, 0), (True, 5)])
+def test_stateful_numpy_step_equals_batched_torch_forward(
+    scene_skip: bool, object_hidden: int
+) -> None:
+    net = _random_net(scene_skip=scene_skip, object_hidden=object_hidden)
     b, t = 3, 7
     q = _sequence(b, t)
     start = np.broadcast_to(q["position"][:, :1], q["position"].shape)
@@ -249,3 +252,46 @@ def test_features_constant_in_training_are_switched_off() -> None:
     goals = torch.rand(1, 3, 5, 2, dtype=torch.float64) * 0.4
     with torch.no_grad():
         torch.testing.assert_close(net(x, goals)[0], net(y, goals)[0])
+
+
+def test_object_lstm_is_permutation_equivariant() -> None:
+    """With the global path silenced, permuting the object slots permutes the object scores."""
+    net = _random_net(object_hidden=6)
+    with torch.no_grad():
+        for layer in (net.fc, net.beta):
+            layer.weight.zero_()
+            layer.bias.zero_()
+    b, t = 2, 6
+    q = _sequence(b, t)
+    q["held"][:] = -1
+    q["objects"] = np.repeat(q["objects"][:, :1], t, 1)  # fixed objects
+    perm = np.array([2, 0, 3, 1])
+    sides = np.full((b, 4), 0.04)
+    silenced = copy.deepcopy(net)
+    assert silenced.object_out is not None
+    with torch.no_grad():
+        silenced.object_out.weight.zero_()
+        silenced.object_out.bias.zero_()
+    outs = []
+    for model, objects in (
+        (net, q["objects"]),
+        (net, q["objects"][:, :, perm]),
+        (silenced, q["objects"]),
+    ):
+        pred = IntentPredictor(model, window=1)
+        pred.reset(b)
+        for k in range(t):
+            out = pred.step(
+                q["position"][:, k],
+                q["velocity"][:, k],
+                q["a_u"][:, k],
+                objects[:, k],
+                q["place"][:, k],
+                q["obstacles"][:, k],
+                q["held"][:, k],
+                sides,
+            )
+        outs.append(out.scores)
+    np.testing.assert_allclose(outs[1], outs[0][:, perm], rtol=1e-9, atol=1e-15)
+    # the object path is what sets the scores apart here (not only the cells under each object)
+    assert np.abs(np.log(outs[0] / outs[2])).max() > 0.05

@@ -40,6 +40,15 @@ to unseen layouts (Liu et al. 2018, "CoordConv"); the raster lets the mass land 
 while the ConvT part keeps a free-form spatial likelihood. ``scene_skip=False`` is the plain
 decoder (an ablation).
 
+**Object-wise evidence** (``object_hidden > 0``, with ``scene_skip``). A second, small LSTM
+with one set of weights runs once per object slot, on that object's features (``r_i``, ``d_i``,
+the two direction agreements, progress, ray distance) and the speeds ``|v|``, ``|a_u|``
+(:data:`OBJECT_FEATURES`, normalised with statistics pooled over the slots). Its hidden state
+``h_i`` adds ``w . h_i + b`` to object ``i``'s raster weight ``beta_i``. The slot order means
+nothing, and this path is permutation-equivariant by construction: the same evidence raises
+the same object whatever slot it sits in, which the single LSTM has to learn from data (and,
+trained on ~1,400 episodes, does not, early in the reach; ``training/intent.md``).
+
 **Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
 whose centres lie inside object ``i``'s square of side ``s_i``.
 **Goal** (:func:`predict_goal`): ``g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}`` (window cut at the
@@ -91,6 +100,37 @@ CONSTANT_STD = 1e-6
 obstacle slots of a model trained on open scenes)."""
 SPEED_SOFTENING = 0.02
 """Speed added to |v| and |a_u| in the direction cosines [m/s], so that they fade to 0 at rest."""
+OBJECT_FEATURES = PER_OBJECT + 2
+"""Inputs per object of the object-wise LSTM: the object's features and ``|v|``, ``|a_u|``."""
+STATE = tuple[torch.Tensor, ...]
+"""Recurrent state of :class:`IntentNet`: ``(h, c)``, and ``(h_o, c_o)`` of the object LSTM."""
+
+
+def object_inputs(features: Any) -> Any:
+    """Raw inputs of the object-wise LSTM, (..., 4, OBJECT_FEATURES), from (..., N_FEATURES).
+
+    Per object slot: its ``PER_OBJECT`` features, then the speeds ``|v|`` and ``|a_u|`` [m/s].
+    """
+    torch_in = isinstance(features, torch.Tensor)
+    per = features[..., 6 : 6 + PER_OBJECT * N_OBJECTS]
+    per = per.reshape(*per.shape[:-1], N_OBJECTS, PER_OBJECT)
+    if torch_in:
+        tspeeds = torch.stack(
+            [
+                torch.linalg.vector_norm(features[..., 2:4], dim=-1),
+                torch.linalg.vector_norm(features[..., 4:6], dim=-1),
+            ],
+            -1,
+        )
+        return torch.cat([per, tspeeds[..., None, :].expand(*per.shape[:-1], 2)], -1)
+    speeds = np.stack(
+        [
+            np.sqrt((features[..., 2:4] ** 2).sum(-1)),
+            np.sqrt((features[..., 4:6] ** 2).sum(-1)),
+        ],
+        -1,
+    )
+    return np.concatenate([per, np.broadcast_to(speeds[..., None, :], (*per.shape[:-1], 2))], -1)
 
 
 @dataclass(frozen=True)
@@ -104,6 +144,8 @@ class IntentNetConfig:
         grid: Cells per side (the paper's 28; a multiple of 4) [-].
         workspace: Workspace size (x, y) the grid covers [m].
         raster_sigma: SD of the candidate rasters of ``scene_skip`` [cells].
+        object_hidden: Units of the object-wise LSTM (module docstring, "Object-wise
+            evidence"); 0 turns it off (the model of the paper's figure alone) [-].
     """
 
     hidden: int = 64
@@ -112,6 +154,7 @@ class IntentNetConfig:
     grid: int = INTENT_GRID
     workspace: tuple[float, float] = WORKSPACE_SIZE
     raster_sigma: float = 1.0
+    object_hidden: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -128,6 +171,7 @@ class IntentNetConfig:
             grid=int(d["grid"]),
             workspace=(float(d["workspace"][0]), float(d["workspace"][1])),
             raster_sigma=float(d["raster_sigma"]),
+            object_hidden=int(d.get("object_hidden", 0)),
         )
 
 
@@ -246,6 +290,8 @@ class IntentNet(nn.Module):
     in_mean: torch.Tensor
     in_std: torch.Tensor
     centres: torch.Tensor
+    object_mean: torch.Tensor
+    object_std: torch.Tensor
 
     def __init__(self, cfg: IntentNetConfig | None = None) -> None:
         super().__init__()
@@ -261,6 +307,15 @@ class IntentNet(nn.Module):
         self.deconv1 = nn.ConvTranspose2d(c0, c1, 4, stride=2, padding=1)
         self.deconv2 = nn.ConvTranspose2d(c1, 1, 4, stride=2, padding=1)
         self.beta = nn.Linear(cfg.hidden, N_CANDIDATES) if cfg.scene_skip else None
+        self.object_lstm: nn.LSTM | None = None
+        self.object_out: nn.Linear | None = None
+        if cfg.object_hidden:
+            if not cfg.scene_skip:
+                raise ValueError("object_hidden: the object-wise LSTM needs scene_skip=True")
+            self.object_lstm = nn.LSTM(OBJECT_FEATURES, cfg.object_hidden, batch_first=True)
+            self.object_out = nn.Linear(cfg.object_hidden, 1)
+            self.register_buffer("object_mean", torch.zeros(OBJECT_FEATURES))
+            self.register_buffer("object_std", torch.ones(OBJECT_FEATURES))
         self.register_buffer("in_mean", torch.zeros(N_FEATURES))
         self.register_buffer("in_std", torch.ones(N_FEATURES))
         self.register_buffer("centres", torch.tensor(cell_centres(cfg.grid, cfg.workspace)))
@@ -276,13 +331,30 @@ class IntentNet(nn.Module):
         self.in_std.copy_(
             torch.where(std < CONSTANT_STD, torch.full_like(std, 1e9), std.clamp_min(1e-3))
         )
+        if self.object_lstm is not None:
+            pooled = object_inputs(features).reshape(-1, OBJECT_FEATURES)
+            self.object_mean.copy_(pooled.mean(0))
+            self.object_std.copy_(pooled.std(0).clamp_min(1e-3))
 
     def encode(
-        self, features: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
-        """LSTM over (B, T, N_FEATURES) features -> hidden (B, T, hidden), final (h, c)."""
+        self, features: torch.Tensor, state: STATE | None = None
+    ) -> tuple[torch.Tensor, STATE]:
+        """LSTMs over (B, T, N_FEATURES) features -> hidden (B, T, H), final state.
+
+        ``H = hidden`` (+ ``4 object_hidden``: the object LSTM's states, slot-major, appended).
+        """
         check_features(features)
-        return self.lstm((features - self.in_mean) / self.in_std, state)
+        hidden, (h, c) = self.lstm(
+            (features - self.in_mean) / self.in_std, None if state is None else state[:2]
+        )
+        if self.object_lstm is None:
+            return hidden, (h, c)
+        b, t = features.shape[:2]
+        xo = (object_inputs(features) - self.object_mean) / self.object_std  # (B, T, 4, F_o)
+        xo = xo.permute(0, 2, 1, 3).reshape(b * N_OBJECTS, t, OBJECT_FEATURES)
+        ho, (h_o, c_o) = self.object_lstm(xo, None if state is None else state[2:])
+        ho = ho.reshape(b, N_OBJECTS, t, -1).permute(0, 2, 1, 3).reshape(b, t, -1)
+        return torch.cat([hidden, ho], -1), (h, c, h_o, c_o)
 
     def raster(self, goals: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Separable Gaussian rasters of candidate goals (..., 5, 2) [m] -> (ex, ey) (..., 5, G)."""
@@ -295,6 +367,7 @@ class IntentNet(nn.Module):
     def decode(self, hidden: torch.Tensor, goals: torch.Tensor | None = None) -> torch.Tensor:
         """Heatmap logits (..., G, G) from hidden states (..., hidden) and goals (..., 5, 2) [m]."""
         lead = hidden.shape[:-1]
+        hidden, objects = hidden[..., : self.cfg.hidden], hidden[..., self.cfg.hidden :]
         x = torch.relu(self.fc(hidden.reshape(-1, hidden.shape[-1])))
         x = x.view(-1, self.cfg.channels[0], self.base, self.base)
         x = self.deconv2(torch.relu(self.deconv1(x)))
@@ -303,15 +376,19 @@ class IntentNet(nn.Module):
             if goals is None:
                 raise InvalidCommandError("goals: the scene_skip decoder needs (..., 5, 2) goals")
             ex, ey = self.raster(goals)
-            logits = logits + torch.einsum("...k,...ki,...kj->...ij", self.beta(hidden), ex, ey)
+            beta = self.beta(hidden)
+            if self.object_out is not None:
+                per = self.object_out(objects.reshape(*lead, N_OBJECTS, -1))[..., 0]
+                beta = beta + torch.nn.functional.pad(per, (0, 1))  # the place gets none
+            logits = logits + torch.einsum("...k,...ki,...kj->...ij", beta, ex, ey)
         return logits
 
     def forward(
         self,
         features: torch.Tensor,
         goals: torch.Tensor | None = None,
-        state: tuple[torch.Tensor, torch.Tensor] | None = None,
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        state: STATE | None = None,
+    ) -> tuple[torch.Tensor, STATE]:
         """Logits (B, T, G, G) for features (B, T, N_FEATURES) and goals (B, T, 5, 2) [m].
 
         Stateful: pass the returned ``state`` back to continue the sequences (T = 1 per step).
@@ -335,9 +412,9 @@ class IntentNet(nn.Module):
         held: torch.Tensor,
         obstacles: torch.Tensor,
         sides: torch.Tensor,
-        state: tuple[torch.Tensor, torch.Tensor] | None = None,
+        state: STATE | None = None,
         start: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+    ) -> tuple[torch.Tensor, torch.Tensor, STATE]:
         """Differentiable (B, T) inference from raw sequences, for a larger torch graph.
 
         Args:
@@ -414,6 +491,7 @@ class IntentNet(nn.Module):
 __all__ = [
     "KIND",
     "N_FEATURES",
+    "OBJECT_FEATURES",
     "IntentNet",
     "IntentNetConfig",
     "axis_masks",
@@ -422,6 +500,7 @@ __all__ = [
     "check_grid",
     "goal_and_confidence",
     "intent_features",
+    "object_inputs",
     "predict_goal",
     "read_scores",
     "window_sums",

@@ -31,7 +31,38 @@ from sa_arm.policy.intent import (
     check_features,
     check_grid,
     goal_and_confidence,
+    object_inputs,
 )
+
+
+def _fold_lstm(
+    sd: dict[str, np.ndarray], prefix: str, mean: np.ndarray, std: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An ``nn.LSTM``'s weights with the input normalisation folded in, gates pre-halved.
+
+    ``sigmoid(z) = (1 + tanh(z / 2)) / 2``: the i, f, o gate columns are halved so that one
+    ``tanh`` per step serves all four gates (:func:`_lstm_cell`).
+    """
+    wx = sd[f"{prefix}.weight_ih_l0"].T / std[:, None]
+    wh = sd[f"{prefix}.weight_hh_l0"].T.copy()
+    b = sd[f"{prefix}.bias_ih_l0"] + sd[f"{prefix}.bias_hh_l0"] - mean @ wx
+    hd = wh.shape[0]
+    scale = np.full(4 * hd, 0.5)
+    scale[2 * hd : 3 * hd] = 1.0
+    return wx * scale, wh * scale, b * scale
+
+
+def _lstm_cell(z: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One LSTM step from the pre-halved gate sums ``z`` (..., 4 H): ``(h, c)``."""
+    z = np.tanh(z)
+    hd = c.shape[-1]
+    i = 0.5 + 0.5 * z[..., :hd]
+    f = 0.5 + 0.5 * z[..., hd : 2 * hd]
+    g = z[..., 2 * hd : 3 * hd]
+    o = 0.5 + 0.5 * z[..., 3 * hd :]
+    c = f * c + i * g
+    return o * np.tanh(c), c
+
 
 TAP = {(0, 0): 1, (0, -1): 3, (1, 1): 0, (1, 0): 2}
 """Sub-pixel tap table ``(output parity a, input offset d) -> kernel index k``."""
@@ -132,16 +163,14 @@ class IntentPredictor:
         if self.window < 1:
             raise ValueError(f"window: expected at least 1 step, got {self.window}")
         sd = {k: v.detach().double().numpy() for k, v in net.state_dict().items()}
-        std, mean = sd["in_std"], sd["in_mean"]
-        wx = sd["lstm.weight_ih_l0"].T / std[:, None]
-        self._wx = wx
-        self._wh = sd["lstm.weight_hh_l0"].T.copy()
-        self._b = sd["lstm.bias_ih_l0"] + sd["lstm.bias_hh_l0"] - mean @ wx
-        # sigmoid(z) = (1 + tanh(z / 2)) / 2: halve the i, f, o gate columns, one tanh per step
-        hd = net.cfg.hidden
-        scale = np.full(4 * hd, 0.5)
-        scale[2 * hd : 3 * hd] = 1.0
-        self._wx, self._wh, self._b = self._wx * scale, self._wh * scale, self._b * scale
+        self._wx, self._wh, self._b = _fold_lstm(sd, "lstm", sd["in_mean"], sd["in_std"])
+        self.object_hidden = net.cfg.object_hidden
+        if self.object_hidden:
+            self._wxo, self._who, self._bo = _fold_lstm(
+                sd, "object_lstm", sd["object_mean"], sd["object_std"]
+            )
+            self._wout = sd["object_out.weight"][0]
+            self._bout = float(sd["object_out.bias"][0])
         self._wfc = sd["fc.weight"].T.copy()
         self._bfc = sd["fc.bias"]
         self._c0 = net.cfg.channels[0]
@@ -183,6 +212,8 @@ class IntentPredictor:
         self.n = int(n)
         self.h = np.zeros((self.n, self.hidden))
         self.c = np.zeros((self.n, self.hidden))
+        self.h_o = np.zeros((self.n, N_OBJECTS, self.object_hidden))
+        self.c_o = np.zeros((self.n, N_OBJECTS, self.object_hidden))
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
         self.start = np.zeros((self.n, 2))
         self.t = 0
@@ -329,20 +360,19 @@ class IntentPredictor:
 
     def _advance(self, x: np.ndarray) -> np.ndarray:
         """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
-        z = np.tanh(x @ self._wx + self.h @ self._wh + self._b)
-        hd = self.hidden
-        i = 0.5 + 0.5 * z[:, :hd]
-        f = 0.5 + 0.5 * z[:, hd : 2 * hd]
-        g = z[:, 2 * hd : 3 * hd]
-        o = 0.5 + 0.5 * z[:, 3 * hd :]
-        self.c = f * self.c + i * g
-        self.h = h = o * np.tanh(self.c)
+        h, self.c = _lstm_cell(x @ self._wx + self.h @ self._wh + self._b, self.c)
+        self.h = h
         y = np.maximum(h @ self._wfc + self._bfc, 0.0)
         y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
         logits = self._d2(np.maximum(y, 0.0))[:, 0]
         if self._rasters is not None:
             ex, ey = self._rasters
             beta = h @ self._wb + self._bb
+            if self.object_hidden:
+                xo = object_inputs(x)  # (N, 4, F_o)
+                z = xo @ self._wxo + self.h_o @ self._who + self._bo
+                self.h_o, self.c_o = _lstm_cell(z, self.c_o)
+                beta[:, :N_OBJECTS] += self.h_o @ self._wout + self._bout
             logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
         flat = logits.reshape(len(h), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))

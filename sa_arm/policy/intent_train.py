@@ -72,6 +72,8 @@ class IntentTrainConfig:
         val_participants: Training participants held out for validation [-].
         mirror: Reflect each sequence about the workspace's vertical midline with
             probability 1/2 per epoch (module docstring).
+        shift: Translate each sequence (gripper, objects, place, obstacles and goal) by an
+            offset drawn uniformly from ``[-shift, shift]^2`` per epoch [m] (0: off).
         seed: Seed of the split, initialisation, batches and augmentation.
         threads: Torch intra-op threads (1: the 2 cores are shared; 2 oversubscribe under load) [-].
         max_episodes: Use only the first episodes (0: all) (small test runs).
@@ -92,6 +94,7 @@ class IntentTrainConfig:
     window: int = 0
     val_participants: int = 2
     mirror: bool = False
+    shift: float = 0.0
     seed: int = 0
     threads: int = 1
     max_episodes: int = 0
@@ -116,6 +119,7 @@ class _Batch:
         rows: np.ndarray,
         gen: np.random.Generator | None,
         mirror: bool = False,
+        shift: float = 0.0,
     ):
         t = int(s.lengths[rows].max())
         objects = s.objects[rows, :t]
@@ -151,6 +155,13 @@ class _Batch:
             obstacles[..., 2] = np.where(
                 flip[:, None] & (obstacles[..., 0] > 0.5), width - centre_x, centre_x
             )
+        if gen is not None and shift > 0:
+            d = gen.uniform(-shift, shift, (len(rows), 2))
+            pos, place = pos + d[:, None], place + d
+            objects = objects + d[:, None, None]
+            goal_position = goal_position + d[:, None]
+            obstacles = obstacles.copy()
+            obstacles[..., 2:4] += d[:, None] * (obstacles[..., 0:1] > 0.5)
         place = np.broadcast_to(place[:, None], pos.shape)
         obs_t = np.broadcast_to(obstacles[:, None], (len(rows), t, *obstacles.shape[1:]))
         start = np.broadcast_to(pos[:, :1], pos.shape)
@@ -291,7 +302,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         running = 0.0
         for b in range(steps_per_epoch):
             rows = order[b * cfg.batch_size : (b + 1) * cfg.batch_size]
-            batch = _Batch(train, rows, gen, cfg.mirror)
+            batch = _Batch(train, rows, gen, cfg.mirror, cfg.shift)
             keep = torch.rand(batch.mask.shape, generator=tgen) < cfg.decode_fraction
             loss = heatmap_loss(net, batch, cfg.target_sigma, keep, cfg.score_weight)
             opt.zero_grad(set_to_none=True)
