@@ -91,11 +91,14 @@ def _sequence(b: int, t: int, seed: int = 1) -> dict[str, np.ndarray]:
     }
 
 
-@pytest.mark.parametrize(("scene_skip", "object_hidden"), [(True, 0), (False, 0), (True, 5)])
+@pytest.mark.parametrize(
+    ("scene_skip", "object_hidden", "mixture"),
+    [(True, 0, False), (False, 0, False), (True, 5, False), (True, 5, True)],
+)
 def test_stateful_numpy_step_equals_batched_torch_forward(
-    scene_skip: bool, object_hidden: int
+    scene_skip: bool, object_hidden: int, mixture: bool
 ) -> None:
-    net = _random_net(scene_skip=scene_skip, object_hidden=object_hidden)
+    net = _random_net(scene_skip=scene_skip, object_hidden=object_hidden, mixture=mixture)
     b, t = 3, 7
     q = _sequence(b, t)
     start = np.broadcast_to(q["position"][:, :1], q["position"].shape)

@@ -49,6 +49,15 @@ nothing, and this path is permutation-equivariant by construction: the same evid
 the same object whatever slot it sits in, which the single LSTM has to learn from data (and,
 trained on ~1,400 episodes, does not, early in the reach; ``training/intent.md``).
 
+**Mixture decoder** (``mixture``). The heatmap is the mixture
+``p = sum_j pi_j K_j + pi_free softmax(ConvT logits)`` with ``pi = softmax(beta_1..5,
+beta_free)``, ``K_j`` the Gaussian raster of candidate ``j`` normalised to unit mass (the shape of
+the training target's blob), and the returned logits are ``log p``. Each object's score is then
+about ``pi_i`` times the raster mass under its square, so the read-out term of the loss trains
+the object weights ``beta_i`` as a softmax over the candidates, rather than through their
+raster added to free-form logits (where, on ~1,400 episodes, the ConvT part memorises layouts
+and the object path is left underfitted; ``training/intent.md``).
+
 **Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
 whose centres lie inside object ``i``'s square of side ``s_i``.
 **Goal** (:func:`predict_goal`): ``g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}`` (window cut at the
@@ -146,6 +155,8 @@ class IntentNetConfig:
         raster_sigma: SD of the candidate rasters of ``scene_skip`` [cells].
         object_hidden: Units of the object-wise LSTM (module docstring, "Object-wise
             evidence"); 0 turns it off (the model of the paper's figure alone) [-].
+        mixture: Decode the heatmap as a mixture (module docstring, "Mixture decoder")
+            instead of adding the raster term to the ConvT logits (needs ``scene_skip``).
     """
 
     hidden: int = 64
@@ -155,6 +166,7 @@ class IntentNetConfig:
     workspace: tuple[float, float] = WORKSPACE_SIZE
     raster_sigma: float = 1.0
     object_hidden: int = 0
+    mixture: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -172,6 +184,7 @@ class IntentNetConfig:
             workspace=(float(d["workspace"][0]), float(d["workspace"][1])),
             raster_sigma=float(d["raster_sigma"]),
             object_hidden=int(d.get("object_hidden", 0)),
+            mixture=bool(d.get("mixture", False)),
         )
 
 
@@ -306,7 +319,10 @@ class IntentNet(nn.Module):
         self.fc = nn.Linear(cfg.hidden, c0 * self.base * self.base)
         self.deconv1 = nn.ConvTranspose2d(c0, c1, 4, stride=2, padding=1)
         self.deconv2 = nn.ConvTranspose2d(c1, 1, 4, stride=2, padding=1)
-        self.beta = nn.Linear(cfg.hidden, N_CANDIDATES) if cfg.scene_skip else None
+        if cfg.mixture and not cfg.scene_skip:
+            raise ValueError("mixture: the mixture decoder needs scene_skip=True")
+        n_beta = N_CANDIDATES + int(cfg.mixture)  # the mixture's free-form weight last
+        self.beta = nn.Linear(cfg.hidden, n_beta) if cfg.scene_skip else None
         self.object_lstm: nn.LSTM | None = None
         self.object_out: nn.Linear | None = None
         if cfg.object_hidden:
@@ -379,9 +395,29 @@ class IntentNet(nn.Module):
             beta = self.beta(hidden)
             if self.object_out is not None:
                 per = self.object_out(objects.reshape(*lead, N_OBJECTS, -1))[..., 0]
-                beta = beta + torch.nn.functional.pad(per, (0, 1))  # the place gets none
+                beta = beta + torch.nn.functional.pad(per, (0, beta.shape[-1] - N_OBJECTS))
+            if self.cfg.mixture:
+                return self._mixture(logits, beta, ex, ey)
             logits = logits + torch.einsum("...k,...ki,...kj->...ij", beta, ex, ey)
         return logits
+
+    def _mixture(
+        self, free: torch.Tensor, beta: torch.Tensor, ex: torch.Tensor, ey: torch.Tensor
+    ) -> torch.Tensor:
+        """``log p`` of the mixture decoder (module docstring) (..., G, G)."""
+        log_pi = torch.log_softmax(beta, -1)
+        lx = torch.log(ex) - torch.logsumexp(torch.log(ex), -1, keepdim=True)
+        ly = torch.log(ey) - torch.logsumexp(torch.log(ey), -1, keepdim=True)
+        log_k = lx[..., :, None] + ly[..., None, :]  # (..., 5, G, G), unit mass each
+        log_free = torch.log_softmax(free.flatten(-2), -1).view_as(free)
+        parts = torch.cat(
+            [
+                log_pi[..., :N_CANDIDATES, None, None] + log_k,
+                log_pi[..., -1:, None, None] + log_free[..., None, :, :],
+            ],
+            -3,
+        )
+        return torch.logsumexp(parts, -3)
 
     def forward(
         self,

@@ -31,7 +31,6 @@ from sa_arm.policy.intent import (
     check_features,
     check_grid,
     goal_and_confidence,
-    object_inputs,
 )
 
 
@@ -165,10 +164,13 @@ class IntentPredictor:
         sd = {k: v.detach().double().numpy() for k, v in net.state_dict().items()}
         self._wx, self._wh, self._b = _fold_lstm(sd, "lstm", sd["in_mean"], sd["in_std"])
         self.object_hidden = net.cfg.object_hidden
+        self.mixture = net.cfg.mixture
         if self.object_hidden:
-            self._wxo, self._who, self._bo = _fold_lstm(
+            wxo, self._who, self._bo = _fold_lstm(
                 sd, "object_lstm", sd["object_mean"], sd["object_std"]
             )
+            # rows of the object's own features, and of the two speeds shared by every slot
+            self._wxo_own, self._wxo_speed = wxo[:PER_OBJECT].copy(), wxo[PER_OBJECT:].copy()
             self._wout = sd["object_out.weight"][0]
             self._bout = float(sd["object_out.bias"][0])
         self._wfc = sd["fc.weight"].T.copy()
@@ -212,8 +214,8 @@ class IntentPredictor:
         self.n = int(n)
         self.h = np.zeros((self.n, self.hidden))
         self.c = np.zeros((self.n, self.hidden))
-        self.h_o = np.zeros((self.n, N_OBJECTS, self.object_hidden))
-        self.c_o = np.zeros((self.n, N_OBJECTS, self.object_hidden))
+        self.h_o = np.zeros((self.n * N_OBJECTS, self.object_hidden))  # rows (episode, slot)
+        self.c_o = np.zeros((self.n * N_OBJECTS, self.object_hidden))
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
         self.start = np.zeros((self.n, 2))
         self.t = 0
@@ -358,6 +360,30 @@ class IntentPredictor:
         ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
         return ex, ey
 
+    def _object_step(self, x: np.ndarray) -> np.ndarray:
+        """Advance the object-wise LSTM on raw features (N, F): raster weights (N, 4)."""
+        n = len(x)
+        own = x[:, 6 : 6 + PER_OBJECT * N_OBJECTS].reshape(n * N_OBJECTS, PER_OBJECT)
+        speeds = np.hypot(x[:, 2:5:2], x[:, 3:6:2])  # |v|, |a_u| (N, 2) [m/s]
+        z = own @ self._wxo_own + self.h_o @ self._who
+        z = z.reshape(n, N_OBJECTS, -1) + (speeds @ self._wxo_speed + self._bo)[:, None]
+        self.h_o, self.c_o = _lstm_cell(z.reshape(n * N_OBJECTS, -1), self.c_o)
+        return (self.h_o @ self._wout + self._bout).reshape(n, N_OBJECTS)
+
+    def _mixture(
+        self, free: np.ndarray, beta: np.ndarray, ex: np.ndarray, ey: np.ndarray
+    ) -> np.ndarray:
+        """The mixture decoder's probabilities (N, G, G) (:mod:`sa_arm.policy.intent`)."""
+        pi = np.exp(beta - beta.max(1, keepdims=True))
+        pi /= pi.sum(1, keepdims=True)
+        kx = ex / ex.sum(-1, keepdims=True)
+        ky = ey / ey.sum(-1, keepdims=True)
+        flat = free.reshape(len(free), -1)
+        e = np.exp(flat - flat.max(1, keepdims=True))
+        e *= pi[:, -1:] / e.sum(1, keepdims=True)
+        k = pi.shape[1] - 1
+        return e.reshape(free.shape) + (pi[:, :k, None] * kx).transpose(0, 2, 1) @ ky
+
     def _advance(self, x: np.ndarray) -> np.ndarray:
         """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
         h, self.c = _lstm_cell(x @ self._wx + self.h @ self._wh + self._b, self.c)
@@ -369,10 +395,9 @@ class IntentPredictor:
             ex, ey = self._rasters
             beta = h @ self._wb + self._bb
             if self.object_hidden:
-                xo = object_inputs(x)  # (N, 4, F_o)
-                z = xo @ self._wxo + self.h_o @ self._who + self._bo
-                self.h_o, self.c_o = _lstm_cell(z, self.c_o)
-                beta[:, :N_OBJECTS] += self.h_o @ self._wout + self._bout
+                beta[:, :N_OBJECTS] += self._object_step(x)
+            if self.mixture:
+                return self._mixture(logits, beta, ex, ey)
             logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
         flat = logits.reshape(len(h), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))
