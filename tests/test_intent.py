@@ -64,6 +64,8 @@ def test_goal_is_argmax_of_window_sums_with_confidence() -> None:
 
 
 def _random_net(hidden: int = 16, seed: int = 0, **kw: object) -> IntentNet:
+    """A random double net; the paper's plain architecture unless ``kw`` asks for more."""
+    kw = {"object_hidden": 0, "mixture": False, "global_scene": True, **kw}
     torch.manual_seed(seed)
     net = IntentNet(IntentNetConfig(hidden=hidden, channels=(4, 3), **kw)).double()
     with torch.no_grad():

@@ -58,6 +58,14 @@ the object weights ``beta_i`` as a softmax over the candidates, rather than thro
 raster added to free-form logits (where, on ~1,400 episodes, the ConvT part memorises layouts
 and the object path is left underfitted; ``training/intent.md``).
 
+**The object-wise model** (``intent_objectwise.pt``): ``object_hidden = 16``, the mixture
+decoder and ``global_scene = False`` (the global LSTM reads the motion, the holding flag and
+the obstacles, and sets the place weight and the free-form part). On 1,000 held-out episodes it
+lifts top-1 accuracy at 25 % of the reach from 74.0 to 81.5 % and at 50 % from 88.1 to 91.4 %,
+but it lowers shared-control performance, so the defaults (and ``intent.pt``, used by every
+shared-control mode) stay the paper's single-LSTM model (``training/intent.md``). Checkpoints
+without these fields load as that model.
+
 **Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
 whose centres lie inside object ``i``'s square of side ``s_i``.
 **Goal** (:func:`predict_goal`): ``g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}`` (window cut at the
@@ -111,6 +119,13 @@ SPEED_SOFTENING = 0.02
 """Speed added to |v| and |a_u| in the direction cosines [m/s], so that they fade to 0 at rest."""
 OBJECT_FEATURES = PER_OBJECT + 2
 """Inputs per object of the object-wise LSTM: the object's features and ``|v|``, ``|a_u|``."""
+SCENE_COLUMNS = (
+    *range(0, 2),
+    *range(6, 6 + PER_OBJECT * N_OBJECTS),
+    6 + PER_OBJECT * N_OBJECTS,
+    6 + PER_OBJECT * N_OBJECTS + 1,
+)
+"""Feature columns of the layout: gripper position, the objects' features, place - p."""
 STATE = tuple[torch.Tensor, ...]
 """Recurrent state of :class:`IntentNet`: ``(h, c)``, and ``(h_o, c_o)`` of the object LSTM."""
 
@@ -157,6 +172,10 @@ class IntentNetConfig:
             evidence"); 0 turns it off (the model of the paper's figure alone) [-].
         mixture: Decode the heatmap as a mixture (module docstring, "Mixture decoder")
             instead of adding the raster term to the ConvT logits (needs ``scene_skip``).
+        global_scene: The global LSTM reads the layout (absolute gripper position, objects,
+            place); False switches those inputs off (:data:`SCENE_COLUMNS`), so that goal
+            evidence reaches the map only through the object path and the rasters (needs
+            ``object_hidden``).
     """
 
     hidden: int = 64
@@ -167,6 +186,7 @@ class IntentNetConfig:
     raster_sigma: float = 1.0
     object_hidden: int = 0
     mixture: bool = False
+    global_scene: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -185,6 +205,7 @@ class IntentNetConfig:
             raster_sigma=float(d["raster_sigma"]),
             object_hidden=int(d.get("object_hidden", 0)),
             mixture=bool(d.get("mixture", False)),
+            global_scene=bool(d.get("global_scene", True)),
         )
 
 
@@ -325,6 +346,8 @@ class IntentNet(nn.Module):
         self.beta = nn.Linear(cfg.hidden, n_beta) if cfg.scene_skip else None
         self.object_lstm: nn.LSTM | None = None
         self.object_out: nn.Linear | None = None
+        if not cfg.global_scene and not cfg.object_hidden:
+            raise ValueError("global_scene=False needs the object path (object_hidden > 0)")
         if cfg.object_hidden:
             if not cfg.scene_skip:
                 raise ValueError("object_hidden: the object-wise LSTM needs scene_skip=True")
@@ -340,13 +363,16 @@ class IntentNet(nn.Module):
         """Input mean and SD from training features (M, N_FEATURES).
 
         Features constant in training (SD < :data:`CONSTANT_STD`) get an SD of 1e9: they are
-        normalised to 0 whatever their value later.
+        normalised to 0 whatever their value later; so do the :data:`SCENE_COLUMNS` without
+        ``global_scene``.
         """
         std = features.std(0)
         self.in_mean.copy_(features.mean(0))
         self.in_std.copy_(
             torch.where(std < CONSTANT_STD, torch.full_like(std, 1e9), std.clamp_min(1e-3))
         )
+        if not self.cfg.global_scene:
+            self.in_std[list(SCENE_COLUMNS)] = 1e9
         if self.object_lstm is not None:
             pooled = object_inputs(features).reshape(-1, OBJECT_FEATURES)
             self.object_mean.copy_(pooled.mean(0))

@@ -2,9 +2,10 @@
 
 ``intent.step_us`` is one :meth:`IntentPredictor.step` at batch 1 (features, LSTM cell,
 decoder, softmax heatmap, read-out, window, goal) [us], timed with ``time.perf_counter_ns``
-after a warm-up. Beside it, for comparison in the same run: the same step in eager torch under
-``torch.inference_mode`` (``intent.torch_step_us``) and a batched step of 1024 episodes
-(``intent.batch_step_us``).
+after a warm-up. Beside it, for comparison in the same run: the object-wise model
+(``intent.objectwise_step_us``, if ``intent_objectwise.pt`` is shipped), the same step in
+eager torch under ``torch.inference_mode`` (``intent.torch_step_us``) and a batched step of
+1024 episodes (``intent.batch_step_us``).
 """
 
 from __future__ import annotations
@@ -16,12 +17,11 @@ import torch
 
 from sa_arm.bench import figure, timed
 from sa_arm.policy.intent import IntentNet, intent_features
+from sa_arm.policy.intent_eval import shipped_checkpoints
 from sa_arm.policy.intent_predictor import IntentPredictor
 
 
 def _net() -> IntentNet:
-    from sa_arm.policy.intent_eval import shipped_checkpoints
-
     shipped = shipped_checkpoints()
     return IntentNet.load(shipped[0]) if shipped else IntentNet().eval()
 
@@ -57,6 +57,13 @@ def bench_intent(repeats: int = 3000) -> dict[str, dict[str, Any]]:
             timed(lambda: pred.step(*one), repeats, 200), "us", batch=1, model=pred.name
         )
     }
+    objectwise = [p for p in shipped_checkpoints() if p.endswith("intent_objectwise.pt")]
+    if objectwise:  # the object-wise model beside it, same inputs, same run
+        ow = IntentPredictor.from_checkpoint(objectwise[0])
+        ow.reset(1)
+        figures["intent.objectwise_step_us"] = figure(
+            timed(lambda: ow.step(*one), repeats, 200), "us", batch=1, model=ow.name
+        )
     batch = _inputs(1024)
     big = IntentPredictor(net)
     big.reset(1024)

@@ -38,7 +38,7 @@ from sa_arm.policy.intent_metrics import (
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.intent_train import WINDOW_CHOICES
 
-SHIPPED = ("intent.pt", "intent_obstacles.pt")
+SHIPPED = ("intent.pt", "intent_obstacles.pt", "intent_objectwise.pt")
 """Checkpoints under ``assets/checkpoints`` evaluated by default."""
 EVAL_SEED = 1
 """Run seed of the evaluation episodes (the training data was collected with seed 0)."""

@@ -353,11 +353,14 @@ class IntentPredictor:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The separable Gaussian rasters of the candidate goals: x and y factors (N, 5, G).
 
-        Cached by :meth:`step` while the objects and the place location stay put.
+        Cached by :meth:`step` while the objects and the place location stay put; each
+        normalised to unit sum for the mixture decoder.
         """
         goals = np.concatenate([objects, place[:, None]], axis=1)
         ex = np.exp(-0.5 * ((self._centres[0] - goals[..., 0:1]) / self._sigma) ** 2)
         ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
+        if self.mixture:  # the mixture's components have unit mass
+            return ex / ex.sum(-1, keepdims=True), ey / ey.sum(-1, keepdims=True)
         return ex, ey
 
     def _object_step(self, x: np.ndarray) -> np.ndarray:
@@ -371,13 +374,14 @@ class IntentPredictor:
         return (self.h_o @ self._wout + self._bout).reshape(n, N_OBJECTS)
 
     def _mixture(
-        self, free: np.ndarray, beta: np.ndarray, ex: np.ndarray, ey: np.ndarray
+        self, free: np.ndarray, beta: np.ndarray, kx: np.ndarray, ky: np.ndarray
     ) -> np.ndarray:
-        """The mixture decoder's probabilities (N, G, G) (:mod:`sa_arm.policy.intent`)."""
+        """The mixture decoder's probabilities (N, G, G) (:mod:`sa_arm.policy.intent`).
+
+        ``kx``, ``ky``: the unit-mass raster factors (N, 5, G) of :meth:`_goal_rasters`.
+        """
         pi = np.exp(beta - beta.max(1, keepdims=True))
         pi /= pi.sum(1, keepdims=True)
-        kx = ex / ex.sum(-1, keepdims=True)
-        ky = ey / ey.sum(-1, keepdims=True)
         flat = free.reshape(len(free), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))
         e *= pi[:, -1:] / e.sum(1, keepdims=True)
