@@ -82,6 +82,13 @@ def summarize(
     }
 
 
+def episode_rows(columns: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    """Column-wise per-episode attributes (the ``episodes`` of an evaluation) -> one dict each."""
+    return [
+        dict(zip(columns, values, strict=True)) for values in zip(*columns.values(), strict=True)
+    ]
+
+
 def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> dict[str, float]:
     """Paired completion-time difference ``a - b`` [s] on episodes both modes completed.
 

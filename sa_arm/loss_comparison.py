@@ -18,18 +18,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from sa_arm.evaluation import paired_comparison
+from sa_arm.evaluation import episode_rows, paired_comparison
 
 BLEND_MODES = {"geometric": "learned", "linear": "learned-linear"}
 """Blend of each aggregation run -> the evaluation mode that uses an arbiter of that blend."""
 SCENES = "open"
 """Scene family of the comparison (the family of the paper's E1 headline)."""
-
-
-def _rows(columns: dict[str, list[Any]]) -> list[dict[str, Any]]:
-    """Column-wise per-episode attributes (evaluation JSON) -> one dict per episode."""
-    keys = list(columns)
-    return [dict(zip(keys, values)) for values in zip(*columns.values())]
 
 
 def action_loss_runs(
@@ -123,7 +117,7 @@ def compare_losses(
             {**action["results"][0], "mode": f"{mode} (action loss)"},
         ]
         paired[f"{mode}: action - alpha"] = paired_comparison(
-            _rows(action["episodes"][mode]), _rows(alpha_eval["episodes"][mode])
+            episode_rows(action["episodes"][mode]), episode_rows(alpha_eval["episodes"][mode])
         )
     return {
         "results": rows,

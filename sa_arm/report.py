@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from sa_arm.evaluation import markdown_table, paired_comparison, write_json
+from sa_arm.evaluation import episode_rows, markdown_table, paired_comparison, write_json
 
 SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
 CEILING = ("hindsight", "oracle-geometric", "hindsight-linear", "oracle-linear")
@@ -237,13 +237,8 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
 def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[str, Any]:
     """Paired comparisons ``mode - base`` from an evaluation's per-episode lists."""
     episodes = result["episodes"]
-
-    def rows(mode: str) -> list[dict[str, Any]]:
-        cols = episodes[mode]
-        return [dict(zip(cols, values, strict=True)) for values in zip(*cols.values(), strict=True)]
-
     return {
-        f"{m}-vs-{base}": paired_comparison(rows(m), rows(base))
+        f"{m}-vs-{base}": paired_comparison(episode_rows(episodes[m]), episode_rows(episodes[base]))
         for m in modes
         if m in episodes and base in episodes
     }

@@ -93,6 +93,22 @@ def _sequence(b: int, t: int, seed: int = 1) -> dict[str, np.ndarray]:
     }
 
 
+def _step(pred: IntentPredictor, q: dict[str, np.ndarray], k: int, objects: np.ndarray, **kw):
+    """One :meth:`IntentPredictor.step` at step ``k`` of a :func:`_sequence`."""
+    b = len(q["position"])
+    return pred.step(
+        q["position"][:, k],
+        q["velocity"][:, k],
+        q["a_u"][:, k],
+        objects[:, k],
+        q["place"][:, k],
+        q["obstacles"][:, k],
+        q["held"][:, k],
+        np.full((b, 4), 0.04),
+        **kw,
+    )
+
+
 @pytest.mark.parametrize(
     ("scene_skip", "object_hidden", "mixture"),
     [(True, 0, False), (False, 0, False), (True, 5, False), (True, 5, True)],
@@ -127,17 +143,7 @@ def test_stateful_numpy_step_equals_batched_torch_forward(
     pred = IntentPredictor(net, window=3)
     pred.reset(b)
     for k in range(t):
-        out = pred.step(
-            q["position"][:, k],
-            q["velocity"][:, k],
-            q["a_u"][:, k],
-            q["objects"][:, k],
-            q["place"][:, k],
-            q["obstacles"][:, k],
-            q["held"][:, k],
-            np.full((b, 4), 0.04),
-            return_heatmap=True,
-        )
+        out = _step(pred, q, k, q["objects"], return_heatmap=True)
         np.testing.assert_allclose(out.heatmap, batched[:, k], atol=1e-12)
         assert out.heatmap.sum(axis=(1, 2)) == pytest.approx(np.ones(b))
     assert out.scores.shape == (b, 4) and out.g_star.shape == (b,)
@@ -271,7 +277,6 @@ def test_object_lstm_is_permutation_equivariant() -> None:
     q["held"][:] = -1
     q["objects"] = np.repeat(q["objects"][:, :1], t, 1)  # fixed objects
     perm = np.array([2, 0, 3, 1])
-    sides = np.full((b, 4), 0.04)
     silenced = copy.deepcopy(net)
     assert silenced.object_out is not None
     with torch.no_grad():
@@ -286,16 +291,7 @@ def test_object_lstm_is_permutation_equivariant() -> None:
         pred = IntentPredictor(model, window=1)
         pred.reset(b)
         for k in range(t):
-            out = pred.step(
-                q["position"][:, k],
-                q["velocity"][:, k],
-                q["a_u"][:, k],
-                objects[:, k],
-                q["place"][:, k],
-                q["obstacles"][:, k],
-                q["held"][:, k],
-                sides,
-            )
+            out = _step(pred, q, k, objects)
         outs.append(out.scores)
     np.testing.assert_allclose(outs[1], outs[0][:, perm], rtol=1e-9, atol=1e-15)
     # the object path is what sets the scores apart here (not only the cells under each object)

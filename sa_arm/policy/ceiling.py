@@ -26,14 +26,13 @@ from __future__ import annotations
 import numpy as np
 
 from sa_arm.modes import ModeConfig, register_mode
-from sa_arm.policy.autonomy import true_goal
+from sa_arm.policy.autonomy import CARRY, true_goal
 from sa_arm.policy.base import AssistOutput, PlanarObservation
 from sa_arm.policy.blend import BLENDS
 from sa_arm.policy.hindsight import hindsight_alpha, hindsight_alpha_linear
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionPolicy
 
-CARRY = 2
 CEILING_MODES = {
     "hindsight": ("geometric", False),
     "hindsight-linear": ("linear", False),

@@ -130,31 +130,23 @@ STATE = tuple[torch.Tensor, ...]
 """Recurrent state of :class:`IntentNet`: ``(h, c)``, and ``(h_o, c_o)`` of the object LSTM."""
 
 
-def object_inputs(features: Any) -> Any:
+def object_inputs(features: torch.Tensor) -> torch.Tensor:
     """Raw inputs of the object-wise LSTM, (..., 4, OBJECT_FEATURES), from (..., N_FEATURES).
 
     Per object slot: its ``PER_OBJECT`` features, then the speeds ``|v|`` and ``|a_u|`` [m/s].
+    (The numpy step of :class:`~sa_arm.policy.intent_predictor.IntentPredictor` splits the
+    input weights instead of building this array.)
     """
-    torch_in = isinstance(features, torch.Tensor)
     per = features[..., 6 : 6 + PER_OBJECT * N_OBJECTS]
     per = per.reshape(*per.shape[:-1], N_OBJECTS, PER_OBJECT)
-    if torch_in:
-        tspeeds = torch.stack(
-            [
-                torch.linalg.vector_norm(features[..., 2:4], dim=-1),
-                torch.linalg.vector_norm(features[..., 4:6], dim=-1),
-            ],
-            -1,
-        )
-        return torch.cat([per, tspeeds[..., None, :].expand(*per.shape[:-1], 2)], -1)
-    speeds = np.stack(
+    speeds = torch.stack(
         [
-            np.sqrt((features[..., 2:4] ** 2).sum(-1)),
-            np.sqrt((features[..., 4:6] ** 2).sum(-1)),
+            torch.linalg.vector_norm(features[..., 2:4], dim=-1),
+            torch.linalg.vector_norm(features[..., 4:6], dim=-1),
         ],
         -1,
     )
-    return np.concatenate([per, np.broadcast_to(speeds[..., None, :], (*per.shape[:-1], 2))], -1)
+    return torch.cat([per, speeds[..., None, :].expand(*per.shape[:-1], 2)], -1)
 
 
 @dataclass(frozen=True)
