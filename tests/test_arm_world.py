@@ -7,6 +7,7 @@ import pytest
 
 from sa_arm.constants import DT
 from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.constants import ARM_JOINTS
 from sa_arm.worlds.arm.tracking import episode_metrics, run_scripted_episode
 from sa_arm.worlds.arm.world import ArmWorld
 from sa_arm.worlds.base import Outcome, Phase, World
@@ -170,7 +171,8 @@ def test_arm_contacts_counts_the_arm_penetrating_the_table(world: ArmWorld) -> N
     world.reset(eval_scene_set("open")[0])
     m, d = world.model, world.data
     assert world.arm_contacts() == 0
-    d.qpos[world._qadr[1]] += 0.5  # shoulder pitch down: the fingers go through the table top
+    shoulder = m.jnt_qposadr[m.joint(ARM_JOINTS[1]).id]
+    d.qpos[shoulder] += 0.5  # shoulder pitch down: the fingers go through the table top
     mujoco.mj_forward(m, d)
     # independent count from MuJoCo's contact list, by geom and body names
     arm = ("right_", "r_gripper")

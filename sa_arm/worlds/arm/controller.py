@@ -28,6 +28,7 @@ One control tick (period ``dt`` [s], 2 ms by default):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mink
@@ -60,7 +61,7 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
-from sa_arm.worlds.arm.qp import solve_ik_step
+from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
@@ -106,6 +107,8 @@ class TaskSpaceController:
         self.dt = float(dt)
         self.lo = np.asarray(bounds[0], dtype=float)
         self.hi = np.asarray(bounds[1], dtype=float)
+        self._lo = [float(x) for x in self.lo]
+        self._hi = [float(x) for x in self.hi]
         self.configuration = mink.Configuration(ik_model)
         self.frame_task = mink.FrameTask(
             EE_FRAME, "site", position_cost=IK_POSITION_COST, orientation_cost=IK_ORIENTATION_COST
@@ -136,6 +139,7 @@ class TaskSpaceController:
                 collision_detection_distance=IK_DETECTION_DISTANCE,
             ),
         ]
+        self._ik = IkProblem(self.configuration, self._tasks, self.limits, self.dt, IK_DAMPING)
         self._proxy = ik_model.geom(HELD_PROXY).id
         # The proxy and the paddles are re-posed at run time: their frames must be computed
         # from geom_pos / geom_quat, not copied from the body (MuJoCo's "sameframe" shortcut).
@@ -155,12 +159,14 @@ class TaskSpaceController:
         self._pad_closed = ik_model.geom_pos[self._pads].copy()
         self._pad_closed[0] -= self._finger_axis * stroke
         self._pad_closed[1] += self._finger_axis * stroke
+        self._finger_opening = math.nan  # the model's paddles are where the IK model put them
         self.set_yaw(0.0)
         self._otg = ruckig.Ruckig(3, self.dt)
         self._inp = ruckig.InputParameter(3)
         self._out = ruckig.OutputParameter(3)
         self._inp.max_jerk = [EE_MAX_JERK] * 3
         self._velocity_command = np.zeros(3)
+        self._velocity_list = [0.0, 0.0, 0.0]
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
         self.qd_cmd = np.zeros(7)
         self.target = np.zeros(3)
@@ -212,6 +218,9 @@ class TaskSpaceController:
 
     def set_finger_opening(self, q: float) -> None:
         """Place the IK model's finger paddles at opening ``q`` [m] (0 closed) of each finger."""
+        if q == self._finger_opening:
+            return
+        self._finger_opening = q
         self.model.geom_pos[self._pads[0]] = self._pad_closed[0] + self._finger_axis * q
         self.model.geom_pos[self._pads[1]] = self._pad_closed[1] - self._finger_axis * q
 
@@ -227,6 +236,7 @@ class TaskSpaceController:
         """Track an end-effector velocity (3,) [m/s] in the base frame (velocity mode)."""
         self.position_mode = False
         self._velocity_command = np.asarray(velocity, dtype=float).copy()
+        self._velocity_list = [float(x) for x in self._velocity_command]
         self._inp.control_interface = ruckig.ControlInterface.Velocity
         self._inp.max_velocity = [EE_MAX_SPEED, EE_MAX_SPEED, VERTICAL_SPEED]
         self._inp.max_acceleration = [EE_MAX_ACCEL] * 3
@@ -258,40 +268,52 @@ class TaskSpaceController:
         )
 
     # --- one tick ---------------------------------------------------------------------------------
-    def _edge_limited(self, v: np.ndarray) -> np.ndarray:
-        p = self.target[:2]
-        room_lo = np.sqrt(2.0 * EDGE_BRAKE_ACCEL * np.maximum(p - self.lo, 0.0))
-        room_hi = np.sqrt(2.0 * EDGE_BRAKE_ACCEL * np.maximum(self.hi - p, 0.0))
-        out = v.copy()
-        out[:2] = np.clip(v[:2], -room_lo, room_hi)
+    def _edge_limited(self) -> list[float]:
+        """The commanded velocity (3,) [m/s] with its x and y components towards each edge
+        limited to ``sqrt(2 a d)``. In Python floats: the operations of ``np.clip`` (``max``
+        then ``min``, keeping the first operand on ties) on scalars, at a fraction of the cost."""
+        out = list(self._velocity_list)
+        gain = 2.0 * EDGE_BRAKE_ACCEL
+        for i in (0, 1):
+            p = float(self.target[i])
+            d_lo = p - self._lo[i]
+            d_hi = self._hi[i] - p
+            low = -math.sqrt(gain * (d_lo if d_lo >= 0.0 else 0.0))
+            high = math.sqrt(gain * (d_hi if d_hi >= 0.0 else 0.0))
+            v = out[i]
+            v = v if v > low else low
+            out[i] = v if v < high else high
         return out
 
     def _smooth(self) -> bool:
         """Advance the ruckig target by one tick; returns whether it hit the rectangle edge."""
+        inp, out = self._inp, self._out
         if not self.position_mode:
-            v = self._edge_limited(self._velocity_command)
-            self._inp.target_velocity = [float(x) for x in v]
-            self._inp.target_acceleration = [0.0, 0.0, 0.0]
-        result = self._otg.update(self._inp, self._out)
+            inp.target_velocity = self._edge_limited()
+            inp.target_acceleration = [0.0, 0.0, 0.0]
+        result = self._otg.update(inp, out)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             self._hold_target(self.target)  # invalid input: hold still
             return False
-        self._out.pass_to_input(self._inp)
-        p = np.array(self._out.new_position)
-        self.target_velocity = np.array(self._out.new_velocity)
-        clamped = np.clip(p[:2], self.lo, self.hi)
-        edge = bool(np.any(clamped != p[:2]))
+        out.pass_to_input(inp)
+        new = out.new_position
+        x, y = new[0], new[1]
+        cx = x if x > self._lo[0] else self._lo[0]
+        cx = cx if cx < self._hi[0] else self._hi[0]
+        cy = y if y > self._lo[1] else self._lo[1]
+        cy = cy if cy < self._hi[1] else self._hi[1]
+        p = np.array((cx, cy, new[2]))
+        vel = np.array(out.new_velocity)
+        edge = cx != x or cy != y
         if edge:
-            p[:2] = clamped
-            vel = np.array(self._out.new_velocity)
-            acc = np.array(self._out.new_acceleration)
-            hit = np.append(clamped != np.array(self._out.new_position)[:2], False)
+            acc = np.array(out.new_acceleration)
+            hit = [cx != x, cy != y, False]
             vel[hit] = 0.0
             acc[hit] = 0.0
-            self._inp.current_position = p.tolist()
-            self._inp.current_velocity = vel.tolist()
-            self._inp.current_acceleration = acc.tolist()
-            self.target_velocity = vel
+            inp.current_position = p.tolist()
+            inp.current_velocity = vel.tolist()
+            inp.current_acceleration = acc.tolist()
+        self.target_velocity = vel
         self.target = p
         return edge
 
@@ -308,7 +330,7 @@ class TaskSpaceController:
         goal = self.target if dist <= IK_STEP_LIMIT else frame + lead * (IK_STEP_LIMIT / dist)
         task.set_target(mink.SE3(np.concatenate([self._quat, goal])))
         try:
-            v = solve_ik_step(cfg, self._tasks, self.dt, IK_DAMPING, self.limits)
+            v = self._ik.solve()
         except mink.NoSolutionFound:
             report.no_solution = True
             v = np.zeros(7)
@@ -317,7 +339,8 @@ class TaskSpaceController:
             cfg.integrate_inplace(v, self.dt)
             self.q_cmd = cfg.q.copy()
         frame = cfg.data.site_xpos[self._site]
-        report.target_error = float(np.linalg.norm(frame - self.target))
+        err = frame - self.target
+        report.target_error = math.sqrt(err @ err)  # np.linalg.norm's own formula for (3,)
         if report.no_solution or report.target_error > IK_FAIL_DISTANCE:
             report.ik_failed = True
             self._hold_target(frame.copy())

@@ -63,6 +63,14 @@ DROP_HEIGHT = 0.01
 """A held block whose bottom is within this of the table during the carry has been dropped [m]."""
 
 
+def _as_slice(indices: list[int]) -> slice | np.ndarray:
+    """``indices`` as a slice when they are consecutive (a view, no gather), else an array."""
+    a = np.asarray(indices, dtype=int)
+    if a.size and np.array_equal(a, np.arange(a[0], a[0] + a.size)):
+        return slice(int(a[0]), int(a[0]) + a.size)
+    return a
+
+
 class ArmWorldError(SaArmError, RuntimeError):
     """The arm world was used out of order (e.g. ``step`` before ``reset``)."""
 
@@ -107,17 +115,19 @@ class ArmWorld:
         self.data = mujoco.MjData(model)
         self.ik_model = mujoco.MjModel.from_xml_string(ik_mjcf(scene))
         jids = [model.joint(n).id for n in ARM_JOINTS]
-        self._qadr = np.array([model.jnt_qposadr[j] for j in jids])
-        self._dadr = np.array([model.jnt_dofadr[j] for j in jids])
-        self._act = np.array([model.actuator(n).id for n in ARM_JOINTS])
+        self._qadr = _as_slice([model.jnt_qposadr[j] for j in jids])
+        self._dadr = _as_slice([model.jnt_dofadr[j] for j in jids])
+        self._act = _as_slice([model.actuator(n).id for n in ARM_JOINTS])
         self._site = model.site(EE_FRAME).id
         self._qacc = np.zeros(model.nv)
         self._tau = np.zeros(model.nv)
         self._rel_quat = np.zeros(4)
         self._block_body = np.array([model.body(f"block_{i}").id for i in range(4)])
         self._block_geom = np.array([model.geom(f"block_{i}").id for i in range(4)])
-        self._arm_geom = np.array([model.geom_contype[i] == 4 for i in range(model.ngeom)])
-        self._env_geom = np.array([model.geom_contype[i] == 1 for i in range(model.ngeom)])
+        arm_geom = model.geom_contype == 4
+        env_geom = model.geom_contype == 1
+        # (ngeom, ngeom): the pair is arm-vs-environment, in either order.
+        self._arm_env_pair = np.outer(arm_geom, env_geom) | np.outer(env_geom, arm_geom)
         lo = planar_to_base(np.zeros(2))
         hi = planar_to_base(np.array(WORKSPACE_SIZE))
         self.controller = TaskSpaceController(
@@ -178,11 +188,7 @@ class ArmWorld:
         if d.ncon == 0:
             return 0
         c = d.contact  # one struct-of-arrays view per call (indexing it per contact is slow)
-        g1, g2 = c.geom1, c.geom2
-        arm_env = (self._arm_geom[g1] & self._env_geom[g2]) | (
-            self._arm_geom[g2] & self._env_geom[g1]
-        )
-        return int(np.count_nonzero(arm_env & (c.dist < 0.0)))
+        return int(np.count_nonzero(self._arm_env_pair[c.geom1, c.geom2] & (c.dist < 0.0)))
 
     def view(self) -> PlanarView:
         """The current planar view."""
