@@ -3,7 +3,8 @@
 Iterates mink's differential IK (FrameTask + a weak PostureTask, ConfigurationLimit, daqp) to
 convergence: first with the posture pull (it picks the elbow-up branch near
 :data:`~sa_arm.worlds.arm.constants.READY_POSTURE`), then with a vanishing posture cost so the
-result is exact.
+result is exact. Each step is mink's QP as :class:`~sa_arm.worlds.arm.qp.IkProblem` assembles
+it (the same problem as :func:`mink.solve_ik`, about half the time).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import mujoco
 import numpy as np
 
 from sa_arm.worlds.arm.constants import EE_FRAME, EE_ROTATION, READY_POSTURE
+from sa_arm.worlds.arm.qp import IkProblem
 
 
 class PoseSolution(NamedTuple):
@@ -53,12 +55,11 @@ def solve_pose(
     task.set_target(target_pose(position))
     posture = mink.PostureTask(model, cost=1e-2)
     posture.set_target(np.asarray(READY_POSTURE))
-    limits = [mink.ConfigurationLimit(model)]
+    problem = IkProblem(cfg, [task, posture], [mink.ConfigurationLimit(model)], 0.05, 1e-5)
     for cost in (1e-2, 1e-7):
         posture.set_cost(cost)
         for _ in range(iterations):
-            v = mink.solve_ik(cfg, [task, posture], 0.05, "daqp", damping=1e-5, limits=limits)
-            cfg.integrate_inplace(v, 0.05)
+            cfg.integrate_inplace(problem.solve(), 0.05)
     site = model.site(EE_FRAME).id
     pos_err = float(np.linalg.norm(cfg.data.site_xpos[site] - np.asarray(position)))
     E = np.asarray(EE_ROTATION).T @ cfg.data.site_xmat[site].reshape(3, 3)

@@ -17,6 +17,7 @@ away while nothing is held).
 
 from __future__ import annotations
 
+import functools
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -159,9 +160,21 @@ def _find_body(root: ET.Element, name: str) -> ET.Element:
     raise KeyError(name)
 
 
+@functools.lru_cache(maxsize=4)
+def _robot_text(options: BuildOptions) -> str:
+    """The robot tree as text, built from the URDF once per process and options."""
+    return ET.tostring(robot_tree(options), encoding="unicode")
+
+
+def _robot(options: BuildOptions) -> ET.Element:
+    """A fresh, mutable copy of the robot tree (parsing the cached text: ~10x faster than
+    building it from the URDF again at every episode reset)."""
+    return ET.fromstring(_robot_text(options))
+
+
 def physics_mjcf(scene: Scene) -> str:
     """MJCF of the physics model of ``scene``."""
-    root = robot_tree(BuildOptions())
+    root = _robot(BuildOptions())
     world = root.find("worldbody")
     assert world is not None
     ET.SubElement(world, "light", pos="0.6 -0.2 2.0", dir="0 0 -1", directional="true")
@@ -172,7 +185,7 @@ def physics_mjcf(scene: Scene) -> str:
 
 def ik_mjcf(scene: Scene) -> str:
     """MJCF of the lean IK model of ``scene`` (see module docstring)."""
-    root = robot_tree(BuildOptions(finger_joints=False, visuals=False, actuators=False))
+    root = _robot(BuildOptions(finger_joints=False, visuals=False, actuators=False))
     world = root.find("worldbody")
     assert world is not None
     add_environment(world, scene, table_plane=True)
