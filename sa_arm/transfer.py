@@ -25,7 +25,8 @@ from sa_arm import __version__
 from sa_arm.evaluation import mean_ci95, summarize, write_json
 from sa_arm.modes import ModeConfig, check_mode
 from sa_arm.operators.population import participants
-from sa_arm.rollout import OperatorSpec, iter_rollouts, make_jobs
+from sa_arm.parallel import imap_jobs
+from sa_arm.rollout import OperatorSpec, make_jobs, run_job
 from sa_arm.scene import check_family, eval_scene_set
 from sa_arm.study import episode_specs
 
@@ -119,20 +120,24 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
     participants(cfg.participants)
     specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
-    rows = []
-    for mode in modes:
-        attrs = {}
-        for world in ("planar", "arm"):
-            jobs = make_jobs(
-                world, mode, specs, OperatorSpec(cfg.operator), ModeConfig(cfg.scenes), record=False
-            )
-            attrs[world] = [
-                r.attrs
-                for r in iter_rollouts(
-                    jobs, cfg.backend, cfg.workers, f"{mode} ({world})", progress
-                )
-            ]
-        rows.append(transfer_row(mode, attrs["planar"], attrs["arm"], cfg.scenes))
+    # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
+    # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).
+    groups = [(mode, world) for mode in modes for world in ("planar", "arm")]
+    jobs = [
+        job
+        for mode, world in groups
+        for job in make_jobs(
+            world, mode, specs, OperatorSpec(cfg.operator), ModeConfig(cfg.scenes), record=False
+        )
+    ]
+    attrs: dict[tuple[str, str], list[dict[str, Any]]] = {g: [] for g in groups}
+    results = imap_jobs(run_job, jobs, cfg.backend, cfg.workers, "transfer (jobs)", progress)
+    for job, episodes in zip(jobs, results):
+        attrs[(job.mode, job.world)] += [r.attrs for r in episodes]
+    rows = [
+        transfer_row(mode, attrs[(mode, "planar")], attrs[(mode, "arm")], cfg.scenes)
+        for mode in modes
+    ]
     advantage = {}
     if "direct" in modes:
         d = next(r for r in rows if r["mode"] == "direct")
