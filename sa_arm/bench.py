@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm import __version__
-from sa_arm.errors import CheckpointError
+from sa_arm.errors import CheckpointError, UnknownNameError
 
 Figure = dict[str, Any]
 
@@ -126,7 +126,7 @@ BENCH_BLAS_THREADS = 1
 
 
 def run_bench(only: str | None = None) -> dict[str, Any]:
-    """Run every provider (or those whose path contains ``only``); returns the bench payload."""
+    """Run every provider (or those :func:`selected_providers` picks); returns the payload."""
     from threadpoolctl import threadpool_limits
 
     figures: dict[str, Figure] = {}
@@ -147,10 +147,28 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
     return {"figures": figures, "machine": machine, "skipped": skipped}
 
 
+BASELINE_PROVIDER = PROVIDERS[0]
+"""Always run: every figure is read against the baseline measured in the same run."""
+
+
+def selected_providers(only: str | None) -> list[str]:
+    """The providers to run: those whose path after ``sa_arm.`` contains ``only`` (all if
+    ``None``), always with the baseline first.
+
+    Raises:
+        sa_arm.errors.UnknownNameError: ``only`` selects no provider.
+    """
+    if not only:
+        return list(PROVIDERS)
+    chosen = [p for p in PROVIDERS if only in p.removeprefix("sa_arm.")]
+    if not chosen:
+        names = tuple(p.removeprefix("sa_arm.") for p in PROVIDERS)
+        raise UnknownNameError("bench --only", only, names)
+    return [BASELINE_PROVIDER] + [p for p in chosen if p != BASELINE_PROVIDER]
+
+
 def _run_providers(only: str | None, figures: dict[str, Figure], skipped: dict[str, str]) -> None:
-    for spec in PROVIDERS:
-        if only and only not in spec:
-            continue
+    for spec in selected_providers(only):
         module, _, attr = spec.partition(":")
         try:
             fn = getattr(importlib.import_module(module), attr)

@@ -17,7 +17,8 @@ class BenchConfig:
 
     Attributes:
         json: Output path.
-        only: Run only the providers whose module path contains this.
+        only: Run only the providers whose module path (after ``sa_arm.``) contains this, e.g.
+            ``arm`` or ``intent``; the numpy baseline always runs.
     """
 
     json: str = "results/bench.json"

@@ -29,3 +29,25 @@ def test_bench_contract_and_one_blas_thread(monkeypatch: pytest.MonkeyPatch) -> 
     assert out["figures"]["probe.blas_threads"]["median"] == 1.0
     assert out["machine"]["blas_threads"] == 1
     assert "no_such_module:f" in out["skipped"]
+
+
+def test_only_selects_by_module_path_and_always_keeps_the_baseline() -> None:
+    # "arm" must not match the package name "sa_arm" itself (it used to select everything)
+    assert bench.selected_providers("arm") == [
+        "sa_arm.bench:baseline_figures",
+        "sa_arm.worlds.arm.bench:bench_figures",
+        "sa_arm.arm_bench:bench_shared_arm",
+    ]
+    assert bench.selected_providers("intent") == [
+        "sa_arm.bench:baseline_figures",
+        "sa_arm.policy.intent_bench:bench_intent",
+    ]
+    assert bench.selected_providers("baseline") == ["sa_arm.bench:baseline_figures"]
+    assert bench.selected_providers(None) == list(bench.PROVIDERS)
+
+
+def test_only_that_selects_nothing_names_the_providers() -> None:
+    from sa_arm.errors import UnknownNameError
+
+    with pytest.raises(UnknownNameError, match=r"bench --only 'armm'.*worlds\.arm\.bench"):
+        bench.selected_providers("armm")

@@ -1,0 +1,83 @@
+"""``sa-arm transfer``: both worlds on identical episodes, one row per mode, the ratios."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from sa_arm.study import EvaluateConfig, evaluate
+from sa_arm.transfer import TransferConfig, transfer
+
+EPISODES = 2
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+    out = tmp_path_factory.mktemp("transfer")
+    cfg = TransferConfig(
+        json=str(out / "transfer.json"),
+        markdown=str(out / "transfer.md"),
+        modes="direct,learned-linear",
+        episodes=EPISODES,
+        backend="serial",
+    )
+    return transfer(cfg, progress=False), out
+
+
+def test_json_on_disk_is_the_payload_with_a_row_per_mode(run: tuple[dict[str, Any], Path]) -> None:
+    payload, out = run
+    on_disk = json.loads((out / "transfer.json").read_text())
+    assert [r["mode"] for r in on_disk["results"]] == ["direct", "learned-linear"]
+    assert on_disk["config"]["modes"] == ["direct", "learned-linear"]
+    table = (out / "transfer.md").read_text().splitlines()
+    assert [line.split("|")[1].strip() for line in table[2:4]] == ["direct", "learned-linear"]
+    for r in payload["results"]:
+        assert r["planar"]["world"] == "planar" and r["arm"]["world"] == "arm"
+        assert r["planar"]["episodes"] == r["arm"]["episodes"] == EPISODES
+
+
+def test_rows_are_those_of_sa_arm_evaluate_on_the_same_episodes(
+    run: tuple[dict[str, Any], Path], tmp_path: Path
+) -> None:
+    """Each world's row is what ``sa-arm evaluate`` gives for that mode alone: the same
+    episodes (scenes, people, seeds), and running the modes in one pool mixes nothing."""
+    payload, _ = run
+    row = payload["results"][1]
+    for world in ("planar", "arm"):
+        alone = evaluate(
+            EvaluateConfig(
+                json=str(tmp_path / f"{world}.json"),
+                world=world,
+                modes="learned-linear",
+                episodes=EPISODES,
+                backend="serial",
+            ),
+            progress=False,
+        )["results"][0]
+        for key, value in alone.items():
+            assert row[world][key] == pytest.approx(value, nan_ok=True), (world, key)
+
+
+def test_ratios_and_advantage_follow_from_the_rows(run: tuple[dict[str, Any], Path]) -> None:
+    payload, _ = run
+    for r in payload["results"]:
+        p, a = r["planar"], r["arm"]
+        assert r["success_ratio"] == pytest.approx(a["success_rate"] / p["success_rate"])
+        if p["success_rate"] == a["success_rate"] == 1.0:  # every episode paired
+            assert r["paired_episodes"] == EPISODES
+            t_arm = a["completion_time_excl_primitives_mean"]
+            t_planar = p["completion_time_excl_primitives_mean"]
+            assert r["completion_time_ratio"] == pytest.approx(t_arm / t_planar)
+        # the arm's vertical grasp and place take seconds; the planar world's are a few steps
+        assert a["primitive_time_mean"] > 2 * p["primitive_time_mean"] > 0.0
+        assert math.isfinite(a["tracking_rms_m"]) and a["tracking_rms_m"] < 0.01
+    d, ll = payload["results"]
+    for world in ("planar", "arm"):
+        assert payload["advantage_over_direct_s"]["learned-linear"][world] == pytest.approx(
+            d[world]["completion_time_excl_primitives_mean"]
+            - ll[world]["completion_time_excl_primitives_mean"]
+        )
