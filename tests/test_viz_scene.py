@@ -168,3 +168,17 @@ def test_planar_nodes_and_arrow_direction(server) -> None:
         for i in range(4)
     ]
     assert len(set(colors)) == 1
+
+
+def test_urdf_colours_are_validated_naming_the_visual() -> None:
+    from sa_arm.viz.baxter_meshes import DEFAULT_RGBA, parse_rgba, urdf_visuals
+    from sa_arm.worlds.arm.urdf import UrdfError
+
+    assert parse_rgba("0.1 0.2 0.3 0.4", "v") == (0.1, 0.2, 0.3, 0.4)
+    assert parse_rgba(None, "v") == DEFAULT_RGBA
+    for bad in ("0.1 0.2 0.3", "0.1 0.2 0.3 1.5", "nan 0 0 1", "red 0 0 1"):
+        with pytest.raises(UrdfError, match=r"visual 0 of link 'head': rgba must be four"):
+            parse_rgba(bad, "visual 0 of link 'head'")
+    # the installed Baxter URDF's own colours all pass
+    visuals = urdf_visuals()
+    assert visuals and all(0.0 <= min(v.rgba) <= max(v.rgba) <= 1.0 for v in visuals)

@@ -15,7 +15,6 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import cast
 
 import meshcat.geometry as g
 import mujoco
@@ -29,7 +28,7 @@ PACKAGE_DIR = "baxter_description/"
 """Mesh URIs are ``package://example-robot-data/robots/baxter_description/<relative path>``."""
 MIN_VISUAL_SIZE = 0.002
 """Visual primitives smaller than this [m] are skipped (the URDF's 1 mm marker spheres)."""
-DEFAULT_RGBA = (0.75, 0.75, 0.78, 1.0)
+DEFAULT_RGBA: tuple[float, float, float, float] = (0.75, 0.75, 0.78, 1.0)
 """Colour of visuals without a URDF material (the electric gripper) [0..1]."""
 
 
@@ -58,7 +57,27 @@ class VisualItem:
 
 
 def _floats(text: str | None, default: tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(float(x) for x in text.split()) if text else default
+    try:
+        return tuple(float(x) for x in text.split()) if text else default
+    except ValueError:
+        raise UrdfError(f"expected numbers, got {text!r}") from None
+
+
+def parse_rgba(text: str | None, where: str) -> tuple[float, float, float, float]:
+    """A URDF ``rgba`` attribute: four numbers in [0, 1] (:data:`DEFAULT_RGBA` if absent).
+
+    Raises:
+        UrdfError: not four finite numbers in [0, 1]; the message names ``where``.
+    """
+    if not text:
+        return DEFAULT_RGBA
+    try:
+        values = tuple(float(x) for x in text.split())
+    except ValueError:
+        values = ()
+    if len(values) != 4 or not all(0.0 <= v <= 1.0 for v in values):  # NaN fails too
+        raise UrdfError(f"{where}: rgba must be four numbers in [0, 1], got {text!r}")
+    return values[0], values[1], values[2], values[3]
 
 
 def _origin(el: ET.Element | None) -> np.ndarray:
@@ -91,7 +110,10 @@ def urdf_visuals() -> tuple[VisualItem, ...]:
             color = mat.find("color") if mat is not None else None
             if color is None and mat is not None:
                 color = colors.get(mat.get("name"))
-            rgba = _floats(color.get("rgba") if color is not None else None, DEFAULT_RGBA)
+            rgba = parse_rgba(
+                color.get("rgba") if color is not None else None,
+                f"visual {k} of link {link.get('name')!r}",
+            )
             mesh = None
             if shape.tag == "mesh":
                 uri = shape.get("filename", "")
@@ -119,8 +141,7 @@ def urdf_visuals() -> tuple[VisualItem, ...]:
                     size,
                     mesh,
                     _origin(vis.find("origin")),
-                    # URDF colours are four numbers (the default too); not checked here.
-                    cast(tuple[float, float, float, float], rgba),
+                    rgba,
                 )
             )
     return tuple(items)

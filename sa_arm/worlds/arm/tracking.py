@@ -48,8 +48,9 @@ def run_scripted_episode(world: ArmWorld, scene: Scene) -> tuple[Outcome, np.nda
             return result.outcome, np.array(world.records), world.steps
 
 
-def episode_metrics(records: np.ndarray) -> dict[str, float]:
-    """Tracking figures of one episode's tick records (see module docstring)."""
+def episode_metrics(records: np.ndarray) -> dict[str, int | float]:
+    """Tracking figures of one episode's tick records (see module docstring): counts (ticks)
+    as ints, errors [m] as floats."""
     lim = arm_limits()
     moving = records[:, _MOVING] > 0.5
     err = np.linalg.norm(records[:, _EE] - records[:, _TARGET], axis=1)[moving]
