@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing.context import BaseContext
 from typing import Any, TypeVar
 
 from sa_arm.errors import UnknownNameError
@@ -39,6 +40,19 @@ def _progress(total: int, desc: str, enabled: bool) -> Any:
 
 WORKER_THREADS_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 """Thread-count variables set to 1 in workers, for any process they start."""
+
+
+WORKER_PRELOAD = (
+    "torch",
+    "sa_arm.rollout",
+    "sa_arm.arm_rollout",
+    "sa_arm.worlds.arm.world",
+    "sa_arm.policy.shared_modes",
+)
+"""Modules the forkserver imports once, so that every pool's workers start with them loaded
+(torch, mujoco, mink and the policies) instead of importing them again: a process pool's start
+fell from seconds to tens of milliseconds. Importing runs no BLAS or OpenMP work, so forking
+after it is safe; each worker still limits its own threads in :func:`_init_worker`."""
 
 
 def _init_worker() -> None:
@@ -92,7 +106,13 @@ def imap_jobs(
         elif backend == "process":
             import multiprocessing as mp
 
-            ctx = mp.get_context("forkserver" if os.name == "posix" else "spawn")
+            ctx: BaseContext
+            if os.name == "posix":
+                server = mp.get_context("forkserver")
+                server.set_forkserver_preload(list(WORKER_PRELOAD))  # no effect once it runs
+                ctx = server
+            else:  # pragma: no cover - Windows
+                ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as pool:
                 for result in pool.map(fn, jobs):
                     yield result

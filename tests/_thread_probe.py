@@ -14,3 +14,11 @@ def thread_counts(_: Any) -> dict[str, int]:
     counts = {d["internal_api"]: int(d["num_threads"]) for d in threadpool_info()}
     counts["torch"] = torch.get_num_threads()
     return counts
+
+
+def loaded_modules(names: list[str]) -> list[bool]:
+    """Which of ``names`` the worker had imported before this job ran (this module imports
+    nothing of sa_arm, torch or mujoco)."""
+    import sys
+
+    return [name in sys.modules for name in names]

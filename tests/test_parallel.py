@@ -1,4 +1,4 @@
-"""The process-pool workers run one BLAS / OpenMP / torch thread each."""
+"""The process-pool workers run one BLAS / OpenMP / torch thread each, and start preloaded."""
 
 from __future__ import annotations
 
@@ -18,3 +18,17 @@ def test_pool_workers_use_one_thread_per_library() -> None:
         # threadpoolctl reads the thread count from the loaded libraries themselves.
         assert counts, "no thread pool reported"
         assert all(n == 1 for n in counts.values()), counts
+
+
+def test_pool_workers_start_with_the_preloaded_modules() -> None:
+    """Workers fork from a forkserver that imported :data:`WORKER_PRELOAD` once (and with it
+    torch and mujoco), so no pool pays those imports again."""
+    from _thread_probe import loaded_modules
+
+    from sa_arm.parallel import WORKER_PRELOAD
+
+    # _init_worker imports torch itself; these it does not
+    names = [n for n in WORKER_PRELOAD if n != "torch"] + ["mujoco", "mink", "sa_arm.policy.motion"]
+    jobs = [names, names]
+    for loaded in map_jobs(loaded_modules, jobs, backend="process", workers=2, progress=False):
+        assert loaded == [True] * len(names), dict(zip(names, loaded))
