@@ -20,7 +20,8 @@ from sa_arm.policy.intent import (
     predict_goal,
     read_scores,
 )
-from sa_arm.policy.intent_predictor import IntentPredictor, _TapDeconv
+from sa_arm.policy.intent_predictor import IntentPredictor, _goal_one, _TapDeconv
+from sa_arm.policy.intent_readout import goal_and_confidence
 
 G = 28
 
@@ -61,6 +62,22 @@ def test_goal_is_argmax_of_window_sums_with_confidence() -> None:
     np.testing.assert_array_equal(g1, [0, 0, 1, 1])
     g4, _ = predict_goal(scores, k=4)  # t3: (1.2, 1.4, 0, 0.2)
     np.testing.assert_array_equal(g4, [0, 0, 0, 1])
+
+
+def test_batch_one_goal_is_the_batched_goal_bit_for_bit() -> None:
+    # Worked by hand: sums over the 2 steps (1, 3, 3, 0): the first of equal maxima, 3 / 7.
+    g, conf = _goal_one(np.array([[1.0, 1.0, 2.0, 0.0], [0.0, 2.0, 1.0, 0.0]]))
+    assert g.tolist() == [1] and conf.tolist() == [3.0 / 7.0]
+    g, conf = _goal_one(np.zeros((3, 4)))  # nothing seen yet: uniform
+    assert g.tolist() == [0] and conf.tolist() == [0.25]
+    rng = np.random.default_rng(3)
+    windows = [rng.random((k, 4)) ** 3 for k in (1, 2, 5, 9) for _ in range(200)]
+    windows += [np.array([[0.2, np.nan, 0.1, 0.0]]), np.array([[np.inf, 0.0, 1.0, 0.0]])]
+    for w in windows:
+        with np.errstate(invalid="ignore"):  # inf / inf in the confidence of the inf window
+            g1, c1 = _goal_one(w)
+            gb, cb = goal_and_confidence(w[None].sum(1))
+        assert g1.tolist() == gb.tolist() and c1.tobytes() == cb.tobytes()
 
 
 def _random_net(hidden: int = 16, seed: int = 0, **kw: object) -> IntentNet:

@@ -290,11 +290,8 @@ class StatefulArbiter:
             self.c = np.zeros((len(x), self.hidden))
         hd = self.hidden
         z = x @ self._wx + self.h @ self._wh + self._b
-        i = 1.0 / (1.0 + np.exp(-z[:, :hd]))
-        f = 1.0 / (1.0 + np.exp(-z[:, hd : 2 * hd]))
-        g = np.tanh(z[:, 2 * hd : 3 * hd])
-        o = 1.0 / (1.0 + np.exp(-z[:, 3 * hd :]))
-        self.c = f * self.c + i * g
-        self.h = o * np.tanh(self.c)
+        s = 1.0 / (1.0 + np.exp(-z))  # sigmoid of every gate sum; the g columns are not used
+        self.c = s[:, hd : 2 * hd] * self.c + s[:, :hd] * np.tanh(z[:, 2 * hd : 3 * hd])
+        self.h = s[:, 3 * hd :] * np.tanh(self.c)
         y = np.maximum(self.h @ self._w1 + self._b1, 0.0) @ self._w2 + self._b2
         return 1.0 / (1.0 + np.exp(-y[:, 0]))

@@ -3,7 +3,8 @@
 One call of :meth:`IntentPredictor.step` advances N episodes by one step: LSTM cell, decoder,
 softmax heatmap, per-object scores, window sum and goal (formulas in :mod:`sa_arm.policy.intent`).
 It is numerically the same function as ``IntentNet`` run over the whole sequence (float64 here,
-float32 there), without a torch call per step, so batch 1 takes tens of microseconds.
+float32 there), without a torch call per step: at batch 1 it is ~6x faster than the same
+step in eager torch (``intent.step_us`` against ``intent.torch_step_us`` in ``sa-arm bench``).
 
 Each stride-2 transposed convolution (kernel 4, padding 1) is computed tap by tap: output
 pixel ``(2m + a, 2n + b)`` only sees inputs ``(m + d, n + e)``, ``d, e in {-1, 0, 1}``, through
@@ -56,12 +57,31 @@ def _lstm_cell(z: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """One LSTM step from the pre-halved gate sums ``z`` (..., 4 H): ``(h, c)``."""
     z = np.tanh(z)
     hd = c.shape[-1]
-    i = 0.5 + 0.5 * z[..., :hd]
-    f = 0.5 + 0.5 * z[..., hd : 2 * hd]
-    g = z[..., 2 * hd : 3 * hd]
-    o = 0.5 + 0.5 * z[..., 3 * hd :]
-    c = f * c + i * g
-    return o * np.tanh(c), c
+    s = 0.5 + 0.5 * z  # sigmoid of every gate sum; the cell-input columns (g) are not used
+    c = s[..., hd : 2 * hd] * c + s[..., :hd] * z[..., 2 * hd : 3 * hd]
+    return s[..., 3 * hd :] * np.tanh(c), c
+
+
+def _goal_one(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`goal_and_confidence` of one episode's score window (k, 4), in Python floats.
+
+    The same IEEE operations in the same order as ``goal_and_confidence(window[None].sum(1))``
+    (sums over the steps, then over the objects, left to right; the first of equal maxima), so
+    the same bits, without a dozen numpy calls on 4-element arrays. Non-finite sums take the
+    numpy path, whose argmax and confidence are defined for NaN.
+    """
+    rows = window.tolist()
+    sums = rows[0]
+    for row in rows[1:]:
+        sums = [a + b for a, b in zip(sums, row, strict=True)]
+    total = sums[0]
+    for score in sums[1:]:
+        total += score
+    if not math.isfinite(total):
+        return goal_and_confidence(window.sum(0, keepdims=True))
+    top = max(sums)
+    conf = top / max(total, 1e-300) if total > 0 else 1.0 / N_OBJECTS
+    return np.array([sums.index(top)]), np.array([conf])
 
 
 TAP = {(0, 0): 1, (0, -1): 3, (1, 1): 0, (1, 0): 2}
@@ -274,7 +294,7 @@ class IntentPredictor:
             hl,
             obs,
         )
-        if not np.isfinite(x).all():
+        if not math.isfinite(x.sum()):  # NaN or inf somewhere (or a sum past 1e308)
             check_features(x)  # names the problem
         sides = (
             np.full((n, N_OBJECTS), DEFAULT_SIDE)
@@ -290,7 +310,7 @@ class IntentPredictor:
         scores = ((mx @ heat) * my).sum(-1)
         self._buf[:, self.t % self.window] = scores
         self.t += 1
-        g, conf = goal_and_confidence(self._buf.sum(1))
+        g, conf = _goal_one(self._buf[0]) if n == 1 else goal_and_confidence(self._buf.sum(1))
         return IntentStep(scores, g, conf, heat if return_heatmap else None)
 
     @property

@@ -89,9 +89,11 @@ class SharedAssistance:
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
         a_r = self.motion.act(obs.position, obs.velocity, goal, obs.obstacles, check=False)
-        bad = ~np.isfinite(a_r).all(-1) | ~np.isfinite(it.scores).all(-1)
-        a_r = np.where(bad[:, None], 0.0, a_r)
-        scores = np.where(bad[:, None], 0.25, it.scores)
+        bad = ~(np.isfinite(a_r).all(-1) & np.isfinite(it.scores).all(-1))
+        scores = it.scores
+        if bad.any():  # (the masks are skipped when every row is finite: 4 numpy calls less)
+            a_r = np.where(bad[:, None], 0.0, a_r)
+            scores = np.where(bad[:, None], 0.25, scores)
         if self.learned is not None:
             feats = arbitration_features(obs.position, obs.velocity, a_u, a_r, scores, carry, goal)
             alpha = self.learned.step(feats)
@@ -102,10 +104,13 @@ class SharedAssistance:
             margin = np.where(carry, 1.0, margin)
             alpha = self.handcrafted.alpha(conf, margin)
         bad |= ~np.isfinite(alpha)
+        alpha = np.clip(alpha, 0.0, 1.0)
         if bad.any():
             log.warning("shared policy: non-finite output in %d rows; direct control", bad.sum())
-        alpha = np.where(bad, 0.0, np.clip(alpha, 0.0, 1.0))
-        a_s = np.where(bad[:, None], a_u, self.blend(a_u, a_r, alpha))
+            alpha = np.where(bad, 0.0, alpha)
+            a_s = np.where(bad[:, None], a_u, self.blend(a_u, a_r, alpha))
+        else:
+            a_s = self.blend(a_u, a_r, alpha)
         return AssistOutput(
             a_s=a_s, alpha=alpha, a_r=a_r, scores=scores, fallback=bad, g_star=it.g_star
         )
