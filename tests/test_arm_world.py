@@ -29,7 +29,11 @@ def test_reset_view_is_the_scene_in_the_plane(world: ArmWorld) -> None:
     np.testing.assert_allclose(view.position, scene.start, atol=1e-3)
     np.testing.assert_allclose(view.objects, scene.objects, atol=1e-4)
     np.testing.assert_array_equal(view.object_sides, scene.object_sides)
-    np.testing.assert_array_equal(view.obstacles, scene.obstacle_array())
+    real = ArmWorld(configuration_space_view=False).reset(scene).obstacles
+    np.testing.assert_array_equal(real, scene.obstacle_array())
+    present = real[:, 0] > 0
+    np.testing.assert_array_equal(view.obstacles[:, :4], real[:, :4])  # same kinds and centres
+    assert (view.obstacles[present, 4:] > real[present, 4:]).all()  # grown by the footprint
     assert int(view.phase) == Phase.REACH
     assert int(view.held) == -1
 
@@ -188,3 +192,28 @@ def test_arm_contacts_counts_the_arm_penetrating_the_table(world: ArmWorld) -> N
     assert expected >= 1
     assert world.arm_contacts() == expected
     world.reset(eval_scene_set("open")[0])  # leave the shared fixture as it was
+
+
+def test_the_arm_stops_where_the_view_shows_the_grown_obstacle(world: ArmWorld) -> None:
+    from sa_arm.scene import Box, Scene
+
+    base = sample_scene("open", 19)
+    wall = Box((0.2, 0.16), (0.08, 0.02))  # bottom face at planar y = 0.14 m
+    scene = Scene(
+        objects=base.objects,
+        object_sides=base.object_sides,
+        target=base.target,
+        place=base.place,
+        start=np.array([0.2, 0.06]),
+        obstacles=(wall,),
+        family="obstacles",
+    )
+    view = world.reset(scene)
+    face = view.obstacles[0, 3] - view.obstacles[0, 5]  # the grown box's bottom face [m]
+    assert face < 0.14 - 0.02  # grown by more than the paddles' half depth
+    for _ in range(80):  # 4 s of pushing straight at the wall at 0.2 m/s
+        view = world.step(np.array([0.0, 0.2]), False).view
+    # The IK stops the paddles IK_MIN_DISTANCE short of the real face; the view's point
+    # gripper is then on the grown face, as a planar gripper stops on an obstacle surface.
+    assert abs(float(view.position[1]) - face) < 0.002
+    assert abs(float(view.velocity[1])) < 0.01

@@ -1,4 +1,10 @@
-"""Planar footprint tests: does an axis-aligned rectangle clear the scene's obstacles?"""
+"""The gripper's planar footprint, and obstacles seen from it.
+
+- :func:`hand_footprint`: the rectangle the gripper covers in the plane at hover height.
+- :func:`rectangle_clear`: does an axis-aligned rectangle clear the scene's obstacles?
+- :func:`configuration_space_obstacles`: the obstacles grown by a rectangle (the space the
+  rectangle's centre cannot enter), in the planar encoding of :mod:`sa_arm.geometry`.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,40 @@ from collections.abc import Sequence
 import numpy as np
 
 from sa_arm.scene import Disc, Obstacle
+from sa_arm.worlds.arm.gripper import PAD_HALF_WIDTH, PAD_INNER_OFFSET, PAD_THICKNESS
+
+
+def hand_footprint(held_side: float | None, margin: float = 0.0) -> np.ndarray:
+    """Planar half extents (x, y) of the gripper at hover height, plus ``margin`` [m].
+
+    The closed finger paddles (planar y is the closing axis, the hand's yaw held), or, while
+    carrying, the paddles around the held block of side ``held_side`` [m] (the block hangs
+    between them, below the hover height of the gripper frame, as high as the obstacles).
+    """
+    if held_side is None:
+        half = np.array([PAD_HALF_WIDTH, PAD_INNER_OFFSET + PAD_THICKNESS])
+    else:
+        half = np.array([max(PAD_HALF_WIDTH, held_side / 2), held_side / 2 + PAD_THICKNESS])
+    return half + margin
+
+
+def configuration_space_obstacles(encoded: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Obstacles (K, 6) (present, is_box, centre, size) grown by a rectangle of ``half`` [m].
+
+    A box grows by ``half`` on each side: exactly the set of centres at which the rectangle
+    would overlap it (a Minkowski sum). A disc of radius ``r`` grows to radius
+    ``r + max(half)`` (the encoding has no rounded rectangles): exact along the rectangle's
+    longer axis; it reaches ``max(half) - min(half)`` [m] beyond the Minkowski sum along the
+    shorter axis and falls ``|half| - max(half)`` [m] short of it towards the corners
+    (17.5 mm and 1.8 mm for the closed paddles with the IK's 5 mm). Absent slots stay zero.
+    """
+    out = np.array(encoded, dtype=float)
+    present = out[:, 0] > 0.5
+    box = present & (out[:, 1] > 0.5)
+    disc = present & ~box
+    out[box, 4:6] += half
+    out[disc, 4:6] += float(np.max(half))
+    return out
 
 
 def rectangle_clear(

@@ -17,8 +17,7 @@ import numpy as np
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.scene import Scene
 from sa_arm.worlds.arm.constants import IK_MIN_DISTANCE
-from sa_arm.worlds.arm.footprint import rectangle_clear
-from sa_arm.worlds.arm.gripper import PAD_HALF_WIDTH, PAD_INNER_OFFSET, PAD_THICKNESS
+from sa_arm.worlds.arm.footprint import hand_footprint, rectangle_clear
 from sa_arm.worlds.base import Phase, PlanarView
 
 RESOLUTION = 0.005
@@ -46,12 +45,9 @@ swing wide of a sharp turn at full speed (by up to v^2 / 2a = 2 cm)."""
 
 
 def footprint(held_side: float | None, margin: float = MARGIN) -> np.ndarray:
-    """Planar half extents (x, y) of the gripper at hover height [m], plus ``margin`` [m]."""
-    if held_side is None:
-        half = np.array([PAD_HALF_WIDTH, PAD_INNER_OFFSET + PAD_THICKNESS])
-    else:
-        half = np.array([max(PAD_HALF_WIDTH, held_side / 2), held_side / 2 + PAD_THICKNESS])
-    return half + margin
+    """Planar half extents (x, y) of the gripper at hover height [m], plus ``margin`` [m]
+    (:func:`~sa_arm.worlds.arm.footprint.hand_footprint` with the planning margin)."""
+    return hand_footprint(held_side, margin)
 
 
 def free_grid(scene: Scene, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

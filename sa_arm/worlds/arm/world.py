@@ -15,6 +15,18 @@ A grasp that fails verification reopens, lifts and returns to REACH
 
 The view is planar: the gripper frame and the blocks projected onto the table through the rigid
 map of :mod:`sa_arm.worlds.arm.table_frame`.
+
+**Obstacles in the view (the one adapter beyond the rigid map).** The planar world's gripper is
+a point; the arm's is the finger paddles (and, while carrying, the block between them), which
+the IK keeps ``IK_MIN_DISTANCE`` from every obstacle. With ``configuration_space_view`` (the
+default) the view reports each obstacle grown by that footprint
+(:func:`~sa_arm.worlds.arm.footprint.configuration_space_obstacles` of
+:func:`~sa_arm.worlds.arm.footprint.hand_footprint` plus ``IK_MIN_DISTANCE``): the obstacles of
+the point the policies steer, so "touching an obstacle" in the view is where the arm stops, as
+in the planar world. With the obstacles as they are, a point-gripper policy routes closer to
+them than the paddles fit, the arm stops short of a surface the view shows ~2.7 cm away, and
+the assisted command keeps pushing into it (measured: `sa_arm/worlds/arm/README.md`). Physics, IK
+and the task rules use the real obstacles either way.
 """
 
 from __future__ import annotations
@@ -34,12 +46,14 @@ from sa_arm.worlds.arm.constants import (
     CONTROL_RATE,
     EE_FRAME,
     HOVER_HEIGHT,
+    IK_MIN_DISTANCE,
     JOINT_KP,
     JOINT_KV,
     PHYSICS_SUBSTEPS,
     TABLE_TOP_Z,
 )
 from sa_arm.worlds.arm.controller import TaskSpaceController, TickReport
+from sa_arm.worlds.arm.footprint import configuration_space_obstacles, hand_footprint
 from sa_arm.worlds.arm.gripper import Gripper
 from sa_arm.worlds.arm.ik import solve_pose
 from sa_arm.worlds.arm.primitives import Primitive, PrimitiveContext
@@ -83,6 +97,8 @@ class ArmWorld:
         substeps: Physics steps per control tick.
         max_steps: Episode time limit [steps of ``dt``].
         record: Keep per-tick tracking records in :attr:`records` (for the evaluation).
+        configuration_space_view: Report the obstacles grown by the gripper's footprint in
+            the planar view (module docstring); False reports them as they are.
     """
 
     dt: float = DT
@@ -93,8 +109,10 @@ class ArmWorld:
         substeps: int = PHYSICS_SUBSTEPS,
         max_steps: int = MAX_STEPS,
         record: bool = False,
+        configuration_space_view: bool = True,
     ) -> None:
         self.control_rate = float(control_rate)
+        self.configuration_space_view = bool(configuration_space_view)
         self.substeps = int(substeps)
         self.tick_dt = 1.0 / self.control_rate
         self.ticks_per_step = round(DT * self.control_rate)
@@ -159,7 +177,21 @@ class ArmWorld:
         self.steps = 0
         self.records = []
         self._radii = scene.grasp_radii
+        self._view_obstacles = self._grown_obstacles()
         return self.view()
+
+    def _grown_obstacles(self) -> dict[int, np.ndarray]:
+        """The view's obstacle encoding per held object (-1: none), see the module docstring."""
+        assert self.scene is not None
+        s = self.scene
+        real = s.obstacle_array()
+        if not self.configuration_space_view:
+            return {k: real for k in range(-1, len(s.objects))}
+        sides: list[float | None] = [None, *s.object_sides.tolist()]
+        return {
+            k - 1: configuration_space_obstacles(real, hand_footprint(side, IK_MIN_DISTANCE))
+            for k, side in enumerate(sides)
+        }
 
     # --- sensing ---------------------------------------------------------------------------------
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -204,7 +236,9 @@ class ArmWorld:
             object_sides=s.object_sides.copy(),
             place=s.place.copy(),
             place_radius=np.asarray(s.place_radius),
-            obstacles=s.obstacle_array(),
+            obstacles=self._view_obstacles[
+                self.held if self.phase in (Phase.CARRY, Phase.PLACE) else -1
+            ].copy(),
             start=s.start.copy(),
         )
 
