@@ -25,18 +25,20 @@ def _decisions(control_rate: float, n: int, mode: str) -> np.ndarray:
     assist = build_mode(mode, ModeConfig("open"))
     out: list[float] = []
     while len(out) < n:
-        view = PlanarView.stack([world.reset(scene)])
+        first = view_one = world.reset(scene)
+        view = PlanarView.stack([first])
         person = SimulatedParticipants([participants("heldout")[0]])
         person.reset([scene], [len(out)])
-        assist.reset(view)
+        assist.reset(PlanarView.stack([world.assistance_view(first)]))
         done = False
         while not done and len(out) < n:
             t0 = time.perf_counter_ns()
             a_u, press = person.act(view)
-            shared = assist.step(view, a_u)
+            shared = assist.step(PlanarView.stack([world.assistance_view(view_one)]), a_u)
             result = world.step(shared.a_s[0], bool(press[0]))
             out.append((time.perf_counter_ns() - t0) / 1e3)
-            view = PlanarView.stack([result.view])
+            view_one = result.view
+            view = PlanarView.stack([view_one])
             done = result.done
     return np.array(out)
 

@@ -2,9 +2,11 @@
 
 The decision loop (operator -> assistance -> ``a_s``) runs at the planar decision rate ``DT``
 on the arm world's planar view; the arm world runs its control ticks (ruckig -> mink ->
-physics) in between. The only adapter is the world itself (its planar view and the rigid
-planar-to-table transform); no network sees anything arm-specific. Episodes run one at a time
-(MuJoCo is stepped per episode); chunks of them run in parallel on the backends.
+physics) in between. The adapters are the world's: its planar view through the rigid
+planar-to-table transform, and, for the assistance networks only, the obstacles grown by the
+gripper's footprint (:meth:`~sa_arm.worlds.arm.world.ArmWorld.assistance_view`; the person
+sees the real ones). No network is retrained or sees anything else arm-specific. Episodes run
+one at a time (MuJoCo is stepped per episode); chunks of them run in parallel on the backends.
 """
 
 from __future__ import annotations
@@ -51,17 +53,18 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     assist = build_mode(job.mode, job.mode_config)
     batch_view = PlanarView.stack([view])
     row = _OneRow(scene)
-    assist.reset(batch_view, targets=row.target.copy())
+    assist.reset(PlanarView.stack([world.assistance_view(view)]), targets=row.target.copy())
     rec = _Recorder(1, job.max_steps, job.record)
     arm: dict[str, list[Any]] = {f: [] for f in ARM_FIELDS}
     primitive_time = 0.0
     ik_failures = 0
     clipped = 0
     info: dict[str, Any] = {}
+    networks_view = PlanarView.stack([world.assistance_view(view)])
     while not row.done[0]:
         a_u, press = operators.act(batch_view)
         a_u = _checked_operator_output(a_u, press, 1)
-        out = _safe(assist.step(batch_view, a_u), a_u)
+        out = _safe(assist.step(networks_view, a_u), a_u)
         if out.grasp is not None:
             press = press | out.grasp
         rec.record(batch_view, row, a_u, out, press)
@@ -82,6 +85,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
         row.contact[0] = bool(info.get("arm_contacts", 0))
         row.position = result.view.position[None, :]
         batch_view = PlanarView.stack([result.view])
+        networks_view = PlanarView.stack([world.assistance_view(result.view)])
         rec.after_step(row)
     single = RolloutJob(
         job.world, job.mode, (spec,), job.operator, job.mode_config, job.max_steps, job.record

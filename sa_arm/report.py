@@ -69,6 +69,8 @@ class ReportConfig:
         seed: Run seed.
         reuse: Read results already in ``out`` instead of recomputing them.
         transfer: Include the arm transfer section (the slow part).
+        transfer_scenes: Scene families of the transfer section, each on its shipped
+            evaluation set (``transfer.json`` for ``open``, ``transfer_<family>.json`` else).
         robustness: Include the corrupted-operator section (:data:`CORRUPTIONS`).
         loss_comparison: Include the training-loss comparison (two aggregation runs, about
             a minute each, kept in ``out/loss_runs`` and resumed).
@@ -83,6 +85,7 @@ class ReportConfig:
     seed: int = 0
     reuse: bool = False
     transfer: bool = True
+    transfer_scenes: tuple[str, ...] = ("open", "obstacles")
     robustness: bool = True
     loss_comparison: bool = True
     backend: str = "process"
@@ -235,21 +238,27 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     if cfg.transfer:
         from sa_arm.transfer import TransferConfig, markdown, transfer
 
-        tcfg = TransferConfig(
-            json=str(out / "transfer.json"),
-            markdown=None,
-            episodes=cfg.transfer_episodes,
-            seed=cfg.seed,
-            backend=cfg.backend,
-            workers=cfg.workers,
-        )
-        tr = _cached(out / "transfer.json", cfg.reuse, lambda: transfer(tcfg, progress=False))
-        figs["transfer"] = str(transfer_figure(tr, out / "figures" / "transfer.png"))
-        sections += [
-            "## Transfer to the arm\n",
-            markdown(tr["results"]),
-            f"\n![transfer]({Path(figs['transfer']).relative_to(out)})\n",
-        ]
+        sections.append("## Transfer to the arm\n")
+        for scenes in cfg.transfer_scenes:
+            name = "transfer" if scenes == "open" else f"transfer_{scenes}"
+            tcfg = TransferConfig(
+                json=str(out / f"{name}.json"),
+                markdown=None,
+                scenes=scenes,
+                episodes=cfg.transfer_episodes,
+                seed=cfg.seed,
+                backend=cfg.backend,
+                workers=cfg.workers,
+            )
+            tr = _cached(
+                out / f"{name}.json", cfg.reuse, lambda t=tcfg: transfer(t, progress=False)
+            )
+            figs[name] = str(transfer_figure(tr, out / "figures" / f"{name}.png"))
+            sections += [
+                f"### `{scenes}` scenes\n",
+                markdown(tr["results"]),
+                f"\n![{name}]({Path(figs[name]).relative_to(out)})\n",
+            ]
     text = "\n".join(sections)
     tmp = out / "report.md.tmp"
     tmp.write_text(text)

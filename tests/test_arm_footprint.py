@@ -24,21 +24,19 @@ def test_a_grown_box_is_where_the_rectangle_overlaps_the_box() -> None:
     np.testing.assert_array_equal(inside, ~rectangle_clear(pts, HALF, [box]))
 
 
-def test_a_grown_disc_is_exact_along_the_long_axis_and_close_elsewhere() -> None:
+def test_a_disc_becomes_the_box_that_bounds_its_overlaps() -> None:
     disc = Disc((0.2, 0.18), 0.03)
     grown = configuration_space_obstacles(np.array([disc.encode()]), HALF)
-    radius = grown[0, 4]
-    assert radius == grown[0, 5] == 0.03 + 0.0275
+    np.testing.assert_allclose(grown[0], [1, 1, 0.2, 0.18, 0.04, 0.0575])  # by hand
     pts = np.random.default_rng(1).uniform(0.0, 0.4, (20000, 2))
     hit = ~rectangle_clear(pts, HALF, [disc])
-    assert hit.any()
-    dist = np.linalg.norm(pts - disc.center, axis=-1)
-    short = np.linalg.norm(HALF) - HALF.max()  # towards the rectangle's corners
-    assert (dist[hit] < radius + short).all()
-    assert (dist[~hit] > 0.03 + HALF.min()).all()  # beyond the sum along the short axis only
-    for eps, overlaps in ((1e-6, False), (-1e-6, True)):  # along planar y
-        p = np.array([[0.2, 0.18 + radius + eps]])
-        assert bool(~rectangle_clear(p, HALF, [disc])[0]) == overlaps
+    inside = np.all(np.abs(pts - grown[0, 2:4]) < grown[0, 4:6], axis=-1)
+    assert hit.any() and (inside[hit]).all()  # it covers every overlap
+    for axis in (0, 1):  # and is exact along both axes
+        for eps, overlaps in ((1e-6, False), (-1e-6, True)):
+            p = np.array([[0.2, 0.18]])
+            p[0, axis] += grown[0, 4 + axis] + eps
+            assert bool(~rectangle_clear(p, HALF, [disc])[0]) == overlaps
 
 
 def test_the_carry_footprint_holds_the_block_between_the_paddles() -> None:

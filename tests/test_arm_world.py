@@ -29,11 +29,15 @@ def test_reset_view_is_the_scene_in_the_plane(world: ArmWorld) -> None:
     np.testing.assert_allclose(view.position, scene.start, atol=1e-3)
     np.testing.assert_allclose(view.objects, scene.objects, atol=1e-4)
     np.testing.assert_array_equal(view.object_sides, scene.object_sides)
-    real = ArmWorld(configuration_space_view=False).reset(scene).obstacles
-    np.testing.assert_array_equal(real, scene.obstacle_array())
+    real = scene.obstacle_array()
+    np.testing.assert_array_equal(view.obstacles, real)  # what the person sees
+    grown = world.assistance_view(view).obstacles  # what the networks read
     present = real[:, 0] > 0
-    np.testing.assert_array_equal(view.obstacles[:, :4], real[:, :4])  # same kinds and centres
-    assert (view.obstacles[present, 4:] > real[present, 4:]).all()  # grown by the footprint
+    np.testing.assert_array_equal(grown[:, 2:4], real[:, 2:4])  # the same centres
+    assert (grown[present, 4:] > real[present, 4:]).all()  # grown by the footprint
+    assert (grown[present, 1] == 1.0).all() and not grown[~present].any()
+    plain = ArmWorld(configuration_space_view=False)
+    np.testing.assert_array_equal(plain.assistance_view(plain.reset(scene)).obstacles, real)
     assert int(view.phase) == Phase.REACH
     assert int(view.held) == -1
 
@@ -194,7 +198,7 @@ def test_arm_contacts_counts_the_arm_penetrating_the_table(world: ArmWorld) -> N
     world.reset(eval_scene_set("open")[0])  # leave the shared fixture as it was
 
 
-def test_the_arm_stops_where_the_view_shows_the_grown_obstacle(world: ArmWorld) -> None:
+def test_the_arm_stops_where_the_networks_see_the_grown_obstacle(world: ArmWorld) -> None:
     from sa_arm.scene import Box, Scene
 
     base = sample_scene("open", 19)
@@ -208,12 +212,12 @@ def test_the_arm_stops_where_the_view_shows_the_grown_obstacle(world: ArmWorld) 
         obstacles=(wall,),
         family="obstacles",
     )
-    view = world.reset(scene)
-    face = view.obstacles[0, 3] - view.obstacles[0, 5]  # the grown box's bottom face [m]
+    grown = world.assistance_view(world.reset(scene)).obstacles
+    face = grown[0, 3] - grown[0, 5]  # the grown box's bottom face [m]
     assert face < 0.14 - 0.02  # grown by more than the paddles' half depth
     for _ in range(80):  # 4 s of pushing straight at the wall at 0.2 m/s
         view = world.step(np.array([0.0, 0.2]), False).view
-    # The IK stops the paddles IK_MIN_DISTANCE short of the real face; the view's point
+    # The IK stops the paddles IK_MIN_DISTANCE short of the real face; the networks' point
     # gripper is then on the grown face, as a planar gripper stops on an obstacle surface.
     assert abs(float(view.position[1]) - face) < 0.002
     assert abs(float(view.velocity[1])) < 0.01

@@ -27,7 +27,7 @@ from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
 from sa_arm.viz.overlay import OverlayState
-from sa_arm.worlds.base import PlanarView
+from sa_arm.worlds.base import PlanarView, assistance_view
 
 OPERATORS = ("participant", "scripted")
 TRAIL_PERIOD = 0.5
@@ -185,13 +185,14 @@ def run_episode(
         live.world = world
     operator.reset(scene)
     assist = build_live_mode(mode, ModeConfig(scenes=scene.family))
-    assist.reset(PlanarView.stack([view]), targets=np.array([scene.target]))
+    assist.reset(PlanarView.stack([assistance_view(world, view)]), targets=np.array([scene.target]))
     start = time.perf_counter()
     steps, result = 0, None
     while True:
         cmd = operator.act(view)
         checked = validate_command(cmd[0], cmd[1])
-        out = assist.step(PlanarView.stack([view]), checked.velocity[None, :])
+        networks_view = PlanarView.stack([assistance_view(world, view)])
+        out = assist.step(networks_view, checked.velocity[None, :])
         press = checked.grasp or bool(out.grasp is not None and out.grasp[0])
         result = world.step(out.a_s[0], press)
         steps += 1

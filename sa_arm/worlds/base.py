@@ -123,3 +123,14 @@ class World(Protocol):
             sa_arm.errors.InvalidCommandError: ``a_s`` is not a finite (2,) vector.
         """
         ...
+
+
+def assistance_view(world: Any, view: PlanarView) -> PlanarView:
+    """The view the assistance networks read of ``world``'s current ``view``.
+
+    ``world.assistance_view(view)`` where the world defines one (the arm: obstacles grown by
+    the gripper's footprint, :mod:`sa_arm.worlds.arm.world`), else ``view`` itself (the planar
+    world's gripper is the point the networks were trained on).
+    """
+    adapt = getattr(world, "assistance_view", None)
+    return view if adapt is None else adapt(view)

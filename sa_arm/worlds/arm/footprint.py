@@ -34,18 +34,16 @@ def configuration_space_obstacles(encoded: np.ndarray, half: np.ndarray) -> np.n
     """Obstacles (K, 6) (present, is_box, centre, size) grown by a rectangle of ``half`` [m].
 
     A box grows by ``half`` on each side: exactly the set of centres at which the rectangle
-    would overlap it (a Minkowski sum). A disc of radius ``r`` grows to radius
-    ``r + max(half)`` (the encoding has no rounded rectangles): exact along the rectangle's
-    longer axis; it reaches ``max(half) - min(half)`` [m] beyond the Minkowski sum along the
-    shorter axis and falls ``|half| - max(half)`` [m] short of it towards the corners
-    (17.5 mm and 1.8 mm for the closed paddles with the IK's 5 mm). Absent slots stay zero.
+    would overlap it (a Minkowski sum). The sum of a disc of radius ``r`` and the rectangle is a
+    rounded rectangle, which the encoding cannot hold: it becomes the box of half extents
+    ``r + half`` that bounds it, exact along both axes and beyond it only at the corners, by
+    ``(sqrt(2) - 1) r`` [m] along the diagonal. (A disc of radius ``r + max(half)`` would
+    close gaps the paddles pass through sideways.) Absent slots stay zero.
     """
     out = np.array(encoded, dtype=float)
     present = out[:, 0] > 0.5
-    box = present & (out[:, 1] > 0.5)
-    disc = present & ~box
-    out[box, 4:6] += half
-    out[disc, 4:6] += float(np.max(half))
+    out[present, 1] = 1.0
+    out[present, 4:6] += half
     return out
 
 

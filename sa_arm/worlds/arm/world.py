@@ -16,21 +16,24 @@ A grasp that fails verification reopens, lifts and returns to REACH
 The view is planar: the gripper frame and the blocks projected onto the table through the rigid
 map of :mod:`sa_arm.worlds.arm.table_frame`.
 
-**Obstacles in the view (the one adapter beyond the rigid map).** The planar world's gripper is
-a point; the arm's is the finger paddles (and, while carrying, the block between them), which
-the IK keeps ``IK_MIN_DISTANCE`` from every obstacle. With ``configuration_space_view`` (the
-default) the view reports each obstacle grown by that footprint
+**Obstacles seen by the networks (the one adapter beyond the rigid map).** The planar world's
+gripper is a point; the arm's is the finger paddles (and, while carrying, the block between
+them), which the IK keeps ``IK_MIN_DISTANCE`` from every obstacle. A point-gripper policy
+routes closer to obstacles than the paddles fit: the arm stops up to ~2.7 cm short of a surface
+the view shows free, and the assisted command keeps pushing into it (measured in
+``sa_arm/worlds/arm/README.md``). :meth:`ArmWorld.assistance_view` is the view the assistance
+networks read: each obstacle grown by that footprint
 (:func:`~sa_arm.worlds.arm.footprint.configuration_space_obstacles` of
-:func:`~sa_arm.worlds.arm.footprint.hand_footprint` plus ``IK_MIN_DISTANCE``): the obstacles of
-the point the policies steer, so "touching an obstacle" in the view is where the arm stops, as
-in the planar world. With the obstacles as they are, a point-gripper policy routes closer to
-them than the paddles fit, the arm stops short of a surface the view shows ~2.7 cm away, and
-the assisted command keeps pushing into it (measured: `sa_arm/worlds/arm/README.md`). Physics, IK
-and the task rules use the real obstacles either way.
+:func:`~sa_arm.worlds.arm.footprint.hand_footprint` plus ``IK_MIN_DISTANCE``), the obstacles of
+the point the networks steer, so that touching one is where the arm stops, as in the planar
+world. :meth:`ArmWorld.view` (what the person, the gym env and the records see), the physics, the
+IK and the task rules keep the real obstacles. ``configuration_space_view=False`` gives the
+networks the real obstacles too.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import mujoco
@@ -97,8 +100,9 @@ class ArmWorld:
         substeps: Physics steps per control tick.
         max_steps: Episode time limit [steps of ``dt``].
         record: Keep per-tick tracking records in :attr:`records` (for the evaluation).
-        configuration_space_view: Report the obstacles grown by the gripper's footprint in
-            the planar view (module docstring); False reports them as they are.
+        configuration_space_view: Give the assistance networks the obstacles grown by the
+            gripper's footprint (:meth:`assistance_view`, module docstring); False gives them
+            the real obstacles.
     """
 
     dt: float = DT
@@ -181,7 +185,7 @@ class ArmWorld:
         return self.view()
 
     def _grown_obstacles(self) -> dict[int, np.ndarray]:
-        """The view's obstacle encoding per held object (-1: none), see the module docstring."""
+        """The networks' obstacle encoding per held object (-1: none) (module docstring)."""
         assert self.scene is not None
         s = self.scene
         real = s.obstacle_array()
@@ -236,11 +240,15 @@ class ArmWorld:
             object_sides=s.object_sides.copy(),
             place=s.place.copy(),
             place_radius=np.asarray(s.place_radius),
-            obstacles=self._view_obstacles[
-                self.held if self.phase in (Phase.CARRY, Phase.PLACE) else -1
-            ].copy(),
+            obstacles=s.obstacle_array(),
             start=s.start.copy(),
         )
+
+    def assistance_view(self, view: PlanarView) -> PlanarView:
+        """``view`` (this world's current view) with the obstacles the assistance networks
+        read: grown by the gripper's footprint for the current phase (module docstring)."""
+        held = self.held if self.phase in (Phase.CARRY, Phase.PLACE) else -1
+        return replace(view, obstacles=self._view_obstacles[held].copy())
 
     # --- one control tick ----------------------------------------------------------------------
     def tick(self) -> TickReport:
