@@ -2,6 +2,10 @@
 
 For each mode the planar and arm rows (the ``evaluate`` fields) are computed on the same
 scenes, participants and seeds, with the networks trained in 2-D used unchanged on the arm.
+The adapters are the arm world's (:mod:`sa_arm.arm_rollout`): the rigid planar-to-table map,
+and, for the networks only, obstacles grown by the gripper's footprint (without it, assisted
+success on ``obstacles`` falls from 97-99 % planar to 75-79 % on the arm; with it, see the
+arm world's README).
 
 - ``success_ratio``: arm success rate / planar success rate.
 - ``completion_time_ratio``: arm / planar mean completion time *without* the grasp and place
