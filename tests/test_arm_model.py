@@ -117,8 +117,27 @@ def test_check_kinematics_meets_targets() -> None:
     assert out["max_rotation_error_rad"] <= 1e-6
 
 
+def _numbers(value: str) -> list[float] | None:
+    try:
+        return [float(v) for v in value.split()]
+    except ValueError:
+        return None
+
+
 def test_generated_asset_is_reproducible() -> None:
-    assert default_output().read_text() == robot_mjcf()
+    # The same elements and attributes in the same order; numbers equal to 1e-12 (the URDF's
+    # rpy -> quaternion products differ in the last bit between CPUs' BLAS kernels).
+    shipped = list(ET.fromstring(default_output().read_text()).iter())
+    built = list(ET.fromstring(robot_mjcf()).iter())
+    assert [e.tag for e in shipped] == [e.tag for e in built]
+    for a, b in zip(shipped, built, strict=True):
+        assert list(a.attrib) == list(b.attrib), a.tag
+        for key, value in a.attrib.items():
+            x, y = _numbers(value), _numbers(b.attrib[key])
+            if x is None or y is None:
+                assert value == b.attrib[key], (a.tag, key)
+            else:
+                np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-15, err_msg=f"{a.tag} {key}")
 
 
 def test_lean_ik_model_has_only_the_arm_joints() -> None:
