@@ -107,6 +107,7 @@ def transfer_figure(payload: dict[str, Any], out: str | os.PathLike[str]) -> Pat
         ax.set_xticks(list(x), modes, rotation=15, ha="right")
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend()
+    axes[0].set_ylim(0.0, 1.22)  # room above the bars, which reach 1.0, for the legend
+    axes[0].legend(loc="upper center", ncol=2)
     axes[1].set_title("*without the grasp and place phases", fontsize=8)
     return _save(fig, out)
