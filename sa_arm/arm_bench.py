@@ -25,11 +25,11 @@ def _decisions(control_rate: float, n: int, mode: str) -> np.ndarray:
     assist = build_mode(mode, ModeConfig("open"))
     out: list[float] = []
     while len(out) < n:
-        first = view_one = world.reset(scene)
-        view = PlanarView.stack([first])
+        view_one = world.reset(scene)
+        view = PlanarView.stack([view_one])
         person = SimulatedParticipants([participants("heldout")[0]])
         person.reset([scene], [len(out)])
-        assist.reset(PlanarView.stack([world.assistance_view(first)]))
+        assist.reset(PlanarView.stack([world.assistance_view(view_one)]))
         done = False
         while not done and len(out) < n:
             t0 = time.perf_counter_ns()

@@ -53,14 +53,14 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     assist = build_mode(job.mode, job.mode_config)
     batch_view = PlanarView.stack([view])
     row = _OneRow(scene)
-    assist.reset(PlanarView.stack([world.assistance_view(view)]), targets=row.target.copy())
+    networks_view = PlanarView.stack([world.assistance_view(view)])
+    assist.reset(networks_view, targets=row.target.copy())
     rec = _Recorder(1, job.max_steps, job.record)
     arm: dict[str, list[Any]] = {f: [] for f in ARM_FIELDS}
     primitive_time = 0.0
     ik_failures = 0
     clipped = 0
     info: dict[str, Any] = {}
-    networks_view = PlanarView.stack([world.assistance_view(view)])
     while not row.done[0]:
         a_u, press = operators.act(batch_view)
         a_u = _checked_operator_output(a_u, press, 1)

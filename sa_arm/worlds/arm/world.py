@@ -189,13 +189,13 @@ class ArmWorld:
         assert self.scene is not None
         s = self.scene
         real = s.obstacle_array()
-        if not self.configuration_space_view:
-            return {k: real for k in range(-1, len(s.objects))}
-        sides: list[float | None] = [None, *s.object_sides.tolist()]
-        return {
-            k - 1: configuration_space_obstacles(real, hand_footprint(side, IK_MIN_DISTANCE))
-            for k, side in enumerate(sides)
-        }
+
+        def grown(held_side: float | None) -> np.ndarray:
+            if not self.configuration_space_view:
+                return real
+            return configuration_space_obstacles(real, hand_footprint(held_side, IK_MIN_DISTANCE))
+
+        return {-1: grown(None)} | {k: grown(side) for k, side in enumerate(s.object_sides)}
 
     # --- sensing ---------------------------------------------------------------------------------
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
