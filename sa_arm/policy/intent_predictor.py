@@ -84,6 +84,15 @@ def _goal_one(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array([sums.index(top)]), np.array([conf])
 
 
+def _softmax_one(logits: np.ndarray) -> np.ndarray:
+    """Softmax over all cells of one (1, G, G) map, in place: the batched path's operations."""
+    flat = logits.reshape(-1)
+    np.subtract(flat, flat.max(), out=flat)
+    np.exp(flat, out=flat)
+    flat /= flat.sum()
+    return logits
+
+
 TAP = {(0, 0): 1, (0, -1): 3, (1, 1): 0, (1, 0): 2}
 """Sub-pixel tap table ``(output parity a, input offset d) -> kernel index k``."""
 DEFAULT_SIDE = 0.04
@@ -122,17 +131,33 @@ class _TapDeconv:
                     idx[..., j][where] = (row * p * p + col)[where]
         self.idx = np.ascontiguousarray(np.moveaxis(idx, -1, 0).reshape(4, -1))
         self.pad = np.zeros((0, self.c_in, p * p))
+        # batch 1: the same taps read from the unpadded product W^T X (rows (c_out, ky, kx),
+        # columns (m, n)); a tap that falls on the zero border reads the 0.0 kept after it
+        rows, cols = np.divmod(self.idx, p * p)
+        r, c = np.divmod(cols, p)
+        inside = (r >= 1) & (r <= s) & (c >= 1) & (c <= s)
+        flat = rows * s * s + (r - 1) * s + (c - 1)
+        self.idx_one = np.where(inside, flat, self.c_out * 16 * s * s)
+        self.z_one = np.zeros(self.c_out * 16 * s * s + 1)
+        self.bias_one = bias[:, None].copy()
+
+    def one(self, x: np.ndarray) -> np.ndarray:
+        """One map (C_in, size * size) -> (C_out, 4 size * size), rows (c_out), columns in
+        :meth:`__call__`'s pixel order: the same products and sums, without the padding."""
+        n_z = len(self.z_one) - 1
+        np.matmul(self.wt, x, out=self.z_one[:n_z].reshape(len(self.wt), -1))
+        g = self.z_one[self.idx_one]
+        return ((g[0] + g[1]) + (g[2] + g[3])).reshape(self.c_out, -1) + self.bias_one
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(N, C_in, size, size) -> (N, C_out, 2 size, 2 size)."""
         n, s = len(x), self.size
+        if n == 1:
+            y = self.one(x.reshape(self.c_in, s * s))
+            return y.reshape(n, self.c_out, 2 * s, 2 * s)
         if len(self.pad) != n:
             self.pad = np.zeros((n, self.c_in, (s + 2) * (s + 2)))
         self.pad.reshape(n, self.c_in, s + 2, s + 2)[:, :, 1:-1, 1:-1] = x
-        if n == 1:
-            g = (self.wt @ self.pad[0]).reshape(-1)[self.idx][:, None]
-            y = (g[0] + g[1]) + (g[2] + g[3])
-            return y.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
         # batches: one 2-D product, then 16 shifted slice-adds (no index arrays)
         p2 = self.pad.shape[-1]
         z = self.wt @ self.pad.transpose(1, 0, 2).reshape(self.c_in, n * p2)
@@ -307,7 +332,7 @@ class IntentPredictor:
             self._rasters = self._goal_rasters(obj, place_) if self._skip else None
         heat = self._advance(x)
         mx, my = self._masks
-        scores = ((mx @ heat) * my).sum(-1)
+        scores = ((mx[0] @ heat[0]) * my[0]).sum(-1)[None] if n == 1 else ((mx @ heat) * my).sum(-1)
         self._buf[:, self.t % self.window] = scores
         self.t += 1
         g, conf = _goal_one(self._buf[0]) if n == 1 else goal_and_confidence(self._buf.sum(1))
@@ -457,8 +482,12 @@ class IntentPredictor:
         h, self.c = _lstm_cell(x @ self._wx + self.h @ self._wh + self._b, self.c)
         self.h = h
         y = np.maximum(h @ self._wfc + self._bfc, 0.0)
-        y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
-        logits = self._d2(np.maximum(y, 0.0))[:, 0]
+        if len(h) == 1:  # the unpadded taps on (C, pixels) maps, no batch axis
+            y = self._d1.one(y.reshape(self._c0, -1))
+            logits = self._d2.one(np.maximum(y, 0.0)).reshape(1, self.grid, self.grid)
+        else:
+            y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
+            logits = self._d2(np.maximum(y, 0.0))[:, 0]
         if self._rasters is not None:
             ex, ey = self._rasters
             beta = h @ self._wb + self._bb
@@ -466,7 +495,12 @@ class IntentPredictor:
                 beta[:, :N_OBJECTS] += self._object_step(x)
             if self.mixture:
                 return self._mixture(logits, beta, ex, ey)
+            if len(h) == 1:  # the same sums on 2-D maps, in place
+                logits[0] += (beta[0, :, None] * ex[0]).T @ ey[0]
+                return _softmax_one(logits)
             logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
+        if len(h) == 1:
+            return _softmax_one(logits)
         flat = logits.reshape(len(h), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))
         return (e / e.sum(1, keepdims=True)).reshape(logits.shape)
