@@ -2,7 +2,9 @@
 
 Every figure is ``{"median", "p99", "unit"}``; timings use ``time.perf_counter_ns`` after a
 warm-up. A machine baseline (a fixed numpy workload, ``baseline.numpy_us``) is measured in the
-same run, so figures from noisy machines can be compared as ratios to it. BLAS libraries run
+same run, so figures from noisy machines can be compared as ratios to it. The headline figures
+also carry ``probe_us``: a short fixed workload (:func:`speed_probe`) timed among their own
+calls, because the machine's speed changes within a run; ``machine.probe`` gives the spread. BLAS libraries run
 one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``). Subsystems add
 figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
 whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
@@ -37,13 +39,81 @@ def timed(fn: Callable[[], Any], repeats: int, warmup: int = 10) -> np.ndarray:
     return out
 
 
-def figure(samples: np.ndarray, unit: str, **extra: Any) -> Figure:
-    return {
+PROBE_EVERY = 50
+"""Calls of the timed function between two :func:`speed_probe` timings [-]."""
+PROBE_SPREAD_WARN = 1.25
+"""Ratio of the slowest to the fastest figure's probe above which ``sa-arm bench`` warns that
+the machine's speed changed during the run [-]."""
+_PROBE_A = np.random.default_rng(1).standard_normal((64, 64))
+
+
+def speed_probe() -> None:
+    """A fixed ~20 us numpy workload (a 64 x 64 product and two small element-wise calls).
+
+    Timed between blocks of a figure's calls (:func:`timed_with_probe`): on the shared 2-core
+    machines the speed of the whole machine changes by up to 2x from one second to the next
+    (the probe and an intent step measured 18 / 145 us and 27 / 290 us in alternating
+    seconds), so a figure is read against the probe measured at the same moments.
+    """
+    y = _PROBE_A @ _PROBE_A
+    np.tanh(y[0], out=y[1])
+    y[2] += y[1]
+
+
+def probe_us(repeats: int = 3) -> float:
+    """The fastest of ``repeats`` back-to-back :func:`speed_probe` calls [us]: the first one
+    after other work runs on a cold cache, and measures that rather than the machine."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        speed_probe()
+        best = min(best, (time.perf_counter_ns() - t0) / 1e3)
+    return best
+
+
+def timed_with_probe(
+    fn: Callable[[], Any], repeats: int, warmup: int = 10, every: int = PROBE_EVERY
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`timed`, with :func:`probe_us` measured before every ``every`` calls [us].
+
+    Returns:
+        ``(samples, probe)``: the ``repeats`` call times and the probe times [us].
+    """
+    for _ in range(warmup):
+        fn()
+    out = np.empty(repeats)
+    probe: list[float] = []
+    for i in range(repeats):
+        if i % every == 0:
+            probe.append(probe_us())
+        t0 = time.perf_counter_ns()
+        fn()
+        out[i] = (time.perf_counter_ns() - t0) / 1e3
+    return out, np.array(probe)
+
+
+def figure(
+    samples: np.ndarray, unit: str, probe: np.ndarray | None = None, **extra: Any
+) -> Figure:
+    """``{"median", "p99", "unit", **extra}``; with ``probe`` (the :func:`probe_us` times
+    measured among the samples) also ``probe_us``, their median [us]."""
+    out: Figure = {
         "median": float(np.median(samples)),
         "p99": float(np.percentile(samples, 99)),
         "unit": unit,
-        **extra,
     }
+    if probe is not None and len(probe):
+        out["probe_us"] = float(np.median(probe))
+    out.update(extra)
+    return out
+
+
+def probe_spread(figures: dict[str, Figure]) -> dict[str, float] | None:
+    """Fastest and slowest ``probe_us`` over the figures that carry one, and their ratio."""
+    probes = [f["probe_us"] for f in figures.values() if "probe_us" in f]
+    if not probes:
+        return None
+    return {"min_us": min(probes), "max_us": max(probes), "ratio": max(probes) / min(probes)}
 
 
 def rate_figure(per_call_us: np.ndarray, items: int, unit: str) -> Figure:
@@ -143,6 +213,7 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
         "numpy": np.__version__,
         "sa_arm": __version__,
         "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "probe": probe_spread(figures),
     }
     return {"figures": figures, "machine": machine, "skipped": skipped}
 

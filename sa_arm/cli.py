@@ -70,12 +70,24 @@ def cmd_evaluate(cfg: Any) -> None:
 
 
 def cmd_bench(cfg: BenchConfig) -> None:
-    from sa_arm.bench import run_bench
+    from sa_arm.bench import PROBE_SPREAD_WARN, run_bench
 
     payload = run_bench(cfg.only)
     _write(cfg.json, payload)
     for name, fig in payload["figures"].items():
-        print(f"{name:32s} median {fig['median']:>14.6g}  p99 {fig['p99']:>14.6g}  {fig['unit']}")
+        probe = f"  (probe {fig['probe_us']:.1f} us)" if "probe_us" in fig else ""
+        print(
+            f"{name:32s} median {fig['median']:>14.6g}  p99 {fig['p99']:>14.6g}  "
+            f"{fig['unit']}{probe}"
+        )
+    spread = payload["machine"].get("probe")
+    if spread and spread["ratio"] > PROBE_SPREAD_WARN:
+        print(
+            f"warning: the machine's speed changed during the run: the speed probe took "
+            f"{spread['min_us']:.1f}-{spread['max_us']:.1f} us; read each figure against "
+            "its own probe",
+            file=sys.stderr,
+        )
     for name, why in payload["skipped"].items():
         print(f"skipped {name}: {why}", file=sys.stderr)
 

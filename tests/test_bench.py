@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pytest
 
 import sa_arm.bench as bench
@@ -51,3 +52,16 @@ def test_only_that_selects_nothing_names_the_providers() -> None:
 
     with pytest.raises(UnknownNameError, match=r"bench --only 'armm'.*worlds\.arm\.bench"):
         bench.selected_providers("armm")
+
+
+def test_probe_is_timed_among_the_calls_and_its_spread_is_reported() -> None:
+    calls: list[int] = []
+    samples, probe = bench.timed_with_probe(lambda: calls.append(1), 120, warmup=3, every=50)
+    assert len(calls) == 123 and samples.shape == (120,)
+    assert probe.shape == (3,) and (probe > 0).all()  # before calls 0, 50 and 100
+    fig = bench.figure(samples, "us", np.array([1.0, 5.0, 2.0]), batch=1)
+    assert fig["probe_us"] == 2.0 and fig["batch"] == 1
+    assert "probe_us" not in bench.figure(samples, "us")
+    spread = bench.probe_spread({"a": fig, "b": {**fig, "probe_us": 3.0}, "c": {"median": 1.0}})
+    assert spread == {"min_us": 2.0, "max_us": 3.0, "ratio": 1.5}
+    assert bench.probe_spread({"c": {"median": 1.0}}) is None

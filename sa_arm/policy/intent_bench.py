@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from sa_arm.bench import figure, timed
+from sa_arm.bench import figure, timed, timed_with_probe
 from sa_arm.policy.intent import IntentNet, intent_features
 from sa_arm.policy.intent_eval import shipped_checkpoints
 from sa_arm.policy.intent_predictor import IntentPredictor
@@ -52,17 +52,15 @@ def bench_intent(repeats: int = 3000) -> dict[str, dict[str, Any]]:
     pred = IntentPredictor(net)
     one = _inputs(1)
     pred.reset(1)
-    figures = {
-        "intent.step_us": figure(
-            timed(lambda: pred.step(*one), repeats, 200), "us", batch=1, model=pred.name
-        )
-    }
+    samples, probe = timed_with_probe(lambda: pred.step(*one), repeats, 200)
+    figures = {"intent.step_us": figure(samples, "us", probe, batch=1, model=pred.name)}
     objectwise = [p for p in shipped_checkpoints() if p.endswith("intent_objectwise.pt")]
     if objectwise:  # the object-wise model beside it, same inputs, same run
         ow = IntentPredictor.from_checkpoint(objectwise[0])
         ow.reset(1)
+        samples, probe = timed_with_probe(lambda: ow.step(*one), repeats, 200)
         figures["intent.objectwise_step_us"] = figure(
-            timed(lambda: ow.step(*one), repeats, 200), "us", batch=1, model=ow.name
+            samples, "us", probe, batch=1, model=ow.name
         )
     batch = _inputs(1024)
     big = IntentPredictor(net)

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from sa_arm.bench import figure, timed
+from sa_arm.bench import figure, timed_with_probe
 
 
 def bench_shared(repeats: int = 3000) -> dict[str, dict[str, Any]]:
@@ -29,5 +29,6 @@ def bench_shared(repeats: int = 3000) -> dict[str, dict[str, Any]]:
         assist.reset(view)
         a_u = np.array([[0.1, 0.05]])
         step = lambda a=assist, v=view, u=a_u: a.step(v, u)  # noqa: E731
-        out[name] = figure(timed(step, repeats), "us", batch=1)
+        samples, probe = timed_with_probe(step, repeats)
+        out[name] = figure(samples, "us", probe, batch=1)
     return out
