@@ -2,10 +2,10 @@
 
 Every figure is ``{"median", "p99", "unit"}``; timings use ``time.perf_counter_ns`` after a
 warm-up. A machine baseline (a fixed numpy workload, ``baseline.numpy_us``) is measured in the
-same run, so figures from noisy machines can be compared as ratios to it. The headline figures
-also carry ``probe_us``: a short fixed workload (:func:`speed_probe`) timed among their own
-calls, because the machine's speed changes within a run; ``machine.probe`` gives the spread. BLAS libraries run
-one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``). Subsystems add
+same run, so figures from noisy machines can be compared as ratios to it. The headline
+figures also carry ``probe_us``: a short fixed workload (:func:`speed_probe`) timed among their
+own calls, because the machine's speed changes within a run (``machine.probe``: the spread).
+BLAS libraries run one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``). Subsystems add
 figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
 whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
 """
