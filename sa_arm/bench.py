@@ -5,7 +5,8 @@ warm-up. A machine baseline (a fixed numpy workload, ``baseline.numpy_us``) is m
 same run, so figures from noisy machines can be compared as ratios to it. The headline
 figures also carry ``probe_us``: a short fixed workload (:func:`speed_probe`) timed among their
 own calls, because the machine's speed changes within a run (``machine.probe``: the spread).
-BLAS libraries run one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``). Subsystems add
+BLAS libraries run one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``).
+Subsystems add
 figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
 whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
 """
@@ -92,9 +93,7 @@ def timed_with_probe(
     return out, np.array(probe)
 
 
-def figure(
-    samples: np.ndarray, unit: str, probe: np.ndarray | None = None, **extra: Any
-) -> Figure:
+def figure(samples: np.ndarray, unit: str, probe: np.ndarray | None = None, **extra: Any) -> Figure:
     """``{"median", "p99", "unit", **extra}``; with ``probe`` (the :func:`probe_us` times
     measured among the samples) also ``probe_us``, their median [us]."""
     out: Figure = {

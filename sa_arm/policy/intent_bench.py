@@ -59,9 +59,7 @@ def bench_intent(repeats: int = 3000) -> dict[str, dict[str, Any]]:
         ow = IntentPredictor.from_checkpoint(objectwise[0])
         ow.reset(1)
         samples, probe = timed_with_probe(lambda: ow.step(*one), repeats, 200)
-        figures["intent.objectwise_step_us"] = figure(
-            samples, "us", probe, batch=1, model=ow.name
-        )
+        figures["intent.objectwise_step_us"] = figure(samples, "us", probe, batch=1, model=ow.name)
     batch = _inputs(1024)
     big = IntentPredictor(net)
     big.reset(1024)
