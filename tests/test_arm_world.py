@@ -221,3 +221,45 @@ def test_the_arm_stops_where_the_networks_see_the_grown_obstacle(world: ArmWorld
     # gripper is then on the grown face, as a planar gripper stops on an obstacle surface.
     assert abs(float(view.position[1]) - face) < 0.002
     assert abs(float(view.velocity[1])) < 0.01
+
+
+def test_placing_against_an_obstacle_opens_the_paddles_without_touching_it() -> None:
+    from sa_arm.scene import Box, Scene
+    from sa_arm.worlds.arm.constants import IK_MIN_DISTANCE
+    from sa_arm.worlds.arm.primitives import RELEASE_CLEARANCE
+
+    assert 0.0 < RELEASE_CLEARANCE < IK_MIN_DISTANCE  # the opened paddles stay in the margin
+    world = ArmWorld(record=True)
+    base = sample_scene("open", 17)  # target (0.28, 0.31), place (0.29, 0.11) [m]
+    place = base.place
+    # A wall beyond the place location along the fingers' axis (planar -y), its face 3 cm away.
+    wall = Box((place[0], place[1] - 0.03 - 0.02), (0.04, 0.02))
+    scene = Scene(
+        objects=base.objects,
+        object_sides=base.object_sides,
+        target=base.target,
+        place=place,
+        start=base.start,
+        obstacles=(wall,),
+        family="obstacles",
+    )
+    world.reset(scene)
+    _drive_to(world, scene.target_position)
+    r = world.step(np.zeros(2), True)
+    for _ in range(80):
+        if int(r.view.phase) == Phase.CARRY:
+            break
+        r = world.step(np.zeros(2), False)
+    assert int(r.view.phase) == Phase.CARRY
+    _drive_to(world, place)
+    for _ in range(40):  # push at the wall until the arm stops IK_MIN_DISTANCE short of it
+        r = world.step(np.array([0.0, -0.2]), False)
+    assert np.linalg.norm(r.view.position - place) < scene.place_radius
+    before = len(world.records)
+    r = world.step(np.zeros(2), True)
+    while not r.done:
+        r = world.step(np.zeros(2), False)
+    assert r.outcome == Outcome.SUCCESS
+    assert episode_metrics(np.array(world.records[:before]))["penetrations"] == 0  # pushing
+    assert episode_metrics(np.array(world.records[before:]))["penetrations"] == 0  # placing
+    assert episode_metrics(np.array(world.records[before:]))["moving_ticks"] == 0  # primitive

@@ -12,7 +12,9 @@ control returns to the operator (CARRY) or the episode ends (SUCCESS).
   the block and the gap equals its side), lift back to hover height (turning back to the nominal
   yaw) and verify the block came along. The grasp is physical: friction between the paddles
   and the block, squeezed with the URDF's 20 N finger effort; no weld is used.
-- Place: descend until the block is 3 mm above the table, open, lift.
+- Place: descend until the block is 3 mm above the table, open by
+  :data:`RELEASE_CLEARANCE` a side (not fully: a block placed against an obstacle would have a
+  paddle swing into it), lift.
 
 Each primitive is a generator: one ``next()`` per control tick, so it runs across decision steps.
 Its result is in :attr:`PrimitiveContext.result`.
@@ -55,6 +57,11 @@ CLOSE_TIME = 0.15
 GRASP_CLEARANCE = 0.006
 """Gap left on each side of the block by the opened fingers before closing [m] (opening no
 wider keeps the paddles clear of obstacles next to the block)."""
+RELEASE_CLEARANCE = IK_MIN_DISTANCE - 0.002
+"""Gap opened on each side of the block to release it [m]. Less than the margin that the IK
+and the networks' grown obstacles keep around the carried block's paddles, so a block placed
+against an obstacle is released without a paddle swinging into it (fully open, the paddles
+reach 21 mm further out)."""
 TURN_TIME = 1.0
 """Duration of a quarter turn of the gripper [s] (peak ~2.5 rad/s at the wrist)."""
 STAGE_TIMEOUT = 2.0
@@ -202,14 +209,14 @@ def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
 
 
 def place(ctx: PrimitiveContext, k: int) -> Primitive:
-    """Lower block ``k`` to just above the table, open, lift (see module docstring)."""
+    """Lower block ``k`` to just above the table, release it, lift (see module docstring)."""
     c, g = ctx.controller, ctx.gripper
     bottom = ctx.block_position(k)[2] - BLOCK_HEIGHT / 2
     drop = bottom - (TABLE_TOP_Z + PLACE_CLEARANCE)
     target = c.target.copy()
     target[2] -= max(drop, 0.0)
     yield from _move(ctx, target)
-    g.open()
+    g.set_opening(ctx.sides[k] / 2 + RELEASE_CLEARANCE - PAD_INNER_OFFSET)
     yield from _wait(ctx, g.at_command, CLOSE_TIME)
     target = c.target.copy()
     target[2] = TABLE_TOP_Z + HOVER_HEIGHT
