@@ -22,6 +22,7 @@ in ``AssistOutput.fallback``. :class:`SharedPolicy` is the same graph as one dif
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 import torch
@@ -89,7 +90,10 @@ class SharedAssistance:
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
         a_r = self.motion.act(obs.position, obs.velocity, goal, obs.obstacles, check=False)
-        bad = ~(np.isfinite(a_r).all(-1) & np.isfinite(it.scores).all(-1))
+        if math.isfinite(a_r.sum() + it.scores.sum()):  # every entry finite (one check)
+            bad = np.zeros(len(a_u), dtype=bool)
+        else:
+            bad = ~(np.isfinite(a_r).all(-1) & np.isfinite(it.scores).all(-1))
         scores = it.scores
         if bad.any():  # (the masks are skipped when every row is finite: 4 numpy calls less)
             a_r = np.where(bad[:, None], 0.0, a_r)
@@ -104,7 +108,7 @@ class SharedAssistance:
             margin = np.where(carry, 1.0, margin)
             alpha = self.handcrafted.alpha(conf, margin)
         bad |= ~np.isfinite(alpha)
-        alpha = np.clip(alpha, 0.0, 1.0)
+        alpha = np.minimum(np.maximum(alpha, 0.0), 1.0)  # np.clip, at a third of its cost
         if bad.any():
             log.warning("shared policy: non-finite output in %d rows; direct control", bad.sum())
             alpha = np.where(bad, 0.0, alpha)
