@@ -38,6 +38,9 @@ CHUNK_SIZE = 64
 """Episodes per job (planar: one batch)."""
 ARM_CHUNK_SIZE = 2
 """Episodes per job on the arm (run one after another in a worker)."""
+STILL_RADIUS = 0.005
+"""The gripper counts as still while it stays within this distance of where it stopped [m]
+(``still_time_at_end``: a stall shows as a timeout with a long still time)."""
 WORLDS = ("planar", "arm")
 
 
@@ -214,6 +217,9 @@ class _Recorder:
         self.goal_wrong = np.zeros(n, dtype=np.int64)  # ... where it was not the target
         self.has_scores = False
         self._last_pos: np.ndarray | None = None
+        self.anchor: np.ndarray | None = None  # where each gripper last came to rest [m]
+        self.still_steps = np.zeros(n, dtype=np.int64)  # live steps within STILL_RADIUS of it
+        self.last_phase = np.zeros(n, dtype=np.int64)  # task phase of the last live step
         if enabled:
             self.buf: dict[str, np.ndarray] = {
                 k: np.zeros((max_steps + 1, n, *shape), dtype=dt)
@@ -224,6 +230,8 @@ class _Recorder:
         live = ~world.done
         self.length += live
         self._last_pos = view.position
+        self._stillness(view.position, live)
+        self.last_phase = np.where(live, view.phase, self.last_phase)
         # Disagreement between the person's and the shared command [deg], where both move.
         nu = np.linalg.norm(a_u, axis=1)
         ns = np.linalg.norm(out.a_s, axis=1)
@@ -268,6 +276,15 @@ class _Recorder:
         if out.scores is not None:
             b["intent_scores"][t] = out.scores
 
+    def _stillness(self, position: np.ndarray, live: np.ndarray) -> None:
+        """Count live steps since each gripper last moved ``STILL_RADIUS`` from its anchor."""
+        if self.anchor is None:
+            self.anchor = np.array(position, dtype=float)
+        moved = np.linalg.norm(position - self.anchor, axis=1) > STILL_RADIUS
+        self.anchor[moved] = position[moved]
+        still = np.where(moved, 1, self.still_steps + 1)
+        self.still_steps = np.where(live, still, self.still_steps)
+
     def after_step(self, world: Any) -> None:
         if self._last_pos is not None:
             moved = np.linalg.norm(world.position - self._last_pos, axis=1)
@@ -308,6 +325,8 @@ class _Recorder:
                 "primitive_time": float(self.primitive_steps[i] * DT),
                 "completion_time_planar": float((length - self.primitive_steps[i]) * DT),
                 "num_samples": length,
+                "final_phase": Phase(int(self.last_phase[i])).name.lower(),
+                "still_time_at_end": float(self.still_steps[i] * DT),
             }
             if reach:  # only modes that predicted a goal (``AssistOutput.g_star``)
                 attrs["goal_error_reach"] = float(self.goal_wrong[i] / reach)

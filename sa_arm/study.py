@@ -259,8 +259,13 @@ EPISODE_FIELDS = (
     "alpha_mean",
     "disagreement_deg_mean",
     "goal_error_reach",
+    "final_phase",
+    "still_time_at_end",
 )
-"""Per-episode attributes kept in evaluation JSON (for box plots and paired tests)."""
+"""Per-episode attributes kept in evaluation JSON (for box plots and paired tests, and to tell
+failures apart: the task phase of the last step, ``reach`` / ``grasp`` / ``carry`` / ``place``,
+and the time [s] the gripper had stayed within ``rollout.STILL_RADIUS`` of where it stopped;
+a timeout with a long still time is a stall, for a success it includes the place primitive)."""
 OPTIONAL_EPISODE_FIELDS = frozenset({"goal_error_reach"})
 """Of those, the ones a mode may not have (None in the JSON): no intent model, no ``g*``."""
 

@@ -144,3 +144,41 @@ def test_goal_error_counts_wrong_predictions_in_reach_steps_only():
         assert r.attrs["goal_error_reach"] == pytest.approx(np.mean(reach % 2 == 1))
     direct = run_rollouts(make_jobs("planar", "direct", specs(2)), backend="serial", progress=False)
     assert all("goal_error_reach" not in r.attrs for r in direct)  # no intent model ran
+
+
+class StopsAfterTen:
+    """Heads for the target at 0.1 m/s for 10 steps, then commands nothing and never grasps."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def reset(self, scene):
+        self.scene, self.t = scene, 0
+
+    def act(self, view):
+        from sa_arm.operators.base import OperatorCommand
+
+        self.t += 1
+        d = self.scene.target_position - view.position
+        v = 0.1 * d / np.linalg.norm(d) if self.t <= 10 else np.zeros(2)
+        return OperatorCommand(v, False)
+
+
+def test_a_stalled_timeout_reports_its_phase_and_still_time():
+    from sa_arm.constants import DT
+
+    op = OperatorSpec(factory="test_rollout:StopsAfterTen")
+    res = run_rollouts(
+        make_jobs("planar", "direct", specs(3), op, max_steps=60), backend="serial", progress=False
+    )
+    ok = run_rollouts(make_jobs("planar", "direct", specs(3)), backend="serial", progress=False)
+    for r, good in zip(res, ok):
+        assert r.attrs["outcome"] == "timeout" and r.attrs["final_phase"] == "reach"
+        moved = np.linalg.norm(np.diff(r.steps["position"], axis=0), axis=1)
+        assert moved[:10].min() > 0.002  # moving while commanded (the world's velocity lags)
+        # Then still for the remaining 50 steps, less the few it coasts: it halves its speed
+        # each step from 5 mm a step, so after 6 steps it moves under 0.1 mm a step.
+        assert moved[16:].max() < 1e-4
+        assert 44 * DT - 1e-9 <= r.attrs["still_time_at_end"] <= 50 * DT + 1e-9
+        assert good.attrs["final_phase"] == "place" and good.attrs["success"]
+        assert good.attrs["still_time_at_end"] < good.attrs["completion_time"]
