@@ -17,6 +17,9 @@ Definitions (per mode, over its episodes):
   modes that assist toward the true goal). Direct-control accuracy (``sa-arm
   evaluate-intent``) does not see the feedback loop in which assistance moves the gripper
   toward ``g*`` and the model reads that motion back.
+- ``stalled_episodes``: failed episodes whose gripper had stayed within
+  :data:`~sa_arm.rollout.STILL_RADIUS` of one point for at least :data:`STALL_TIME` at the end
+  (``still_time_at_end``): stuck, as opposed to slow or wrong.
 """
 
 from __future__ import annotations
@@ -43,6 +46,11 @@ RESULT_FIELDS = (
     "disagreement_deg_mean",
     "alpha_mean",
 )
+
+
+STALL_TIME = 5.0
+"""Still time at the end of a failed episode from which it counts as a stall [s] (a sixth of the
+30 s time limit; the stalls measured on ``obstacles`` were still for 18-30 s)."""
 
 
 def mean_ci95(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
@@ -86,6 +94,9 @@ def summarize(
         "goal_error_reach": _nanmean([a.get("goal_error_reach", math.nan) for a in attrs]),
         "outcomes": outcomes,
         "fallback_episodes": int(sum(bool(a.get("fallback")) for a in attrs)),
+        "stalled_episodes": int(
+            sum(not a["success"] and a.get("still_time_at_end", 0.0) >= STALL_TIME for a in attrs)
+        ),
     }
 
 
@@ -146,9 +157,9 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """A markdown table of results rows."""
     head = (
         "| world | scenes | mode | episodes | success | time [s] (95% CI) | path [m] | "
-        "disagreement [deg] | alpha | g* wrong in reach |"
+        "disagreement [deg] | alpha | g* wrong in reach | stalls |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 11]
     for r in rows:
         ci = r["completion_time_ci95"]
         ci_s = f" ± {ci:.2f}" if ci is not None and math.isfinite(ci) else ""
@@ -156,6 +167,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {r['world']} | {r['scenes']} | {r['mode']} | {r['episodes']} | "
             f"{100 * r['success_rate']:.1f} % | {r['completion_time_mean']:.2f}{ci_s} | "
             f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | "
-            f"{r['alpha_mean']:.2f} | {_percent(r.get('goal_error_reach'))} |"
+            f"{r['alpha_mean']:.2f} | {_percent(r.get('goal_error_reach'))} | "
+            f"{r.get('stalled_episodes', '')} |"
         )
     return "\n".join(lines) + "\n"

@@ -1,0 +1,57 @@
+"""Cell metrics of ``sa-arm evaluate`` from episode attributes, against values worked by hand."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from sa_arm.evaluation import STALL_TIME, mean_ci95, summarize
+
+
+def _episode(outcome: str, time: float, still: float, **extra: Any) -> dict[str, Any]:
+    return {
+        "outcome": outcome,
+        "success": outcome == "success",
+        "completion_time": time,
+        "path_length": 0.5,
+        "disagreement_deg_mean": 10.0,
+        "alpha_mean": 0.5,
+        "still_time_at_end": still,
+        **extra,
+    }
+
+
+def test_mean_ci95_is_the_student_t_interval() -> None:
+    mean, half = mean_ci95([1.0, 2.0, 3.0])
+    # sd 1, n 3: t_{0.975, 2} = 4.302652729911275 (tables), half-width t sd / sqrt(3)
+    assert mean == 2.0 and half == pytest.approx(4.302652729911275 / math.sqrt(3.0))
+    assert math.isnan(mean_ci95([4.0])[1]) and math.isnan(mean_ci95([])[0])
+
+
+def test_times_are_over_successes_and_stalls_are_long_still_failures() -> None:
+    attrs = [
+        _episode("success", 4.0, 2.0),
+        _episode("success", 6.0, 9.0),  # still at the end of a success (the place) is no stall
+        _episode("timeout", 30.0, 25.0),  # stuck
+        _episode("timeout", 30.0, STALL_TIME - 0.05),  # slow, not stuck
+        _episode("wrong_object", 3.0, STALL_TIME),  # failed and still for the threshold
+    ]
+    row = summarize(attrs, "planar", "open", "direct")
+    assert row["success_rate"] == pytest.approx(2 / 5)
+    assert row["completion_time_mean"] == 5.0 and row["completion_time_median"] == 5.0
+    assert row["outcomes"] == {"success": 2, "timeout": 2, "wrong_object": 1}
+    assert row["stalled_episodes"] == 2
+    # episodes written before the field existed count as not stalled
+    old = [{k: v for k, v in a.items() if k != "still_time_at_end"} for a in attrs]
+    assert summarize(old, "planar", "open", "direct")["stalled_episodes"] == 0
+
+
+def test_the_markdown_table_has_a_stalls_column() -> None:
+    from sa_arm.evaluation import markdown_table
+
+    row = summarize([_episode("timeout", 30.0, 25.0)], "arm", "obstacles", "learned")
+    head, rule, line = markdown_table([row]).splitlines()
+    assert head.endswith("| stalls |") and rule.count("---") == head.count("|") - 1
+    assert line.endswith("| 1 |")
