@@ -156,10 +156,11 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
 
 
 def cmd_transfer(cfg: Any) -> None:
-    from sa_arm.transfer import markdown, transfer
+    from sa_arm.transfer import advantage_markdown, markdown, transfer
 
     payload = transfer(cfg)
-    print(markdown(payload["results"]))
+    paired = payload["advantage_over_direct_paired"]
+    print(markdown(payload["results"]) + advantage_markdown(paired))
     print(f"wrote {cfg.json}" + (f" and {cfg.markdown}" if cfg.markdown else ""))
 
 

@@ -68,6 +68,32 @@ def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
     return {a["index"]: a["completion_time_planar"] for a in attrs if a["success"]}
 
 
+def paired_advantage(
+    attrs: dict[tuple[str, str], list[dict[str, Any]]], modes: list[str]
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Direct control's time minus each mode's, episode by episode [s], in each world.
+
+    Over the episodes that both direct control and the mode completed (time without the
+    primitives): ``{mode: {world: {"mean", "ci95", "n"}}}``, the mean difference and the
+    half-width of its Student-t 95 % interval. Positive: the mode is faster. A sign is only
+    read from a mean whose interval excludes 0.
+    """
+    if "direct" not in modes:
+        return {}
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for mode in modes:
+        if mode == "direct":
+            continue
+        out[mode] = {}
+        for world in ("planar", "arm"):
+            d = _time_excl_primitives(attrs[("direct", world)])
+            m = _time_excl_primitives(attrs[(mode, world)])
+            common = sorted(set(d) & set(m))
+            mean, ci = mean_ci95([d[i] - m[i] for i in common])
+            out[mode][world] = {"mean": mean, "ci95": ci, "n": len(common)}
+    return out
+
+
 def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
     """Tracking and limit figures of arm episodes."""
     moving = sum(a.get("moving_ticks", 0) for a in attrs)
@@ -155,13 +181,36 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     payload = {
         "results": rows,
         "advantage_over_direct_s": advantage,
+        "advantage_over_direct_paired": paired_advantage(attrs, modes),
         "config": {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__},
     }
     write_json(cfg.json, payload)
     if cfg.markdown:
         Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(cfg.markdown).write_text(markdown(rows))
+        Path(cfg.markdown).write_text(
+            markdown(rows) + advantage_markdown(payload["advantage_over_direct_paired"])
+        )
     return payload
+
+
+def advantage_markdown(paired: dict[str, dict[str, dict[str, float]]]) -> str:
+    """The paired advantage over direct control (:func:`paired_advantage`) as a table."""
+    if not paired:
+        return ""
+    lines = [
+        "",
+        "Direct time - mode time on the same episodes [s] (95 % CI; > 0: faster than direct):",
+        "",
+        "| mode | planar | arm | episodes planar / arm |",
+        "|---|---|---|---|",
+    ]
+    for mode, w in paired.items():
+        p, a = w["planar"], w["arm"]
+        lines.append(
+            f"| {mode} | {p['mean']:+.3f} ± {p['ci95']:.3f} | {a['mean']:+.3f} ± {a['ci95']:.3f} "
+            f"| {p['n']} / {a['n']} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:

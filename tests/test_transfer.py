@@ -81,3 +81,20 @@ def test_ratios_and_advantage_follow_from_the_rows(run: tuple[dict[str, Any], Pa
             d[world]["completion_time_excl_primitives_mean"]
             - ll[world]["completion_time_excl_primitives_mean"]
         )
+
+
+def test_paired_advantage_is_the_mean_difference_on_common_episodes(
+    run: tuple[dict[str, Any], Path],
+) -> None:
+    payload, out = run
+    d, ll = payload["results"]
+    paired = payload["advantage_over_direct_paired"]["learned-linear"]
+    for world in ("planar", "arm"):
+        both = d[world]["success_rate"] == ll[world]["success_rate"] == 1.0
+        if both:  # same episodes: the mean of the differences is the difference of the means
+            assert paired[world]["n"] == EPISODES
+            assert paired[world]["mean"] == pytest.approx(
+                payload["advantage_over_direct_s"]["learned-linear"][world]
+            )
+        assert paired[world]["n"] <= EPISODES
+    assert "| learned-linear | " in (out / "transfer.md").read_text().split("same episodes")[1]
