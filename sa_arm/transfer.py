@@ -178,18 +178,17 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
                     - r[w]["completion_time_excl_primitives_mean"]
                     for w in ("planar", "arm")
                 }
+    paired = paired_advantage(attrs, modes)
     payload = {
         "results": rows,
         "advantage_over_direct_s": advantage,
-        "advantage_over_direct_paired": paired_advantage(attrs, modes),
+        "advantage_over_direct_paired": paired,
         "config": {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__},
     }
     write_json(cfg.json, payload)
     if cfg.markdown:
         Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(cfg.markdown).write_text(
-            markdown(rows) + advantage_markdown(payload["advantage_over_direct_paired"])
-        )
+        Path(cfg.markdown).write_text(markdown(rows) + advantage_markdown(paired))
     return payload
 
 
