@@ -236,7 +236,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     intent = _intent_section(cfg, out)
     sections += intent
     if cfg.transfer:
-        from sa_arm.transfer import TransferConfig, markdown, transfer
+        from sa_arm.transfer import TransferConfig, advantage_markdown, markdown, transfer
 
         sections.append("## Transfer to the arm\n")
         for scenes in cfg.transfer_scenes:
@@ -256,7 +256,8 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
             figs[name] = str(transfer_figure(tr, out / "figures" / f"{name}.png"))
             sections += [
                 f"### `{scenes}` scenes\n",
-                markdown(tr["results"]),
+                markdown(tr["results"])
+                + advantage_markdown(tr.get("advantage_over_direct_paired", {})),
                 f"\n![{name}]({Path(figs[name]).relative_to(out)})\n",
             ]
     text = "\n".join(sections)
