@@ -36,6 +36,11 @@ OBJECT_SIDE_RANGE: tuple[float, float] = (0.03, 0.05)
 PLACE_RADIUS: float = 0.03
 """Radius of the place location [m]: releasing the object within it completes the task."""
 
+STILL_RADIUS: float = 0.005
+"""The gripper counts as still while it stays within this distance of where it stopped [m]
+(:class:`sa_arm.stillness.Stillness`: the rollouts' ``still_time_at_end``, the override's
+stall detection)."""
+
 # --- Planar gripper dynamics -----------------------------------------------------------------
 DT: float = 0.05
 """Decision period of the planar world [s] (20 Hz: operator, networks and world step)."""

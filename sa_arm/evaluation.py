@@ -18,8 +18,10 @@ Definitions (per mode, over its episodes):
   evaluate-intent``) does not see the feedback loop in which assistance moves the gripper
   toward ``g*`` and the model reads that motion back.
 - ``stalled_episodes``: failed episodes whose gripper had stayed within
-  :data:`~sa_arm.rollout.STILL_RADIUS` of one point for at least :data:`STALL_TIME` at the end
+  :data:`~sa_arm.constants.STILL_RADIUS` of one point for at least :data:`STALL_TIME` at the end
   (``still_time_at_end``): stuck, as opposed to slow or wrong.
+- ``override_time_mean`` [s]: mean time per episode in which the person had taken authority
+  back from a stalled assistance (modes ``NAME+override``; NaN for the others).
 """
 
 from __future__ import annotations
@@ -94,6 +96,7 @@ def summarize(
         "goal_error_reach": _nanmean([a.get("goal_error_reach", math.nan) for a in attrs]),
         "outcomes": outcomes,
         "fallback_episodes": int(sum(bool(a.get("fallback")) for a in attrs)),
+        "override_time_mean": _nanmean([a.get("override_time", math.nan) for a in attrs]),
         "stalled_episodes": int(
             sum(not a["success"] and a.get("still_time_at_end", 0.0) >= STALL_TIME for a in attrs)
         ),

@@ -46,11 +46,21 @@ def mode_names() -> list[str]:
     return sorted(_MODES)
 
 
+def _split(name: str) -> tuple[str, str, bool]:
+    """``(registered base, name without the override suffix, overridden)`` of a mode name."""
+    from sa_arm.policy.override import SUFFIX
+
+    overridden = name.endswith(SUFFIX)
+    inner = name.removesuffix(SUFFIX)
+    m = _ROUND.match(inner)
+    return (m.group("base") if m else inner), inner, overridden
+
+
 def check_mode(name: str) -> str:
-    """Return ``name`` if it is a known mode (``learned@R`` counts as ``learned``)."""
+    """Return ``name`` if it is a known mode (``learned@R`` counts as ``learned``; any mode
+    may end in ``+override``, :mod:`sa_arm.policy.override`)."""
     _load_builtin_modes()
-    m = _ROUND.match(name)
-    base = m.group("base") if m else name
+    base, _, _ = _split(name)
     if base not in _MODES:
         raise UnknownNameError("mode", name, _MODES)
     return name
@@ -59,9 +69,13 @@ def check_mode(name: str) -> str:
 def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:
     """Build the assistance policy of mode ``name``."""
     check_mode(name)
-    m = _ROUND.match(name)
-    base = m.group("base") if m else name
-    return _MODES[base](config or ModeConfig(), name)
+    base, inner, overridden = _split(name)
+    mode = _MODES[base](config or ModeConfig(), inner)
+    if overridden:
+        from sa_arm.policy.override import StallOverride
+
+        return StallOverride(mode)
+    return mode
 
 
 class FallbackDirect(Direct):

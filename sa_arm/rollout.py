@@ -30,6 +30,7 @@ from sa_arm.operators.participant import SimulatedParticipants
 from sa_arm.operators.population import participant
 from sa_arm.parallel import imap_jobs
 from sa_arm.scene import Scene
+from sa_arm.stillness import Stillness
 from sa_arm.worlds.base import Outcome, Phase
 
 log = logging.getLogger(__name__)
@@ -38,9 +39,6 @@ CHUNK_SIZE = 64
 """Episodes per job (planar: one batch)."""
 ARM_CHUNK_SIZE = 2
 """Episodes per job on the arm (run one after another in a worker)."""
-STILL_RADIUS = 0.005
-"""The gripper counts as still while it stays within this distance of where it stopped [m]
-(``still_time_at_end``: a stall shows as a timeout with a long still time)."""
 WORLDS = ("planar", "arm")
 
 
@@ -212,13 +210,13 @@ class _Recorder:
         self.disagreement_count = np.zeros(n)
         self.alpha_sum = np.zeros(n)
         self.fallback_any = np.zeros(n, dtype=bool)
+        self.override_steps: np.ndarray | None = None  # modes NAME+override only
         self.primitive_steps = np.zeros(n, dtype=np.int64)
         self.reach_steps = np.zeros(n, dtype=np.int64)  # reach steps with a predicted goal
         self.goal_wrong = np.zeros(n, dtype=np.int64)  # ... where it was not the target
         self.has_scores = False
         self._last_pos: np.ndarray | None = None
-        self.anchor: np.ndarray | None = None  # where each gripper last came to rest [m]
-        self.still_steps = np.zeros(n, dtype=np.int64)  # live steps within STILL_RADIUS of it
+        self.stillness = Stillness()  # ``still_time_at_end``: a stall is a long still timeout
         self.last_phase = np.zeros(n, dtype=np.int64)  # task phase of the last live step
         if enabled:
             self.buf: dict[str, np.ndarray] = {
@@ -230,7 +228,7 @@ class _Recorder:
         live = ~world.done
         self.length += live
         self._last_pos = view.position
-        self._stillness(view.position, live)
+        self.stillness.update(view.position, live)
         self.last_phase = np.where(live, view.phase, self.last_phase)
         # Disagreement between the person's and the shared command [deg], where both move.
         nu = np.linalg.norm(a_u, axis=1)
@@ -245,6 +243,10 @@ class _Recorder:
             (view.phase == int(Phase.GRASP)) | (view.phase == int(Phase.PLACE))
         )
         self.fallback_any |= live & out.fallback
+        if out.override is not None:
+            if self.override_steps is None:
+                self.override_steps = np.zeros(self.n, dtype=np.int64)
+            self.override_steps += live & out.override
         if out.g_star is not None:
             reach = live & (view.phase == int(Phase.REACH))
             self.reach_steps += reach
@@ -275,15 +277,6 @@ class _Recorder:
         b["fallback"][t] = out.fallback
         if out.scores is not None:
             b["intent_scores"][t] = out.scores
-
-    def _stillness(self, position: np.ndarray, live: np.ndarray) -> None:
-        """Count live steps since each gripper last moved ``STILL_RADIUS`` from its anchor."""
-        if self.anchor is None:
-            self.anchor = np.array(position, dtype=float)
-        moved = np.linalg.norm(position - self.anchor, axis=1) > STILL_RADIUS
-        self.anchor[moved] = position[moved]
-        still = np.where(moved, 1, self.still_steps + 1)
-        self.still_steps = np.where(live, still, self.still_steps)
 
     def after_step(self, world: Any) -> None:
         if self._last_pos is not None:
@@ -326,8 +319,10 @@ class _Recorder:
                 "completion_time_planar": float((length - self.primitive_steps[i]) * DT),
                 "num_samples": length,
                 "final_phase": Phase(int(self.last_phase[i])).name.lower(),
-                "still_time_at_end": float(self.still_steps[i] * DT),
+                "still_time_at_end": float(self.stillness.steps[i] * DT),
             }
+            if self.override_steps is not None:  # time the person overrode a stall [s]
+                attrs["override_time"] = float(self.override_steps[i] * DT)
             if reach:  # only modes that predicted a goal (``AssistOutput.g_star``)
                 attrs["goal_error_reach"] = float(self.goal_wrong[i] / reach)
             out.append(EpisodeResult(steps, attrs))

@@ -22,6 +22,7 @@ from sa_arm.data import Episode, EpisodeWriter
 from sa_arm.evaluation import paired_comparison, summarize
 from sa_arm.modes import ModeConfig, check_mode
 from sa_arm.operators.population import participants_of
+from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
 from sa_arm.rollout import (
     EpisodeResult,
     EpisodeSpec,
@@ -240,6 +241,10 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         for mode in modes:
             if not mode.startswith("learned"):
                 paired[f"{lm}-vs-{mode}"] = paired_comparison(per_mode[lm], per_mode[mode])
+    for mode in modes:  # each NAME+override against NAME, when both ran
+        inner = mode.removesuffix(OVERRIDE_SUFFIX)
+        if inner != mode and inner in per_mode:
+            paired[f"{mode}-vs-{inner}"] = paired_comparison(per_mode[mode], per_mode[inner])
     config = {
         **cfg.__dict__,
         "modes": modes,
@@ -264,7 +269,7 @@ EPISODE_FIELDS = (
 )
 """Per-episode attributes kept in evaluation JSON (for box plots and paired tests, and to tell
 failures apart: the task phase of the last step, ``reach`` / ``grasp`` / ``carry`` / ``place``,
-and the time [s] the gripper had stayed within ``rollout.STILL_RADIUS`` of where it stopped;
+and the time [s] the gripper had stayed within ``constants.STILL_RADIUS`` of where it stopped;
 a timeout with a long still time is a stall, for a success it includes the place primitive)."""
 OPTIONAL_EPISODE_FIELDS = frozenset({"goal_error_reach"})
 """Of those, the ones a mode may not have (None in the JSON): no intent model, no ``g*``."""

@@ -63,6 +63,8 @@ class AssistOutput:
         grasp: Grasp presses the mode adds (N,) [bool] (only fully autonomous modes), or None.
         g_star: Predicted goal object (N,) the mode assisted toward, or None when no intent
             model ran (the rollout scores it against the hidden target in reach steps).
+        override: Rows where the person took authority back from a stalled assistance (N,)
+            [bool] (modes ``NAME+override``, :mod:`sa_arm.policy.override`), or None.
     """
 
     a_s: np.ndarray
@@ -72,6 +74,7 @@ class AssistOutput:
     fallback: np.ndarray
     grasp: np.ndarray | None = None
     g_star: np.ndarray | None = None
+    override: np.ndarray | None = None
 
 
 class Assistance(Protocol):
