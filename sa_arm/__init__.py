@@ -34,6 +34,7 @@ _LAZY: dict[str, str] = {
     "ArbitrationNet": "sa_arm.policy.arbitration",
     "SharedAssistance": "sa_arm.policy.shared",
     "CeilingAssistance": "sa_arm.policy.ceiling",
+    "StallOverride": "sa_arm.policy.override",
     "SharedPolicy": "sa_arm.policy.shared",
     "build_mode": "sa_arm.modes",
     "mode_names": "sa_arm.modes",
