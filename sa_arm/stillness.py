@@ -46,3 +46,11 @@ class Stillness:
         still = np.where(moved, 1, self.steps + 1)
         self.steps = still if live is None else np.where(live, still, self.steps)
         return self.steps
+
+    def restart(self, position: np.ndarray, rows: np.ndarray) -> None:
+        """Anchor the ``rows`` (N,) [bool] at ``position`` (N, 2) [m] with a count of 0."""
+        if self.anchor is None or len(self.anchor) != len(position):
+            self.anchor = np.array(position, dtype=float)
+            self.steps = np.zeros(len(position), dtype=np.int64)
+        self.anchor[rows] = np.asarray(position, dtype=float)[rows]
+        self.steps = np.where(rows, 0, self.steps)

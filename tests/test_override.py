@@ -10,6 +10,7 @@ import pytest
 from sa_arm.constants import DT
 from sa_arm.policy.base import AssistOutput
 from sa_arm.policy.override import DETECT_TIME, HOLD_TIME, StallOverride
+from sa_arm.worlds.base import Phase
 
 
 class _FullAuthorityNowhere:
@@ -24,10 +25,14 @@ class _FullAuthorityNowhere:
         return AssistOutput(a_s=z, alpha=np.ones(n), a_r=z, scores=None, fallback=np.zeros(n, bool))
 
 
-def _run(positions, a_u):
+def _run(positions, a_u, phases=None):
+    phases = phases or [Phase.REACH] * len(positions)
     mode = StallOverride(_FullAuthorityNowhere())
-    mode.reset(SimpleNamespace(position=positions[0]))
-    return [mode.step(SimpleNamespace(position=p), a_u) for p in positions]
+    mode.reset(SimpleNamespace(position=positions[0], phase=np.array([int(phases[0])])))
+    return [
+        mode.step(SimpleNamespace(position=p, phase=np.array([int(ph)])), a_u)
+        for p, ph in zip(positions, phases)
+    ]
 
 
 def test_a_stuck_gripper_hands_authority_back_for_the_hold_time() -> None:
@@ -62,6 +67,17 @@ def test_assistance_resumes_after_the_hold_once_the_gripper_has_moved() -> None:
     active = [bool(o.override[0]) for o in _run(positions, np.array([[0.1, 0.0]]))]
     assert active[detect - 1 : detect - 1 + hold] == [True] * hold
     assert active[detect - 1 + hold :] == [False] * (len(positions) - detect - hold + 1)
+
+
+def test_a_primitive_holding_the_gripper_is_no_stall() -> None:
+    detect = round(DETECT_TIME / DT)
+    # 30 steps of a grasp primitive (the world holds the gripper), then carrying, stuck
+    phases = [Phase.GRASP] * 30 + [Phase.CARRY] * detect
+    active = [
+        bool(o.override[0])
+        for o in _run([np.zeros((1, 2))] * len(phases), np.array([[0.1, 0.0]]), phases)
+    ]
+    assert active == [False] * (30 + detect - 1) + [True]  # counted from the primitive's end
 
 
 @pytest.mark.parametrize("world", ["planar"])

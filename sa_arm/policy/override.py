@@ -8,9 +8,10 @@ The paper's arbitration has no rule for it; this wrapper adds the usual one of t
 interfaces, a user override, to any mode:
 
 - the gripper has been still (within :data:`~sa_arm.constants.STILL_RADIUS`, see
-  :mod:`sa_arm.stillness`) for :data:`DETECT_TIME` while the person commands at least
-  :data:`MIN_COMMAND`: the person gets full authority (``alpha = 0``, ``a_s = a_u``) for
-  :data:`HOLD_TIME`;
+  :mod:`sa_arm.stillness`) for :data:`DETECT_TIME` of steered time (reach or carry; the count
+  starts again after a grasp or place primitive, which holds the gripper by design) while the
+  person commands at least :data:`MIN_COMMAND`: the person gets full authority
+  (``alpha = 0``, ``a_s = a_u``) for :data:`HOLD_TIME`;
 - after the hold, assistance resumes; if the gripper is still stuck, the override starts again.
 
 The three values were fixed before the first evaluation and are not tuned on results.
@@ -27,6 +28,7 @@ import numpy as np
 from sa_arm.constants import DT
 from sa_arm.policy.base import Assistance, AssistOutput
 from sa_arm.stillness import Stillness
+from sa_arm.worlds.base import Phase
 
 SUFFIX = "+override"
 """Mode-name suffix that wraps a mode in :class:`StallOverride`."""
@@ -71,7 +73,13 @@ class StallOverride:
 
     def step(self, obs: Any, a_u: np.ndarray) -> AssistOutput:
         out = self.base.step(obs, a_u)
-        still = self.stillness.update(obs.position)
+        # A grasp or place primitive holds the gripper and ignores planar commands: a stall
+        # of the world's making, not of the assistance's; the count starts again after it.
+        phase = np.asarray(obs.phase)
+        steered = (phase == int(Phase.REACH)) | (phase == int(Phase.CARRY))
+        self.stillness.update(obs.position, steered)
+        self.stillness.restart(obs.position, ~steered)
+        still = self.stillness.steps
         steering = np.linalg.norm(a_u, axis=1) >= self.min_command
         start = (still >= self.detect_steps) & steering & (self.hold == 0)
         self.hold[start] = self.hold_steps
