@@ -52,14 +52,13 @@ def bench_shared_arm(n: int = 150, mode: str = "learned-linear") -> dict[str, di
     figs: dict[str, dict[str, Any]] = {}
     for rate, tag in ((500.0, "500hz"), (1000.0, "1khz")):
         us, probe = _decisions(rate, n, mode)
-        figs[f"arm.shared_decision_{tag}_us"] = figure(
-            us, "us", probe, control_rate_hz=rate, mode=mode
-        )
+        decision = figure(us, "us", probe, control_rate_hz=rate, mode=mode)
+        figs[f"arm.shared_decision_{tag}_us"] = decision
         figs[f"arm.shared_realtime_factor_{tag}"] = {
             "median": DT / (np.median(us) * 1e-6),
             "p99": DT / (np.percentile(us, 99) * 1e-6),
             "unit": "x",
-            "probe_us": float(np.median(probe)),
+            "probe_us": decision["probe_us"],
             "doc": f"simulated / wall time of shared-control decisions at {rate:.0f} Hz ticks",
         }
     return figs

@@ -6,9 +6,9 @@ same run, so figures from noisy machines can be compared as ratios to it. The he
 figures also carry ``probe_us``: a short fixed workload (:func:`speed_probe`) timed among their
 own calls, because the machine's speed changes within a run (``machine.probe``: the spread).
 BLAS libraries run one thread (:data:`BENCH_BLAS_THREADS`, recorded under ``machine``).
-Subsystems add
-figures through :data:`PROVIDERS` (module paths of functions returning figure dicts); a provider
-whose module is not there (not built yet) is skipped and listed under ``"skipped"``.
+Subsystems add figures through :data:`PROVIDERS` (module paths of functions returning figure
+dicts); a provider whose module is not there (not built yet) is skipped and listed under
+``"skipped"``.
 """
 
 from __future__ import annotations
@@ -82,15 +82,11 @@ def timed_with_probe(
     """
     for _ in range(warmup):
         fn()
-    out = np.empty(repeats)
-    probe: list[float] = []
-    for i in range(repeats):
-        if i % every == 0:
-            probe.append(probe_us())
-        t0 = time.perf_counter_ns()
-        fn()
-        out[i] = (time.perf_counter_ns() - t0) / 1e3
-    return out, np.array(probe)
+    blocks, probe = [], []
+    for start in range(0, repeats, every):
+        probe.append(probe_us())
+        blocks.append(timed(fn, min(every, repeats - start), warmup=0))
+    return np.concatenate(blocks), np.array(probe)
 
 
 def figure(samples: np.ndarray, unit: str, probe: np.ndarray | None = None, **extra: Any) -> Figure:

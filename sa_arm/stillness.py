@@ -36,21 +36,24 @@ class Stillness:
             Still steps of each row (N,) (rows not live keep their count).
         """
         position = np.asarray(position, dtype=float)
-        if self.anchor is None or len(self.anchor) != len(position):
-            self.anchor = position.copy()
-            self.steps = np.zeros(len(position), dtype=np.int64)
-        moved = np.linalg.norm(position - self.anchor, axis=1) > self.radius
+        anchor = self._anchor(position)
+        moved = np.linalg.norm(position - anchor, axis=1) > self.radius
         if live is not None:
             moved &= live
-        self.anchor[moved] = position[moved]
+        anchor[moved] = position[moved]
         still = np.where(moved, 1, self.steps + 1)
         self.steps = still if live is None else np.where(live, still, self.steps)
         return self.steps
 
     def restart(self, position: np.ndarray, rows: np.ndarray) -> None:
         """Anchor the ``rows`` (N,) [bool] at ``position`` (N, 2) [m] with a count of 0."""
-        if self.anchor is None or len(self.anchor) != len(position):
-            self.anchor = np.array(position, dtype=float)
-            self.steps = np.zeros(len(position), dtype=np.int64)
-        self.anchor[rows] = np.asarray(position, dtype=float)[rows]
+        position = np.asarray(position, dtype=float)
+        self._anchor(position)[rows] = position[rows]
         self.steps = np.where(rows, 0, self.steps)
+
+    def _anchor(self, position: np.ndarray) -> np.ndarray:
+        """The anchors, started at ``position`` with counts of 0 after :meth:`reset`."""
+        if self.anchor is None or len(self.anchor) != len(position):
+            self.anchor = position.copy()
+            self.steps = np.zeros(len(position), dtype=np.int64)
+        return self.anchor

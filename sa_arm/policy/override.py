@@ -20,7 +20,6 @@ The three values were fixed before the first evaluation and are not tuned on res
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -85,11 +84,8 @@ class StallOverride:
         self.hold[start] = self.hold_steps
         active = self.hold > 0
         self.hold = np.maximum(self.hold - 1, 0)
-        if not active.any():
-            return dataclasses.replace(out, override=active)
-        return dataclasses.replace(
-            out,
-            a_s=np.where(active[:, None], a_u, out.a_s),
-            alpha=np.where(active, 0.0, out.alpha),
-            override=active,
-        )
+        out.override = active
+        if active.any():
+            out.a_s = np.where(active[:, None], a_u, out.a_s)
+            out.alpha = np.where(active, 0.0, out.alpha)
+        return out

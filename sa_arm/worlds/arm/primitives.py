@@ -173,15 +173,19 @@ def grasp_yaw(ctx: PrimitiveContext, k: int, opening: float) -> float:
     return np.pi / 2 if room_pos >= room_neg else -np.pi / 2
 
 
+def _opening(ctx: PrimitiveContext, k: int, clearance: float) -> float:
+    """Finger opening [m] that leaves ``clearance`` [m] between each paddle and block ``k``."""
+    opening = (ctx.sides[k] + 2 * clearance) / 2 - PAD_INNER_OFFSET
+    return float(np.clip(opening, 0.0, ctx.gripper.stroke))
+
+
 def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
     """Descend, close on block ``k``, lift (see module docstring)."""
     c, g = ctx.controller, ctx.gripper
     hover = TABLE_TOP_Z + HOVER_HEIGHT
     low = TABLE_TOP_Z + GRASP_HEIGHT
     xy = ctx.block_position(k)[:2]
-    opening = float(
-        np.clip((ctx.sides[k] + 2 * GRASP_CLEARANCE) / 2 - PAD_INNER_OFFSET, 0.0, g.stroke)
-    )
+    opening = _opening(ctx, k, GRASP_CLEARANCE)
     yaw = grasp_yaw(ctx, k, opening)
     ctx.result["yaw"] = yaw
     yield from _together(_move(ctx, np.array([xy[0], xy[1], hover]), ALIGN_SPEED), _turn(ctx, yaw))
@@ -216,7 +220,7 @@ def place(ctx: PrimitiveContext, k: int) -> Primitive:
     target = c.target.copy()
     target[2] -= max(drop, 0.0)
     yield from _move(ctx, target)
-    g.set_opening(ctx.sides[k] / 2 + RELEASE_CLEARANCE - PAD_INNER_OFFSET)
+    g.set_opening(_opening(ctx, k, RELEASE_CLEARANCE))
     yield from _wait(ctx, g.at_command, CLOSE_TIME)
     target = c.target.copy()
     target[2] = TABLE_TOP_Z + HOVER_HEIGHT
