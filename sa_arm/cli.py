@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from sa_arm.errors import SaArmError
+from sa_arm.errors import SaArmError, check_counts
 
 
 @dataclass(frozen=True)
@@ -301,6 +301,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
     try:
+        check_counts(cfg)
         fn(cfg)
     except (SaArmError, ValueError, FileNotFoundError) as exc:
         print(f"sa-arm {name}: error: {exc}", file=sys.stderr)

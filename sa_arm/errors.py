@@ -52,3 +52,47 @@ def check_finite_vector(value: object, field: str, shape: tuple[int, ...]) -> np
     if not np.all(np.isfinite(arr)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {arr.tolist()}")
     return arr
+
+
+COUNT_MINIMUM = {
+    "episodes": 1,
+    "transfer_episodes": 1,
+    "fit_episodes": 1,
+    "pretrain_episodes": 1,
+    "episodes_per_round": 1,
+    "rounds": 1,
+    "trajectories": 1,
+    "per_scene": 1,
+    "epochs": 1,
+    "pretrain_epochs": 1,
+    "round_epochs": 1,
+    "batch_size": 1,
+    "repetitions": 1,
+    "configurations": 1,
+    "scenes": 1,
+    "per_side": 2,
+    "max_steps": 1,
+    "threads": 1,
+    "workers": 1,
+    "episode": 0,
+}
+"""Smallest value of each count a command takes (an int field of that name in its config)."""
+
+
+def check_counts(cfg: object) -> None:
+    """Refuse a config dataclass whose counts (:data:`COUNT_MINIMUM`) are out of range.
+
+    Without this, ``--episodes 0`` would run nothing and write a table of NaN. ``None`` (the
+    default of ``workers`` and the like) is left alone; non-int fields of those names (e.g. the
+    ``scenes`` family name) are not counts.
+
+    Raises:
+        ValueError: naming the flag, its smallest value and the value given.
+    """
+    for name, minimum in COUNT_MINIMUM.items():
+        value = getattr(cfg, name, None)
+        if isinstance(value, bool) or not isinstance(value, int):
+            continue
+        if value < minimum:
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(f"{flag}: expected at least {minimum}, got {value}")

@@ -93,9 +93,15 @@ def imap_jobs(
         workers: Pool size (default :func:`default_workers`).
         desc: Progress-bar label.
         progress: Show a progress bar on stderr.
+
+    Raises:
+        UnknownNameError: an unknown backend.
+        ValueError: ``workers`` below 1.
     """
     if backend not in BACKENDS:
         raise UnknownNameError("backend", backend, BACKENDS)
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers: expected at least 1, got {workers}")
     workers = workers or default_workers()
     bar = _progress(len(jobs), desc, progress)
     try:

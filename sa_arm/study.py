@@ -40,7 +40,13 @@ COLLECT_SCENE_SEED = 1
 def episode_specs(
     scenes: Sequence[Scene], n: int, seed: int, split: str = "heldout"
 ) -> list[EpisodeSpec]:
-    """The ``n`` episodes of a run (see the module docstring)."""
+    """The ``n`` episodes of a run (see the module docstring).
+
+    Raises:
+        ValueError: ``n`` below 1 (a run of no episodes has no figures).
+    """
+    if n < 1:
+        raise ValueError(f"episodes: expected at least 1, got {n}")
     people = participants_of(split)
     return [
         EpisodeSpec(

@@ -86,6 +86,15 @@ def test_missing_and_corrupt_files(tmp_path):
         load_checkpoint(bad, "motion")
 
 
+def test_a_truncated_checkpoint_is_named_as_unreadable(tmp_path):
+    good = tmp_path / "good.pt"
+    _save(good)
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(good.read_bytes()[:100])  # a copy killed mid-write
+    with pytest.raises(CheckpointError, match=r"cut\.pt: not a readable checkpoint.*zip archive"):
+        load_checkpoint(cut, "motion")
+
+
 class _Evil:
     pass
 
@@ -93,5 +102,9 @@ class _Evil:
 def test_pickled_objects_are_never_unpickled(tmp_path):
     p = tmp_path / "evil.pt"
     torch.save({"format": FORMAT, "obj": _Evil(), "od": collections.Counter()}, p)
-    with pytest.raises(CheckpointError, match="readable"):
+    with pytest.raises(CheckpointError, match="readable") as refused:
         load_checkpoint(p, "motion")
+    # the reason is kept; torch's advice to load it as code (or allow-list it) is not
+    message = str(refused.value)
+    assert "Unsupported global" in message
+    assert "weights_only" not in message and "add_safe_globals" not in message

@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from sa_arm.cli import main
 from sa_arm.data import EpisodeFile
 
@@ -71,6 +73,34 @@ def test_unknown_names_give_clear_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "unknown mode 'telepathy'" in err and "valid names" in err and "direct" in err
     assert main(["evaluate", "--participants", "nobody", "--json", str(tmp_path / "x.json")]) == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag", "minimum", "given"),
+    [
+        (["evaluate", "--episodes", "0"], "--episodes", 1, 0),
+        (["evaluate", "--episodes", "-3"], "--episodes", 1, -3),
+        (["transfer", "--episodes", "0"], "--episodes", 1, 0),
+        (["collect", "--workers", "0"], "--workers", 1, 0),
+        (["aggregate", "--episodes-per-round", "0"], "--episodes-per-round", 1, 0),
+        (["report", "--transfer-episodes", "0"], "--transfer-episodes", 1, 0),
+        (["check-kinematics", "--configurations", "0"], "--configurations", 1, 0),
+        (["train", "intent", "--epochs", "0"], "--epochs", 1, 0),
+    ],
+)
+def test_counts_out_of_range_are_refused_before_any_work(
+    tmp_path, capsys, argv, flag, minimum, given
+):
+    # a run of no episodes used to write a table of NaN; nothing is written now
+    out = tmp_path / "out.json"
+    extra = {"aggregate": ["--out", str(tmp_path / "agg")], "report": ["--out", str(tmp_path)]}
+    extra.update({"collect": ["--out", str(tmp_path / "e.h5")], "train": []})
+    tail = extra.get(argv[0], ["--json", str(out)])
+    assert main(argv + tail) == 2
+    err = capsys.readouterr().err
+    assert f"{flag}: expected at least {minimum}, got {given}" in err
+    assert not out.exists() and not (tmp_path / "e.h5").exists()
+    assert not (tmp_path / "agg").exists()
 
 
 def test_console_script_runs():

@@ -55,3 +55,13 @@ def test_the_markdown_table_has_a_stalls_column() -> None:
     head, rule, line = markdown_table([row]).splitlines()
     assert head.endswith("| stalls |") and rule.count("---") == head.count("|") - 1
     assert line.endswith("| 1 |")
+
+
+def test_a_run_of_no_episodes_is_refused_by_the_library_too():
+    from sa_arm.parallel import map_jobs
+    from sa_arm.study import EvaluateConfig, evaluate
+
+    with pytest.raises(ValueError, match="episodes: expected at least 1, got 0"):
+        evaluate(EvaluateConfig(episodes=0), progress=False)
+    with pytest.raises(ValueError, match="workers: expected at least 1, got 0"):
+        map_jobs(abs, [1, -2], backend="serial", workers=0, progress=False)

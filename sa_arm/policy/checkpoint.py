@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,8 @@ from sa_arm.errors import CheckpointError
 
 FORMAT = "sa_arm.checkpoint"
 FORMAT_VERSION = 1
+MAX_REASON = 200
+"""Characters of a load failure's reason kept in the error message."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,23 @@ def save_checkpoint(
     os.replace(tmp, path)
 
 
+def _load_failure(exc: Exception) -> str:
+    """The reason in a ``torch.load`` failure, without torch's advice to load as code.
+
+    A refused ``weights_only`` load explains itself after ``WeightsUnpickler error:`` and
+    suggests ``weights_only=False`` or allow-listing classes, which would run what the file
+    holds; only the first sentence of the reason is kept. Other failures keep the first
+    sentence of their message (e.g. a truncated zip archive).
+    """
+    text = str(exc)
+    found = re.search(r"WeightsUnpickler error:\s*(.+?)\s*(?:\n\s*\n|$)", text, re.S)
+    reason = found.group(1) if found else text.strip().splitlines()[0] if text.strip() else ""
+    reason = re.split(r"(?<=\.)\s+(?=[A-Z])", " ".join(reason.split()))[0]  # first sentence
+    if len(reason) > MAX_REASON:
+        reason = reason[: MAX_REASON - 3] + "..."
+    return f"{type(exc).__name__}: {reason}"
+
+
 def load_checkpoint(
     path: str | os.PathLike[str],
     kind: str,
@@ -129,7 +149,8 @@ def load_checkpoint(
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
         raise CheckpointError(
-            f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})"
+            f"{path}: not a readable checkpoint (corrupt, truncated, or holding more than "
+            f"tensors and plain containers): {_load_failure(exc)}"
         ) from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a sa_arm checkpoint (format field missing or wrong)")
