@@ -3,8 +3,8 @@
 The viewers compute a :class:`Frame` (node transforms, properties, new objects) from a state;
 :func:`apply` sends it to a live meshcat server, :class:`AnimationRecorder` turns a sequence of
 frames into a :class:`meshcat.animation.Animation` (position / quaternion / scale / visibility
-tracks). Frames are plain picklable data, so a render process can apply them for the control
-loop (:mod:`sa_arm.viz.render_worker`).
+tracks). Frames are plain data, so a render process can apply them for the control loop
+(:mod:`sa_arm.viz.render_worker`, which sends them encoded as bytes, never pickled).
 
 Animated nodes are *groups*: meshcat binds an animation to the object at a path when the
 animation is loaded, and ``set_object`` replaces that object; so objects are always set one
