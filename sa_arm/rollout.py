@@ -25,7 +25,7 @@ from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
 from sa_arm.errors import InvalidCommandError, UnknownNameError
 from sa_arm.modes import ModeConfig, build_mode
 from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
-from sa_arm.operators.corruptions import corrupt
+from sa_arm.operators.corruptions import corrupt, parse_corruption
 from sa_arm.operators.participant import SimulatedParticipants
 from sa_arm.operators.population import participant
 from sa_arm.parallel import imap_jobs
@@ -55,6 +55,14 @@ class OperatorSpec:
 
     factory: str | None = None
     corruption: str | None = None
+
+    def check(self) -> None:
+        """Load the factory and parse the corruption once, so that a bad spec fails before
+        any episode runs (:func:`load_factory`, :func:`parse_corruption` name the problem)."""
+        if self.factory is not None:
+            load_factory(self.factory)
+        if self.corruption:
+            parse_corruption(self.corruption)
 
 
 @dataclass(frozen=True)
@@ -364,6 +372,7 @@ def make_jobs(
     """Split episodes into fixed-size jobs (:data:`CHUNK_SIZE`, or :data:`ARM_CHUNK_SIZE`)."""
     if world not in WORLDS:
         raise UnknownNameError("world", world, WORLDS)
+    operator.check()
     if chunk_size is None:
         chunk_size = CHUNK_SIZE if world == "planar" else ARM_CHUNK_SIZE
     return [

@@ -151,3 +151,24 @@ def test_single_episode_participant_matches_the_batch():
         positions.append(view.position)
     _, trace, _ = run(SimulatedParticipants([p]), [scene], [77])
     np.testing.assert_array_equal(np.array(positions), trace[1:61, 0])
+
+
+@pytest.mark.parametrize(
+    ("operator", "message"),
+    [
+        ({"corruption": "laggy:2"}, r"laggy: probability must be in \[0, 1\], got 2.0"),
+        ({"corruption": "noisy:nan"}, r"noisy: probability must be in \[0, 1\], got nan"),
+        ({"corruption": "laggy"}, "expected 'laggy:PROBABILITY'"),
+        ({"corruption": "sticky:0.1"}, "unknown corruption 'sticky'"),
+        ({"factory": "no_such_module_here:make"}, "cannot load"),
+        ({"factory": "sa_arm.constants"}, "expected 'module:factory'"),
+    ],
+)
+def test_a_bad_operator_spec_fails_when_the_jobs_are_made(operator, message):
+    # before any episode runs (and before a worker process is started)
+    from sa_arm.rollout import OperatorSpec, make_jobs
+    from sa_arm.study import episode_specs
+
+    specs = episode_specs(sample_scenes("open", 2, 0), 2, 0)
+    with pytest.raises(ValueError, match=message):
+        make_jobs("planar", "direct", specs, OperatorSpec(**operator))

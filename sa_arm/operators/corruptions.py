@@ -90,14 +90,28 @@ class Noisy(_Corrupted):
         return np.where(random[:, None], rand, vel)
 
 
-def corrupt(inner: OperatorBatch, spec: str) -> OperatorBatch:
-    """Wrap ``inner`` by a corruption spec ``laggy:P`` or ``noisy:EPS``."""
+def parse_corruption(spec: str) -> tuple[type[_Corrupted], float]:
+    """The wrapper class and probability of a spec ``laggy:P`` or ``noisy:EPS``.
+
+    Raises:
+        UnknownNameError: an unknown corruption.
+        ValueError: no number after the colon, or a probability outside [0, 1].
+    """
     kind, _, value = spec.partition(":")
-    classes = {"laggy": Laggy, "noisy": Noisy}
+    classes: dict[str, type[_Corrupted]] = {"laggy": Laggy, "noisy": Noisy}
     if kind not in classes:
         raise UnknownNameError("corruption", kind, CORRUPTIONS)
     try:
         p = float(value)
     except ValueError:
         raise ValueError(f"corruption {spec!r}: expected '{kind}:PROBABILITY'") from None
-    return classes[kind](inner, p)
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"{kind}: probability must be in [0, 1], got {p}")
+    return classes[kind], p
+
+
+def corrupt(inner: OperatorBatch, spec: str) -> OperatorBatch:
+    """Wrap ``inner`` by a corruption spec ``laggy:P`` or ``noisy:EPS`` (see
+    :func:`parse_corruption`)."""
+    cls, p = parse_corruption(spec)
+    return cls(inner, p)
