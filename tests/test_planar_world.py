@@ -170,3 +170,26 @@ def test_gym_env_registered():
         np.array([0.1, 0.0, 0.0], dtype=np.float32)
     )
     assert obs.shape == env.observation_space.shape and reward == 0.0
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (np.zeros(5), r"expected shape \(3,\), got \(5,\)"),
+        (np.zeros(2), r"expected shape \(3,\), got \(2,\)"),
+        (np.zeros((1, 3)), r"expected shape \(3,\), got \(1, 3\)"),
+        (np.array([np.nan, 0.0, 0.0]), "NaN or inf"),
+        ("fast", "not numeric"),
+    ],
+)
+def test_gym_env_refuses_malformed_actions_without_stepping(action, message):
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401  (registers the environments)
+
+    env = gym.make("sa_arm/PlanarPickPlace-v0").unwrapped
+    obs, _ = env.reset(seed=1)
+    with pytest.raises(InvalidCommandError, match=r"action \[vx, vy, grasp\].*" + message):
+        env.step(action)
+    after, *_ = env.step(np.zeros(3))  # the world did not move on the refused action
+    np.testing.assert_array_equal(after[:2], obs[:2])

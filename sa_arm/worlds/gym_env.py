@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from sa_arm.constants import MAX_OBSTACLES, MAX_SPEED, N_OBJECTS
+from sa_arm.errors import check_finite_vector
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.worlds.base import Outcome, PlanarView, World
 
@@ -66,7 +67,13 @@ class PickPlaceEnv(gym.Env):
         return flatten_view(view), {"scene": scene}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = np.asarray(action, dtype=float)
+        """Apply ``[vx, vy, grasp]`` (m/s, m/s, pressed when > 0.5) for one step.
+
+        Raises:
+            InvalidCommandError: an action of another shape than (3,), not numeric, or with
+                NaN or inf in it.
+        """
+        action = check_finite_vector(action, "action [vx, vy, grasp]", (3,))
         result = self.world.step(action[:2], bool(action[2] > 0.5))
         success = result.outcome == Outcome.SUCCESS
         truncated = result.outcome == Outcome.TIMEOUT
