@@ -367,7 +367,18 @@ def test_missing_data_group(tmp_path: Path) -> None:
     path = tmp_path / "other.hdf5"
     with h5py.File(path, "w") as f:
         f.create_group("observations")
-    with pytest.raises(DataFileError, match=re.escape("other.hdf5: no /data group")):
+    with pytest.raises(DataFileError, match=re.escape("other.hdf5: no /data group")) as info:
+        EpisodeFile(path)
+    assert str(info.value).count("other.hdf5") == 1  # named once, not wrapped in itself
+    assert "not an sa_arm episode file" in str(info.value)
+
+
+def test_an_expert_dataset_given_for_episodes_is_named(tmp_path: Path) -> None:
+    path = tmp_path / "expert.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "sa_arm.expert"
+        f.create_dataset("positions", data=np.zeros((2, 3, 2)))
+    with pytest.raises(DataFileError, match=re.escape("a 'sa_arm.expert' file; expected episodes")):
         EpisodeFile(path)
 
 

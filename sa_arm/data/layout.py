@@ -70,14 +70,21 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
         DataFileError: no ``/data`` group, a missing attribute, bad JSON or a newer format.
     """
     try:
-        if DATA_GROUP not in f:
-            raise file_error(path, f"no /{DATA_GROUP} group (not an sa_arm episode file)")
+        present = DATA_GROUP in f
+        other = py_attr(f.attrs["format"]) if "format" in f.attrs else None
+    except (OSError, KeyError, RuntimeError, ValueError) as exc:
+        raise file_error(path, f"root group unreadable (corrupt?): {exc}") from None
+    if not present:
+        what = f"a {other!r} file" if other else "not an sa_arm episode file"
+        raise file_error(path, f"no /{DATA_GROUP} group ({what}; expected episodes)")
+    try:
         g = f[DATA_GROUP]  # not f.get(): h5py's get() maps a corrupt header to "absent"
-        if not isinstance(g, h5py.Group):
-            raise file_error(path, f"/{DATA_GROUP} is not a group")
-        raw = {k: py_attr(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs}
+        is_group = isinstance(g, h5py.Group)
+        raw = {k: py_attr(g.attrs[k]) for k in FILE_ATTRS if k in g.attrs} if is_group else {}
     except (OSError, KeyError, RuntimeError, ValueError) as exc:
         raise file_error(path, f"/{DATA_GROUP} unreadable: {exc}") from None
+    if not is_group:
+        raise file_error(path, f"/{DATA_GROUP} is not a group")
     missing = [k for k in FILE_ATTRS if k not in raw]
     if missing:
         raise file_error(path, f"/{DATA_GROUP} is missing attrs {missing}")
