@@ -12,7 +12,8 @@ Contents (held-out participants throughout; shipped default checkpoints unless o
 - Training loss: the paper's hindsight-alpha MSE against the action-space loss through the
   blend, paired on the same episodes (:mod:`sa_arm.loss_comparison`).
 - Robustness: the main modes with corrupted operators (:data:`CORRUPTIONS`), ``open``, paired
-  against direct control by the same corrupted people.
+  against direct control by the same corrupted people; and with another operator family, the
+  noisily optimal user (:data:`OTHER_OPERATOR`), ``open`` and ``obstacles``.
 - Intent inference against the baselines, and the transfer to the arm.
 
 With ``--reuse`` the JSON results already in ``out/`` are read instead of recomputed.
@@ -55,6 +56,9 @@ ROBUSTNESS_MODES = (
     "learned-linear",
 )
 """Modes of the robustness section: direct, the best hand-crafted arbiter of each blend, learned."""
+OTHER_OPERATOR = "sa_arm.operators.pursuit:factory"
+"""The second operator family of the robustness section (:mod:`sa_arm.operators.pursuit`): a
+plug-in model structurally unlike the simulated participants every network was trained on."""
 
 
 @dataclass(frozen=True)
@@ -101,7 +105,11 @@ def _cached(path: Path, reuse: bool, make: Any) -> dict[str, Any]:
 
 
 def _evaluate(
-    cfg: ReportConfig, scenes: str, modes: Sequence[str], corruption: str | None = None
+    cfg: ReportConfig,
+    scenes: str,
+    modes: Sequence[str],
+    corruption: str | None = None,
+    operator: str | None = None,
 ) -> dict[str, Any]:
     from sa_arm.study import EvaluateConfig, evaluate
 
@@ -114,6 +122,7 @@ def _evaluate(
         backend=cfg.backend,
         workers=cfg.workers,
         corruption=corruption,
+        operator=operator,
     )
     return evaluate(ecfg, progress=False)
 
@@ -280,7 +289,7 @@ def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[st
 def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> list[str]:
     """Tables of :data:`ROBUSTNESS_MODES` under each of :data:`CORRUPTIONS` (``open``)."""
     sections = [
-        "## Robustness: corrupted operators (open)\n",
+        "## Robustness: corrupted operators, and another operator family\n",
         "The same held-out people, scenes and seeds as E1, their commands corrupted "
         f"({', '.join(f'`{c}`' for c in CORRUPTIONS)}; `sa_arm/operators/corruptions.py`); "
         "nothing was trained on corrupted commands.\n",
@@ -298,6 +307,26 @@ def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> 
             f"### {c}\n",
             markdown_table(res["results"]),
             "\nPaired (mode - direct, both corrupted), completion time on episodes both "
+            "completed:\n",
+            _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
+        ]
+    sections += [
+        "### another operator family: the noisily optimal user\n",
+        f"`--operator {OTHER_OPERATOR}` (`sa_arm/operators/pursuit.py`): the shortest "
+        "collision-free path at a steady speed plus i.i.d. Gaussian command noise, with none of "
+        "the participants' submovements, delays or corrective steering; parameters fixed before "
+        "its first run. No network was trained on it. The same scenes and seeds as E1.\n",
+    ]
+    for scenes in ("open", "obstacles"):
+        res = _cached(
+            out / f"robustness_pursuit_{scenes}.json",
+            cfg.reuse,
+            lambda s=scenes: _evaluate(cfg, s, ROBUSTNESS_MODES, operator=OTHER_OPERATOR),
+        )
+        sections += [
+            f"#### {scenes}\n",
+            markdown_table(res["results"]),
+            "\nPaired (mode - direct, the same operators), completion time on episodes both "
             "completed:\n",
             _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
         ]

@@ -1,4 +1,5 @@
-"""The report's robustness section: corrupted operators, the same episodes as E1."""
+"""The report's robustness section: corrupted operators and another operator family, the same
+episodes as E1."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 
 from sa_arm.report import (
     CORRUPTIONS,
+    OTHER_OPERATOR,
     ROBUSTNESS_MODES,
     ReportConfig,
     _evaluate,
@@ -30,6 +32,13 @@ def test_robustness_section_runs_every_corruption_on_the_clean_episodes(tmp_path
         assert dirty["index"] == clean["episodes"]["direct"]["index"]
         assert dirty["participant"] == clean["episodes"]["direct"]["participant"]
         assert dirty["path_length"] != clean["episodes"]["direct"]["path_length"]
+    # the other operator family, in both scene families, on the E1 episode indices
+    for scenes in ("open", "obstacles"):
+        assert f"#### {scenes}" in text
+        res = json.loads((tmp_path / f"robustness_pursuit_{scenes}.json").read_text())
+        assert res["config"]["operator"] == OTHER_OPERATOR and res["config"]["scenes"] == scenes
+        assert [r["mode"] for r in res["results"]] == list(ROBUSTNESS_MODES)
+        assert res["episodes"]["direct"]["index"] == clean["episodes"]["direct"]["index"]
     # reuse reads the files instead of recomputing
     again = _robustness_section(
         ReportConfig(out=str(tmp_path), episodes=3, reuse=True), tmp_path, clean

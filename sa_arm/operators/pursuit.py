@@ -1,0 +1,195 @@
+"""A second operator family: the noisily optimal user, a plug-in model the code was not tuned on.
+
+Shared-autonomy studies often simulate their user as the optimal action plus noise: the
+person heads along the shortest collision-free path to the goal, at a steady speed, and the
+command is blurred by isotropic Gaussian noise drawn afresh every step. :class:`NoisyPursuit`
+is that model. It shares nothing with the simulated participants
+(:mod:`sa_arm.operators.participant`): no submovements, no reaction or feedback delay, no
+corrective steering toward a private curved path, no hesitations or decoys. So it tests whether
+results that hold for the participants also hold for a structurally different person. The
+networks were trained on the participants only.
+
+Its rule, each 50 ms step, toward the goal ``g`` (the target object in the reach, the place
+location in the carry; nothing in the grasp and place primitives):
+
+- direction: straight at ``g`` when the segment to it keeps :data:`CLEARANCE` from every
+  obstacle; otherwise at the point :data:`LOOKAHEAD` ahead along the shortest 8-connected
+  grid path to ``g`` (Dijkstra over cells of :data:`RESOLUTION` that keep :data:`CLEARANCE`);
+- speed: ``v * min(1, max(d / SLOW_RADIUS, MIN_SPEED_FRACTION))`` with ``d = |g - p|``, so
+  the person slows down on the goal;
+- command: that velocity plus ``N(0, (sigma v)^2 I)``, clipped to ``MAX_SPEED``;
+- grasp: pressed when ``d <= ACCURACY * r`` (``r``: the grasp radius, half the object's side,
+  or the place radius).
+
+Per operator, ``v`` and ``sigma`` are drawn from the seed within :data:`SPEED_RANGE` and
+:data:`NOISE_RANGE`. These values, like the rest of this module, were fixed before the first
+evaluation with it and are not tuned to any method. Use it as any plug-in operator::
+
+    sa-arm evaluate --operator sa_arm.operators.pursuit:factory --modes direct,learned ...
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from sa_arm.constants import MAX_SPEED, WORKSPACE_SIZE
+from sa_arm.geometry import scene_sdf
+from sa_arm.operators.base import OperatorCommand
+from sa_arm.scene import Scene
+from sa_arm.worlds.base import Phase, PlanarView
+
+SPEED_RANGE = (0.5, 0.8)
+"""Steady speed ``v`` [x MAX_SPEED] (0.175-0.28 m/s)."""
+NOISE_RANGE = (0.2, 0.5)
+"""Command noise SD per axis ``sigma`` [x v], i.i.d. per step."""
+SLOW_RADIUS = 0.04
+"""Distance to the goal below which the person slows down [m]."""
+MIN_SPEED_FRACTION = 0.15
+"""Slowest fraction of ``v`` on the goal (so the last millimetres are covered) [-]."""
+ACCURACY = 0.6
+"""The grasp is pressed within this fraction of the grasp (or place) radius [-]."""
+CLEARANCE = 0.015
+"""Clearance kept from obstacles by the planned path [m]."""
+RESOLUTION = 0.005
+"""Cell size of the path grid [m]."""
+LOOKAHEAD = 0.03
+"""Distance along the grid path of the point aimed at [m]."""
+_SIGHT_SAMPLES = 24
+
+
+class _PathField:
+    """Shortest-path distance to one goal over the free cells of a scene [m]."""
+
+    def __init__(self, obstacles: np.ndarray, goal: np.ndarray) -> None:
+        self.nx = round(WORKSPACE_SIZE[0] / RESOLUTION) + 1
+        self.ny = round(WORKSPACE_SIZE[1] / RESOLUTION) + 1
+        xs = np.linspace(0.0, WORKSPACE_SIZE[0], self.nx)
+        ys = np.linspace(0.0, WORKSPACE_SIZE[1], self.ny)
+        self.points = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)  # (nx, ny, 2)
+        sdf = scene_sdf(self.points, obstacles)
+        free = sdf >= CLEARANCE
+        # the goal may lie closer than the clearance to an obstacle: open its neighbourhood
+        near = np.linalg.norm(self.points - goal, axis=-1) <= 2.0 * CLEARANCE
+        free |= near & (sdf > 0.0)
+        self.free = free
+        idx = np.arange(self.nx * self.ny).reshape(self.nx, self.ny)
+        rows, cols, costs = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):  # each undirected edge once
+            j0, j1 = max(0, -dj), self.ny - max(0, dj)
+            a = idx[: self.nx - di, j0:j1].ravel()
+            b = idx[di:, j0 + dj : j1 + dj].ravel()
+            ok = free.ravel()[a] & free.ravel()[b]
+            rows.append(a[ok])
+            cols.append(b[ok])
+            costs.append(np.full(int(ok.sum()), RESOLUTION * float(np.hypot(di, dj))))
+        n = self.nx * self.ny
+        graph = coo_matrix(
+            (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
+        ).tocsr()
+        source = self._cell(goal)
+        self.dist = dijkstra(graph, directed=False, indices=source[0] * self.ny + source[1])
+        self.dist = self.dist.reshape(self.nx, self.ny)
+
+    def _cell(self, p: np.ndarray) -> tuple[int, int]:
+        i = int(np.clip(round(float(p[0]) / RESOLUTION), 0, self.nx - 1))
+        j = int(np.clip(round(float(p[1]) / RESOLUTION), 0, self.ny - 1))
+        return i, j
+
+    def aim(self, p: np.ndarray) -> np.ndarray | None:
+        """The point :data:`LOOKAHEAD` ahead of ``p`` along the path [m], None if cut off."""
+        i, j = self._cell(p)
+        if not np.isfinite(self.dist[i, j]):  # inside the margin: the nearest reachable cell
+            finite = np.isfinite(self.dist)
+            if not finite.any():
+                return None
+            gap = np.linalg.norm(self.points - p, axis=-1)
+            nearest = np.unravel_index(np.argmin(np.where(finite, gap, np.inf)), gap.shape)
+            return np.asarray(self.points[nearest])
+        travelled = 0.0
+        while travelled < LOOKAHEAD and self.dist[i, j] > 0.0:
+            best, step = (i, j), 0.0
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    a, b = i + di, j + dj
+                    if 0 <= a < self.nx and 0 <= b < self.ny and self.dist[a, b] < self.dist[best]:
+                        best, step = (a, b), RESOLUTION * float(np.hypot(di, dj))
+            if best == (i, j):
+                break
+            (i, j), travelled = best, travelled + step
+        return np.asarray(self.points[i, j])
+
+
+class NoisyPursuit:
+    """The noisily optimal user (see the module docstring), one episode at a time.
+
+    Args:
+        seed: Seed of its speed, its noise level and its noise stream; episode ``k`` after
+            construction draws its noise from ``(seed, k)``.
+    """
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = int(seed)
+        rng = np.random.default_rng([self.seed, 0x9E37])
+        self.speed = float(rng.uniform(*SPEED_RANGE)) * MAX_SPEED
+        self.noise = float(rng.uniform(*NOISE_RANGE)) * self.speed
+        self._episodes = 0
+        self._rng = rng
+        self._fields: dict[tuple[float, float], _PathField] = {}
+        self._target = 0
+
+    def reset(self, scene: Scene) -> None:
+        self._rng = np.random.default_rng([self.seed, self._episodes])
+        self._episodes += 1
+        self._target = int(scene.target)
+        self._fields = {}
+
+    def _direction(self, p: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        if not (obstacles[:, 0] > 0.5).any():
+            return goal - p
+        s = np.linspace(0.0, 1.0, _SIGHT_SAMPLES)[:, None]
+        if scene_sdf(p + s * (goal - p), obstacles).min() >= CLEARANCE:
+            return goal - p
+        key = (round(float(goal[0]), 6), round(float(goal[1]), 6))
+        if key not in self._fields:
+            self._fields[key] = _PathField(obstacles, goal)
+        aim = self._fields[key].aim(p)
+        return goal - p if aim is None else aim - p
+
+    def act(self, view: PlanarView) -> OperatorCommand:
+        phase = int(view.phase)
+        p = np.asarray(view.position, dtype=float)
+        if phase == Phase.REACH:
+            goal = np.asarray(view.objects[self._target], dtype=float)
+            radius = 0.5 * float(view.object_sides[self._target])
+        elif phase == Phase.CARRY:
+            goal = np.asarray(view.place, dtype=float)
+            radius = float(view.place_radius)
+        else:  # the world holds the gripper in the grasp and place primitives
+            return OperatorCommand(np.zeros(2), False)
+        d = float(np.linalg.norm(goal - p))
+        direction = self._direction(p, goal, np.asarray(view.obstacles, dtype=float))
+        norm = float(np.linalg.norm(direction))
+        unit = direction / norm if norm > 1e-9 else np.zeros(2)
+        speed = self.speed * min(1.0, max(d / SLOW_RADIUS, MIN_SPEED_FRACTION))
+        command = speed * unit + self._rng.normal(0.0, self.noise, 2)
+        magnitude = float(np.linalg.norm(command))
+        if magnitude > MAX_SPEED:
+            command *= MAX_SPEED / magnitude
+        return OperatorCommand(command, d <= ACCURACY * radius)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "class": f"{__name__}.NoisyPursuit",
+            "seed": self.seed,
+            "speed": self.speed,
+            "noise": self.noise,
+        }
+
+
+def factory(seed: int) -> NoisyPursuit:
+    """``--operator sa_arm.operators.pursuit:factory``: the operator of one episode."""
+    return NoisyPursuit(seed)
