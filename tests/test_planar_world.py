@@ -193,3 +193,41 @@ def test_gym_env_refuses_malformed_actions_without_stepping(action, message):
         env.step(action)
     after, *_ = env.step(np.zeros(3))  # the world did not move on the refused action
     np.testing.assert_array_equal(after[:2], obs[:2])
+
+
+def _carry_then_place():
+    """Two rows: B grasps at once, carries toward a nearby place location and presses there
+    while still moving; A presses grasp on its own object on that same step (``delay_a``)."""
+    objects = np.array([[0.1, 0.1], [0.3, 0.3], [0.1, 0.3], [0.3, 0.1]])
+    a = Scene(objects, np.full(4, 0.04), 0, np.array([0.3, 0.3]), objects[0].copy())
+    b = Scene(objects, np.full(4, 0.04), 0, np.array([0.16, 0.1]), objects[0].copy())
+    return a, b
+
+
+def test_an_episode_does_not_depend_on_the_others_in_its_batch():
+    a, b = _carry_then_place()
+    moves = np.array([0.3, 0.0])
+
+    def run(scenes, press_a_at):
+        world = PlanarWorldBatch(scenes)
+        track, t = [], 0
+        while not world.done[-1] and t < 200:
+            carry = world.phase[-1] == Phase.CARRY
+            in_zone = np.linalg.norm(world.position[-1] - b.place) <= b.place_radius
+            press_b = bool(t == 0 or (carry and in_zone))
+            cmd = np.zeros((len(scenes), 2))
+            cmd[-1] = moves if carry else 0.0
+            press = np.zeros(len(scenes), dtype=bool)
+            press[-1] = press_b
+            if len(scenes) == 2:
+                press[0] = t == press_a_at
+            world.step(cmd, press)
+            track.append(world.position[-1].copy())
+            t += 1
+        return np.array(track)
+
+    alone = run([b], -1)
+    # the step on which B presses in the place zone, found alone
+    place_step = next(i for i, p in enumerate(alone) if np.linalg.norm(p - b.place) <= 0.03) + 1
+    together = run([a, b], place_step)  # A's reach press coincides with B's place press
+    np.testing.assert_array_equal(together, alone)

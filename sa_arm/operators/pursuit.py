@@ -13,8 +13,9 @@ Its rule, each 50 ms step, toward the goal ``g`` (the target object in the reach
 location in the carry; nothing in the grasp and place primitives):
 
 - direction: straight at ``g`` when the segment to it keeps :data:`CLEARANCE` from every
-  obstacle; otherwise at the point :data:`LOOKAHEAD` ahead along the shortest 8-connected
-  grid path to ``g`` (Dijkstra over cells of :data:`RESOLUTION` that keep :data:`CLEARANCE`);
+  obstacle; otherwise at the point :data:`~sa_arm.pathfield.LOOKAHEAD` ahead along the
+  shortest 8-connected grid path to ``g`` (:class:`~sa_arm.pathfield.PathField`: Dijkstra over
+  cells of :data:`~sa_arm.pathfield.RESOLUTION` that keep :data:`CLEARANCE`);
 - speed: ``v * min(1, max(d / SLOW_RADIUS, MIN_SPEED_FRACTION))`` with ``d = |g - p|``, so
   the person slows down on the goal;
 - command: that velocity plus ``N(0, (sigma v)^2 I)``, clipped to ``MAX_SPEED``;
@@ -33,12 +34,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
-from sa_arm.constants import MAX_SPEED, WORKSPACE_SIZE
+from sa_arm.constants import MAX_SPEED
 from sa_arm.geometry import scene_sdf
 from sa_arm.operators.base import OperatorCommand
+from sa_arm.pathfield import PathField
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import Phase, PlanarView
 
@@ -54,73 +54,7 @@ ACCURACY = 0.6
 """The grasp is pressed within this fraction of the grasp (or place) radius [-]."""
 CLEARANCE = 0.015
 """Clearance kept from obstacles by the planned path [m]."""
-RESOLUTION = 0.005
-"""Cell size of the path grid [m]."""
-LOOKAHEAD = 0.03
-"""Distance along the grid path of the point aimed at [m]."""
 _SIGHT_SAMPLES = 24
-
-
-class _PathField:
-    """Shortest-path distance to one goal over the free cells of a scene [m]."""
-
-    def __init__(self, obstacles: np.ndarray, goal: np.ndarray) -> None:
-        self.nx = round(WORKSPACE_SIZE[0] / RESOLUTION) + 1
-        self.ny = round(WORKSPACE_SIZE[1] / RESOLUTION) + 1
-        xs = np.linspace(0.0, WORKSPACE_SIZE[0], self.nx)
-        ys = np.linspace(0.0, WORKSPACE_SIZE[1], self.ny)
-        self.points = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)  # (nx, ny, 2)
-        sdf = scene_sdf(self.points, obstacles)
-        free = sdf >= CLEARANCE
-        # the goal may lie closer than the clearance to an obstacle: open its neighbourhood
-        near = np.linalg.norm(self.points - goal, axis=-1) <= 2.0 * CLEARANCE
-        free |= near & (sdf > 0.0)
-        self.free = free
-        idx = np.arange(self.nx * self.ny).reshape(self.nx, self.ny)
-        rows, cols, costs = [], [], []
-        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):  # each undirected edge once
-            j0, j1 = max(0, -dj), self.ny - max(0, dj)
-            a = idx[: self.nx - di, j0:j1].ravel()
-            b = idx[di:, j0 + dj : j1 + dj].ravel()
-            ok = free.ravel()[a] & free.ravel()[b]
-            rows.append(a[ok])
-            cols.append(b[ok])
-            costs.append(np.full(int(ok.sum()), RESOLUTION * float(np.hypot(di, dj))))
-        n = self.nx * self.ny
-        graph = coo_matrix(
-            (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-        ).tocsr()
-        source = self._cell(goal)
-        self.dist = dijkstra(graph, directed=False, indices=source[0] * self.ny + source[1])
-        self.dist = self.dist.reshape(self.nx, self.ny)
-
-    def _cell(self, p: np.ndarray) -> tuple[int, int]:
-        i = int(np.clip(round(float(p[0]) / RESOLUTION), 0, self.nx - 1))
-        j = int(np.clip(round(float(p[1]) / RESOLUTION), 0, self.ny - 1))
-        return i, j
-
-    def aim(self, p: np.ndarray) -> np.ndarray | None:
-        """The point :data:`LOOKAHEAD` ahead of ``p`` along the path [m], None if cut off."""
-        i, j = self._cell(p)
-        if not np.isfinite(self.dist[i, j]):  # inside the margin: the nearest reachable cell
-            finite = np.isfinite(self.dist)
-            if not finite.any():
-                return None
-            gap = np.linalg.norm(self.points - p, axis=-1)
-            nearest = np.unravel_index(np.argmin(np.where(finite, gap, np.inf)), gap.shape)
-            return np.asarray(self.points[nearest])
-        travelled = 0.0
-        while travelled < LOOKAHEAD and self.dist[i, j] > 0.0:
-            best, step = (i, j), 0.0
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    a, b = i + di, j + dj
-                    if 0 <= a < self.nx and 0 <= b < self.ny and self.dist[a, b] < self.dist[best]:
-                        best, step = (a, b), RESOLUTION * float(np.hypot(di, dj))
-            if best == (i, j):
-                break
-            (i, j), travelled = best, travelled + step
-        return np.asarray(self.points[i, j])
 
 
 class NoisyPursuit:
@@ -138,7 +72,7 @@ class NoisyPursuit:
         self.noise = float(rng.uniform(*NOISE_RANGE)) * self.speed
         self._episodes = 0
         self._rng = rng
-        self._fields: dict[tuple[float, float], _PathField] = {}
+        self._fields: dict[tuple[float, float], PathField] = {}
         self._target = 0
 
     def reset(self, scene: Scene) -> None:
@@ -155,7 +89,7 @@ class NoisyPursuit:
             return goal - p
         key = (round(float(goal[0]), 6), round(float(goal[1]), 6))
         if key not in self._fields:
-            self._fields[key] = _PathField(obstacles, goal)
+            self._fields[key] = PathField(obstacles, goal, CLEARANCE)
         aim = self._fields[key].aim(p)
         return goal - p if aim is None else aim - p
 

@@ -152,9 +152,13 @@ class PlanarWorldBatch:
 
     def _step(self, a_s: np.ndarray, grasp: np.ndarray) -> None:
         running = ~self.done
-        phase = self.phase
-        # Task rules on the position the operator saw.
+        # Task rules on the position the operator saw. A grasp or place that starts on this
+        # step holds the gripper from this step on: the command reads the phase after the
+        # rules, of each row alone (it once read an array the rules of other rows could
+        # replace, so a place press ended the motion or not depending on the other episodes
+        # of the batch).
         self._apply_grasp(grasp & running)
+        phase = self.phase
         # Command: speed-limited; zero while closing/opening or done. Computed on x and y
         # columns (the same values as on (N, 2) rows, without broadcasting over an axis of 2).
         moving = (phase == _REACH) | (phase == _CARRY)

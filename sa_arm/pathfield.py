@@ -1,0 +1,99 @@
+"""Shortest collision-free paths in the plane: Dijkstra distance fields over a grid.
+
+A :class:`PathField` holds, for one goal and one obstacle layout, the shortest-path distance
+from every cell of a :data:`RESOLUTION` grid over the workspace to the goal. Paths move between
+8-connected cells whose signed distance to every obstacle is at least ``clearance``. Its
+:meth:`PathField.aim` gives the point a short way ahead along that path. The simulated
+noisily optimal operator steers by it (:mod:`sa_arm.operators.pursuit`), and so does the motion
+policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`). Building one takes about 15 ms.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.geometry import scene_sdf
+
+RESOLUTION = 0.005
+"""Cell size of the path grid [m]."""
+LOOKAHEAD = 0.03
+"""Default distance along the path of the point :meth:`PathField.aim` returns [m]."""
+
+
+class PathField:
+    """Shortest-path distance to ``goal`` over the free cells of ``obstacles`` [m].
+
+    Args:
+        obstacles: Obstacle encoding (K, 6) (see :mod:`sa_arm.geometry`).
+        goal: Goal position (2,) [m].
+        clearance: Distance a free cell keeps from every obstacle [m]. The goal's own
+            neighbourhood (2 x ``clearance``) is free wherever it is outside the obstacles, so a
+            goal closer than that to an obstacle can still be reached.
+    """
+
+    def __init__(self, obstacles: np.ndarray, goal: np.ndarray, clearance: float) -> None:
+        self.nx = round(WORKSPACE_SIZE[0] / RESOLUTION) + 1
+        self.ny = round(WORKSPACE_SIZE[1] / RESOLUTION) + 1
+        xs = np.linspace(0.0, WORKSPACE_SIZE[0], self.nx)
+        ys = np.linspace(0.0, WORKSPACE_SIZE[1], self.ny)
+        self.points = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)  # (nx, ny, 2)
+        sdf = scene_sdf(self.points, np.asarray(obstacles, dtype=float))
+        free = sdf >= clearance
+        near = np.linalg.norm(self.points - np.asarray(goal, dtype=float), axis=-1)
+        free |= (near <= 2.0 * clearance) & (sdf > 0.0)
+        self.free = free
+        idx = np.arange(self.nx * self.ny).reshape(self.nx, self.ny)
+        flat = free.ravel()
+        rows, cols, costs = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):  # each undirected edge once
+            j0, j1 = max(0, -dj), self.ny - max(0, dj)
+            a = idx[: self.nx - di, j0:j1].ravel()
+            b = idx[di:, j0 + dj : j1 + dj].ravel()
+            ok = flat[a] & flat[b]
+            rows.append(a[ok])
+            cols.append(b[ok])
+            costs.append(np.full(int(ok.sum()), RESOLUTION * float(np.hypot(di, dj))))
+        n = self.nx * self.ny
+        graph = coo_matrix(
+            (np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
+        ).tocsr()
+        gi, gj = self.cell(goal)
+        self.dist = dijkstra(graph, directed=False, indices=gi * self.ny + gj).reshape(
+            self.nx, self.ny
+        )
+
+    def cell(self, p: np.ndarray) -> tuple[int, int]:
+        """The grid cell nearest to ``p`` (2,) [m], clipped to the grid."""
+        i = int(np.clip(round(float(p[0]) / RESOLUTION), 0, self.nx - 1))
+        j = int(np.clip(round(float(p[1]) / RESOLUTION), 0, self.ny - 1))
+        return i, j
+
+    def aim(self, p: np.ndarray, lookahead: float = LOOKAHEAD) -> np.ndarray | None:
+        """The point ``lookahead`` [m] ahead of ``p`` along the shortest path.
+
+        From a cell that is not connected to the goal (inside the clearance, or cut off), the
+        nearest connected cell; None when no cell is connected.
+        """
+        i, j = self.cell(p)
+        if not np.isfinite(self.dist[i, j]):
+            finite = np.isfinite(self.dist)
+            if not finite.any():
+                return None
+            gap = np.linalg.norm(self.points - p, axis=-1)
+            nearest = np.unravel_index(np.argmin(np.where(finite, gap, np.inf)), gap.shape)
+            return np.asarray(self.points[nearest])
+        travelled = 0.0
+        while travelled < lookahead and self.dist[i, j] > 0.0:
+            best, step = (i, j), 0.0
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    a, b = i + di, j + dj
+                    if 0 <= a < self.nx and 0 <= b < self.ny and self.dist[a, b] < self.dist[best]:
+                        best, step = (a, b), RESOLUTION * float(np.hypot(di, dj))
+            if best == (i, j):
+                break
+            (i, j), travelled = best, travelled + step
+        return np.asarray(self.points[i, j])
