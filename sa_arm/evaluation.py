@@ -22,6 +22,8 @@ Definitions (per mode, over its episodes):
   (``still_time_at_end``): stuck, as opposed to slow or wrong.
 - ``override_time_mean`` [s]: mean time per episode in which the person had taken authority
   back from a stalled assistance (modes ``NAME+override``; NaN for the others).
+- ``rescued_episodes``: episodes in which the motion policy's deadlock rescue drove a_r
+  (:mod:`sa_arm.policy.motion_rescue`; 0 for modes without pi_r).
 """
 
 from __future__ import annotations
@@ -97,6 +99,7 @@ def summarize(
         "outcomes": outcomes,
         "fallback_episodes": int(sum(bool(a.get("fallback")) for a in attrs)),
         "override_time_mean": _nanmean([a.get("override_time", math.nan) for a in attrs]),
+        "rescued_episodes": int(sum(a.get("rescue_time", 0.0) > 0.0 for a in attrs)),
         "stalled_episodes": int(
             sum(not a["success"] and a.get("still_time_at_end", 0.0) >= STALL_TIME for a in attrs)
         ),
@@ -160,9 +163,9 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """A markdown table of results rows."""
     head = (
         "| world | scenes | mode | episodes | success | time [s] (95% CI) | path [m] | "
-        "disagreement [deg] | alpha | g* wrong in reach | stalls |"
+        "disagreement [deg] | alpha | g* wrong in reach | stalls | rescued |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         ci = r["completion_time_ci95"]
         ci_s = f" ± {ci:.2f}" if ci is not None and math.isfinite(ci) else ""
@@ -171,6 +174,6 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{100 * r['success_rate']:.1f} % | {r['completion_time_mean']:.2f}{ci_s} | "
             f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | "
             f"{r['alpha_mean']:.2f} | {_percent(r.get('goal_error_reach'))} | "
-            f"{r.get('stalled_episodes', '')} |"
+            f"{r.get('stalled_episodes', '')} | {r.get('rescued_episodes', '')} |"
         )
     return "\n".join(lines) + "\n"

@@ -24,10 +24,13 @@ class ModeConfig:
     Attributes:
         scenes: Scene family the episodes run in (selects default checkpoints).
         checkpoints: Overrides, e.g. ``{"motion": "path.pt", "intent": ..., "arbitration": ...}``.
+        rescue: Get the motion policy out of obstacle deadlocks
+            (:mod:`sa_arm.policy.motion_rescue`; False: the network alone, as before it).
     """
 
     scenes: str = "open"
     checkpoints: dict[str, str] = field(default_factory=dict)
+    rescue: bool = True
 
 
 log = logging.getLogger(__name__)

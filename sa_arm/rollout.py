@@ -219,6 +219,7 @@ class _Recorder:
         self.alpha_sum = np.zeros(n)
         self.fallback_any = np.zeros(n, dtype=bool)
         self.override_steps: np.ndarray | None = None  # modes NAME+override only
+        self.rescue_steps: np.ndarray | None = None  # modes with pi_r (its deadlock rescue)
         self.primitive_steps = np.zeros(n, dtype=np.int64)
         self.reach_steps = np.zeros(n, dtype=np.int64)  # reach steps with a predicted goal
         self.goal_wrong = np.zeros(n, dtype=np.int64)  # ... where it was not the target
@@ -255,6 +256,10 @@ class _Recorder:
             if self.override_steps is None:
                 self.override_steps = np.zeros(self.n, dtype=np.int64)
             self.override_steps += live & out.override
+        if out.rescue is not None:
+            if self.rescue_steps is None:
+                self.rescue_steps = np.zeros(self.n, dtype=np.int64)
+            self.rescue_steps += live & out.rescue
         if out.g_star is not None:
             reach = live & (view.phase == int(Phase.REACH))
             self.reach_steps += reach
@@ -331,6 +336,8 @@ class _Recorder:
             }
             if self.override_steps is not None:  # time the person overrode a stall [s]
                 attrs["override_time"] = float(self.override_steps[i] * DT)
+            if self.rescue_steps is not None:  # time a_r came from the deadlock rescue [s]
+                attrs["rescue_time"] = float(self.rescue_steps[i] * DT)
             if reach:  # only modes that predicted a goal (``AssistOutput.g_star``)
                 attrs["goal_error_reach"] = float(self.goal_wrong[i] / reach)
             out.append(EpisodeResult(steps, attrs))

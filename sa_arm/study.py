@@ -187,6 +187,8 @@ class EvaluateConfig:
         intent: Intent checkpoint override.
         motion: Motion checkpoint override.
         arbitration: Arbitration checkpoint override.
+        rescue: The motion policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`);
+            ``--no-rescue`` runs the network alone.
     """
 
     json: str = "results/evaluate.json"
@@ -204,6 +206,7 @@ class EvaluateConfig:
     intent: str | None = None
     motion: str | None = None
     arbitration: str | None = None
+    rescue: bool = True
 
 
 def _overrides(intent: str | None, motion: str | None, arbitration: str | None) -> dict[str, str]:
@@ -214,7 +217,9 @@ def _overrides(intent: str | None, motion: str | None, arbitration: str | None) 
 
 def mode_config(cfg: EvaluateConfig) -> ModeConfig:
     return ModeConfig(
-        scenes=cfg.scenes, checkpoints=_overrides(cfg.intent, cfg.motion, cfg.arbitration)
+        scenes=cfg.scenes,
+        checkpoints=_overrides(cfg.intent, cfg.motion, cfg.arbitration),
+        rescue=cfg.rescue,
     )
 
 
@@ -272,13 +277,15 @@ EPISODE_FIELDS = (
     "goal_error_reach",
     "final_phase",
     "still_time_at_end",
+    "rescue_time",
 )
 """Per-episode attributes kept in evaluation JSON (for box plots and paired tests, and to tell
 failures apart: the task phase of the last step, ``reach`` / ``grasp`` / ``carry`` / ``place``,
 and the time [s] the gripper had stayed within ``constants.STILL_RADIUS`` of where it stopped;
 a timeout with a long still time is a stall, for a success it includes the place primitive)."""
-OPTIONAL_EPISODE_FIELDS = frozenset({"goal_error_reach"})
-"""Of those, the ones a mode may not have (None in the JSON): no intent model, no ``g*``."""
+OPTIONAL_EPISODE_FIELDS = frozenset({"goal_error_reach", "rescue_time"})
+"""Of those, the ones a mode may not have (None in the JSON): no intent model, no ``g*``; no
+motion policy, so no deadlock rescue (``rescue_time`` [s]: time a_r came from the rescue)."""
 
 
 def per_episode(per_mode: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, list[Any]]]:

@@ -48,13 +48,23 @@ def test_times_are_over_successes_and_stalls_are_long_still_failures() -> None:
     assert summarize(old, "planar", "open", "direct")["stalled_episodes"] == 0
 
 
-def test_the_markdown_table_has_a_stalls_column() -> None:
+def test_the_markdown_table_has_stalls_and_rescued_columns() -> None:
     from sa_arm.evaluation import markdown_table
 
-    row = summarize([_episode("timeout", 30.0, 25.0)], "arm", "obstacles", "learned")
+    episodes = [
+        _episode("timeout", 30.0, 25.0, rescue_time=0.0),
+        _episode("success", 6.0, 0.5, rescue_time=1.25),
+        _episode("success", 5.0, 0.5, rescue_time=0.05),
+    ]
+    row = summarize(episodes, "arm", "obstacles", "learned")
+    assert row["rescued_episodes"] == 2 and row["stalled_episodes"] == 1
     head, rule, line = markdown_table([row]).splitlines()
-    assert head.endswith("| stalls |") and rule.count("---") == head.count("|") - 1
-    assert line.endswith("| 1 |")
+    assert head.endswith("| stalls | rescued |") and rule.count("---") == head.count("|") - 1
+    assert line.endswith("| 1 | 2 |")
+    # a mode without pi_r has no rescue_time: 0 rescued
+    assert (
+        summarize([_episode("success", 5.0, 0.5)], "arm", "open", "direct")["rescued_episodes"] == 0
+    )
 
 
 def test_a_run_of_no_episodes_is_refused_by_the_library_too():

@@ -65,6 +65,8 @@ class AssistOutput:
             model ran (the rollout scores it against the hidden target in reach steps).
         override: Rows where the person took authority back from a stalled assistance (N,)
             [bool] (modes ``NAME+override``, :mod:`sa_arm.policy.override`), or None.
+        rescue: Rows whose a_r came from the motion policy's deadlock rescue (N,) [bool]
+            (:mod:`sa_arm.policy.motion_rescue`), or None for modes without pi_r.
     """
 
     a_s: np.ndarray
@@ -75,6 +77,7 @@ class AssistOutput:
     grasp: np.ndarray | None = None
     g_star: np.ndarray | None = None
     override: np.ndarray | None = None
+    rescue: np.ndarray | None = None
 
 
 class Assistance(Protocol):

@@ -32,6 +32,7 @@ from sa_arm.policy.blend import BLENDS
 from sa_arm.policy.hindsight import hindsight_alpha, hindsight_alpha_linear
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionPolicy
+from sa_arm.policy.motion_rescue import MotionRescue
 
 CEILING_MODES = {
     "hindsight": ("geometric", False),
@@ -54,7 +55,12 @@ class CeilingAssistance:
     """
 
     def __init__(
-        self, intent: IntentPredictor, motion: MotionPolicy, blend: str, perfect_intent: bool
+        self,
+        intent: IntentPredictor,
+        motion: MotionPolicy,
+        blend: str,
+        perfect_intent: bool,
+        rescue: bool = True,
     ) -> None:
         if blend not in BLENDS:
             raise ValueError(f"blend: expected one of {sorted(BLENDS)}, got {blend!r}")
@@ -63,6 +69,7 @@ class CeilingAssistance:
         self.blend_name = blend
         self.blend = BLENDS[blend]
         self.perfect_intent = perfect_intent
+        self.rescue = MotionRescue(motion) if rescue else None
         self.targets = np.zeros(0, dtype=np.int64)
 
     def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
@@ -72,6 +79,8 @@ class CeilingAssistance:
         if len(self.targets) != len(obs.position):
             raise ValueError(f"targets: {len(self.targets)} rows for {len(obs.position)} episodes")
         self.intent.reset(len(obs.position))
+        if self.rescue is not None:
+            self.rescue.reset(len(obs.position))
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
         n = len(a_u)
@@ -80,11 +89,15 @@ class CeilingAssistance:
         a_h = self.motion.act(obs.position, obs.velocity, goal_true, obs.obstacles, check=False)
         if self.perfect_intent:
             a_r, alpha = a_h, np.ones(n)
+            if self.rescue is not None:  # a_r drives the gripper; a_h stays the network's
+                a_r = self.rescue(obs, goal_true, a_h)
         else:
             rows = np.arange(n)
             carry = obs.phase >= CARRY
             goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
             a_r = self.motion.act(obs.position, obs.velocity, goal, obs.obstacles, check=False)
+            if self.rescue is not None:
+                a_r = self.rescue(obs, goal, a_r)
             alpha, valid = HINDSIGHT_ALPHA[self.blend_name](a_u, a_r, a_h)
             alpha = np.where(valid, alpha, 0.0)
         return AssistOutput(
@@ -94,6 +107,7 @@ class CeilingAssistance:
             scores=it.scores,
             fallback=np.zeros(n, dtype=bool),
             g_star=None if self.perfect_intent else it.g_star,  # perfect: the true goal
+            rescue=None if self.rescue is None else self.rescue.active.copy(),
         )
 
 
@@ -102,7 +116,7 @@ def _build(config: ModeConfig, name: str) -> CeilingAssistance:
 
     intent, motion = networks(config)
     blend, perfect = CEILING_MODES[name]
-    return CeilingAssistance(intent, motion, blend, perfect)
+    return CeilingAssistance(intent, motion, blend, perfect, rescue=config.rescue)
 
 
 for _name in CEILING_MODES:

@@ -442,9 +442,18 @@ class MotionPolicy:
         return np.concatenate([velocity, goal - position, position, obs.reshape(shape)], axis=-1)
 
     def act(
-        self, position: Any, velocity: Any, goal: Any, obstacles: Any, check: bool = True
+        self,
+        position: Any,
+        velocity: Any,
+        goal: Any,
+        obstacles: Any,
+        check: bool = True,
+        shield: bool | None = None,
     ) -> np.ndarray:
         """Velocity command a_r (..., 2) [m/s] for states (..., 2) and obstacles (..., 3, 6).
+
+        ``shield`` overrides the network's configured clearance shield (False: the network's
+        own command, as the deadlock rescue reads it).
 
         Raises:
             InvalidCommandError: NaN / inf input, or an obstacle encoding that is not (..., 3, 6).
@@ -457,7 +466,7 @@ class MotionPolicy:
         if p.shape == v.shape == g.shape == (1, 2) and o.shape[0] == 1 and o.ndim == 3:
             # A batch of one (the live loops): the one-state path, 4-5x faster here; equal to
             # the batched path to float32 rounding (~1e-7 m/s: vector-matrix products).
-            return self.act(p[0], v[0], g[0], o[0], check)[None]
+            return self.act(p[0], v[0], g[0], o[0], check, shield)[None]
         if p.shape == (2,) and v.shape == (2,) and g.shape == (2,) and o.ndim == 2:
             x = self._features_one(p, v, g, o)
         else:
@@ -484,7 +493,7 @@ class MotionPolicy:
             if i < n - 1:
                 x = x * expit(x) if self._silu else np.maximum(x, 0.0)
         u = x.astype(float)
-        if self.shield:
+        if self.shield if shield is None else shield:
             u = shield_np(p, v, u, o)
         return u
 

@@ -4,7 +4,7 @@ One step, for N episodes::
 
     intent:      history -> 28 x 28 heatmap -> scores c (N, 4) -> g*, confidence, margin
     goal:        g*'s position while reaching; the place location while carrying
-    motion:      a_r = pi_r(position, velocity, goal, obstacles)
+    motion:      a_r = pi_r(position, velocity, goal, obstacles) (rescued from deadlocks)
     arbitration: alpha = learned LSTM(features) or a hand-crafted rule(confidence, margin)
     blend:       a_s = geometric (Eq. 2) or linear (Eq. 1) blend of a_u and a_r
 
@@ -41,6 +41,7 @@ from sa_arm.policy.blend import BLENDS, TORCH_BLENDS
 from sa_arm.policy.intent import IntentNet, intent_features, read_scores, window_sums
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionNet, MotionPolicy
+from sa_arm.policy.motion_rescue import MotionRescue
 
 log = logging.getLogger(__name__)
 CARRY = 2
@@ -62,6 +63,7 @@ class SharedAssistance:
         motion: Motion policy pi_r.
         arbiter: A :class:`HandcraftedArbiter`, or an :class:`ArbitrationNet` (learned).
         blend: ``geometric`` or ``linear`` (a hand-crafted arbiter brings its own).
+        rescue: Get pi_r out of obstacle deadlocks (:mod:`sa_arm.policy.motion_rescue`).
     """
 
     def __init__(
@@ -70,9 +72,11 @@ class SharedAssistance:
         motion: MotionPolicy,
         arbiter: HandcraftedArbiter | ArbitrationNet,
         blend: str = "geometric",
+        rescue: bool = True,
     ) -> None:
         self.intent = intent
         self.motion = motion
+        self.rescue = MotionRescue(motion) if rescue else None
         self.handcrafted = arbiter if isinstance(arbiter, HandcraftedArbiter) else None
         self.learned = StatefulArbiter(arbiter) if isinstance(arbiter, ArbitrationNet) else None
         self.blend_name = self.handcrafted.blend if self.handcrafted else blend
@@ -81,6 +85,8 @@ class SharedAssistance:
     def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
         n = len(obs.position)
         self.intent.reset(n)
+        if self.rescue is not None:
+            self.rescue.reset(n)
         if self.learned is not None:
             self.learned.reset()
 
@@ -90,6 +96,8 @@ class SharedAssistance:
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
         a_r = self.motion.act(obs.position, obs.velocity, goal, obs.obstacles, check=False)
+        if self.rescue is not None:
+            a_r = self.rescue(obs, goal, a_r)
         if math.isfinite(a_r.sum() + it.scores.sum()):  # every entry finite (one check)
             bad = np.zeros(len(a_u), dtype=bool)
         else:
@@ -116,7 +124,13 @@ class SharedAssistance:
         else:
             a_s = self.blend(a_u, a_r, alpha)
         return AssistOutput(
-            a_s=a_s, alpha=alpha, a_r=a_r, scores=scores, fallback=bad, g_star=it.g_star
+            a_s=a_s,
+            alpha=alpha,
+            a_r=a_r,
+            scores=scores,
+            fallback=bad,
+            g_star=it.g_star,
+            rescue=None if self.rescue is None else self.rescue.active.copy(),
         )
 
 

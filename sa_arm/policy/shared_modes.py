@@ -97,7 +97,7 @@ def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPr
 
 def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
     intent, motion = networks(config)
-    return SharedAssistance(intent, motion, HANDCRAFTED[name])
+    return SharedAssistance(intent, motion, HANDCRAFTED[name], rescue=config.rescue)
 
 
 def _learned(config: ModeConfig, name: str) -> SharedAssistance:
@@ -112,7 +112,7 @@ def _learned(config: ModeConfig, name: str) -> SharedAssistance:
             f"{path}: arbiter trained for the {blend} blend, mode {name!r} uses the "
             f"{expected} blend (learned: geometric, learned-linear: linear)"
         )
-    return SharedAssistance(intent, motion, net, blend=blend)
+    return SharedAssistance(intent, motion, net, blend=blend, rescue=config.rescue)
 
 
 for _name in HANDCRAFTED:

@@ -1,0 +1,154 @@
+"""The motion policy's deadlock rescue: a shortest-path fallback when pi_r is stuck.
+
+The motion network imitates a trajectory optimizer. In a few obstacle layouts it drives the
+gripper into an obstacle, or into a concave corner between two, where the clearance shield
+(:mod:`sa_arm.policy.motion_shield`) cancels the inward command. The gripper then stays there
+until the time limit, whoever steers: with the simulated participants, ``autonomy`` (pi_r alone
+toward the true goal) timed out this way in 4 of the 200 ``obstacles`` evaluation scenes, all
+in the carry (scenes 77, 112, 123, 151). The linear modes stalled in the same scenes, and so
+did the noisily optimal operator of :mod:`sa_arm.operators.pursuit`.
+
+**Rule**, per episode row. The row is *blocked* when the gripper has made no progress for
+:data:`DETECT_TIME` of reach or carry (its distance to the goal has not fallen below its best
+of the phase by :data:`PROGRESS`: it stands still, or slides to and fro along an obstacle),
+while at least :data:`MIN_GOAL_DISTANCE` from the goal and within :data:`BLOCK_DISTANCE` of an
+obstacle, and the network's unshielded command (at least :data:`MIN_COMMAND`) points into that
+obstacle (negative along the gradient of the signed distance). When the goal moves by more
+than :data:`PROGRESS` (g* changes), progress is measured from the distance to the new goal,
+without starting the count again (a g* that flips while the gripper stays put is no
+progress). From then on, until the phase ends, a_r is the rescue command: toward the point
+:data:`~sa_arm.pathfield.LOOKAHEAD` ahead on the shortest grid path to the goal
+(:class:`~sa_arm.pathfield.PathField`, clearance :data:`CLEARANCE`), or straight at the goal
+where that segment is clear, at :data:`RESCUE_SPEED`, slowed in proportion within
+:data:`SLOW_RADIUS` of the goal, through the same shield. A person who merely holds still
+near an obstacle is not blocked: the network then points along or away from it, not into it.
+
+The values were fixed before the first evaluation with the rescue and not changed after it.
+The rule was revised twice, after looking at deadlocks it had missed: it first asked for a
+still gripper (one slid to and fro under an obstacle), and then started its count again when
+g* changed (one g* flipped while the gripper stayed put).
+Rows that never block get bit-identical a_r. The hindsight action a_h (the label of the learned
+arbiter and of the oracle rows' alpha) stays the network's own.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sa_arm.constants import DT, MAX_SPEED, STILL_RADIUS
+from sa_arm.geometry import scene_sdf, sdf_gradient
+from sa_arm.pathfield import PathField
+from sa_arm.policy.motion import MotionPolicy
+from sa_arm.policy.motion_shield import shield_np
+
+DETECT_TIME = 1.0
+"""Time of reach or carry without progress after which a pushing network is blocked [s]."""
+DETECT_STEPS = round(DETECT_TIME / DT)
+BLOCK_DISTANCE = 0.02
+"""A blocked gripper is this close to an obstacle surface or closer [m]."""
+PROGRESS = STILL_RADIUS
+"""Decrease of the distance to the goal that counts as progress [m]."""
+MIN_COMMAND = 0.05
+"""Smallest unshielded network command that counts as pushing [m/s]."""
+MIN_GOAL_DISTANCE = 0.03
+"""A gripper closer than this to its goal is arriving, not blocked [m] (the place radius)."""
+CLEARANCE = 0.015
+"""Clearance of the rescue path from obstacles [m] (the scene sampler's path clearance)."""
+RESCUE_SPEED = 0.5 * MAX_SPEED
+"""Speed of the rescue command away from the goal [m/s]."""
+SLOW_RADIUS = 0.04
+"""Within this distance of the goal the rescue speed falls in proportion to it [m]."""
+REACH, CARRY = 0, 2
+_SIGHT_SAMPLES = 24
+
+
+class MotionRescue:
+    """The deadlock rescue of ``motion`` over N episodes (see the module docstring).
+
+    Attributes:
+        active: Rows under rescue (N,) [bool].
+    """
+
+    def __init__(self, motion: MotionPolicy) -> None:
+        self.motion = motion
+        self.reset(0)
+
+    def reset(self, n: int) -> None:
+        """Start ``n`` episodes: nothing blocked, no path fields."""
+        self.active = np.zeros(n, dtype=bool)
+        self._phase = np.full(n, -1, dtype=np.int64)
+        self._goal = np.full((n, 2), np.inf)
+        self._best = np.full(n, np.inf)  # smallest distance to the goal this phase [m]
+        self._since = np.zeros(n, dtype=np.int64)  # steps since it last fell by PROGRESS
+        self._fields: dict[tuple[int, float, float], PathField] = {}
+
+    def __call__(self, obs: Any, goal: np.ndarray, a_r: np.ndarray) -> np.ndarray:
+        """a_r (N, 2) [m/s] with the rescue command on the blocked rows (a copy if any).
+
+        Args:
+            obs: The batched planar observation of the step.
+            goal: The goal pi_r was asked for (N, 2) [m].
+            a_r: pi_r's (shielded) command (N, 2) [m/s].
+        """
+        phase = np.asarray(obs.phase, dtype=np.int64)
+        position = np.asarray(obs.position, dtype=float)
+        if len(self.active) != len(phase):
+            self.reset(len(phase))
+        changed = phase != self._phase
+        if changed.any():
+            self.active &= ~changed
+            self._phase = phase.copy()
+        live = (phase == REACH) | (phase == CARRY)
+        d = np.linalg.norm(goal - position, axis=1)
+        moved = np.linalg.norm(goal - self._goal, axis=1) > PROGRESS
+        if moved.any() or changed.any():  # a new goal: progress is measured from here on
+            self._goal = np.where(moved[:, None], goal, self._goal)
+            self._best = np.where(moved | changed, d, self._best)
+        better = d < self._best - PROGRESS
+        self._best = np.where(better, d, self._best)
+        since = np.where(better, 0, self._since + 1)
+        self._since = np.where(live & ~changed, since, 0)
+        waiting = live & ~self.active & (self._since >= DETECT_STEPS)
+        for i in np.flatnonzero(waiting):
+            self.active[i] = self._blocked(obs, int(i), goal[i])
+        self.active &= live
+        if not self.active.any():
+            return a_r
+        out = a_r.copy()
+        for i in np.flatnonzero(self.active):
+            out[i] = self._command(obs, int(i), goal[i])
+        return out
+
+    def _blocked(self, obs: Any, i: int, goal: np.ndarray) -> bool:
+        p = np.asarray(obs.position[i], dtype=float)
+        o = np.asarray(obs.obstacles[i], dtype=float)
+        if np.linalg.norm(goal - p) < MIN_GOAL_DISTANCE or not (o[:, 0] > 0.5).any():
+            return False
+        if scene_sdf(p, o) > BLOCK_DISTANCE:
+            return False
+        v = np.asarray(obs.velocity[i], dtype=float)
+        raw = self.motion.act(p, v, goal, o, check=False, shield=False)
+        if np.linalg.norm(raw) < MIN_COMMAND:
+            return False
+        return float(raw @ sdf_gradient(p, o)) < 0.0
+
+    def _command(self, obs: Any, i: int, goal: np.ndarray) -> np.ndarray:
+        p = np.asarray(obs.position[i], dtype=float)
+        o = np.asarray(obs.obstacles[i], dtype=float)
+        s = np.linspace(0.0, 1.0, _SIGHT_SAMPLES)[:, None]
+        aim: np.ndarray | None = goal
+        if scene_sdf(p + s * (goal - p), o).min() < CLEARANCE:
+            key = (int(i), round(float(goal[0]), 6), round(float(goal[1]), 6))
+            if key not in self._fields:
+                self._fields[key] = PathField(o, goal, CLEARANCE)
+            aim = self._fields[key].aim(p)
+        direction = (goal if aim is None else aim) - p
+        norm = float(np.linalg.norm(direction))
+        d = float(np.linalg.norm(goal - p))
+        speed = RESCUE_SPEED * min(1.0, d / SLOW_RADIUS)
+        u = speed * direction / norm if norm > 1e-9 else np.zeros(2)
+        if self.motion.shield:
+            u = shield_np(p, np.asarray(obs.velocity[i], dtype=float), u, o)
+        return u
