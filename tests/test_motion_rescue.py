@@ -113,3 +113,35 @@ def test_episodes_without_a_deadlock_are_unchanged():
     with_rescue = _autonomy(scene, rescue=True)
     assert plain[0] == with_rescue[0] == Outcome.SUCCESS and with_rescue[3] == 0
     np.testing.assert_array_equal(plain[2], with_rescue[2])
+
+
+class _Batch:
+    def __init__(self, positions, phases) -> None:
+        self.position = np.asarray(positions, dtype=float)
+        self.velocity = np.zeros_like(self.position)
+        self.phase = np.asarray(phases)
+        self.obstacles = np.repeat(BOX[None], len(self.position), axis=0)
+
+
+def test_the_batch_of_one_path_counts_as_the_array_path():
+    rng = np.random.default_rng(5)
+    one, two = MotionRescue(_Pushing([0.0, 0.2])), MotionRescue(_Pushing([0.0, 0.2]))
+    one.reset(1)
+    two.reset(2)
+    p = np.array([0.2, 0.14])
+    goals = [np.array([0.2, 0.35]), np.array([0.25, 0.35])]
+    activated = 0
+    for t in range(120):
+        p = p + rng.normal(0.0, 0.002, 2) * (t % 7 != 0)  # mostly jitter: little progress
+        phase = int(Phase.REACH) if t < 50 else int(Phase.CARRY) if t > 55 else int(Phase.GRASP)
+        goal = goals[(t // 9) % 2]  # g* flips now and then
+        out1 = one(_Batch([p], [phase]), goal[None], np.zeros((1, 2)))
+        other = [0.05, 0.05]
+        out2 = two(
+            _Batch([p, other], [phase, int(Phase.REACH)]), np.stack([goal, goal]), np.zeros((2, 2))
+        )
+        assert one.active[0] == two.active[0] and one._since[0] == two._since[0]
+        assert one._best[0] == two._best[0]
+        np.testing.assert_array_equal(out1[0], out2[0])
+        activated += bool(one.active[0])
+    assert activated > 10  # both the count and the rescue command were compared

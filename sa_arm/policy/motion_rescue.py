@@ -33,6 +33,7 @@ arbiter and of the oracle rows' alpha) stays the network's own.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -96,6 +97,15 @@ class MotionRescue:
         position = np.asarray(obs.position, dtype=float)
         if len(self.active) != len(phase):
             self.reset(len(phase))
+        if len(phase) == 1:  # the live loops: the same sums in Python floats (~10x faster)
+            waiting_one = self._track_one(int(phase[0]), position[0].tolist(), goal[0].tolist())
+            if waiting_one:
+                self.active[0] = self._blocked(obs, 0, goal[0])
+            if not self.active[0]:
+                return a_r
+            out = a_r.copy()
+            out[0] = self._command(obs, 0, goal[0])
+            return out
         changed = phase != self._phase
         if changed.any():
             self.active &= ~changed
@@ -120,6 +130,34 @@ class MotionRescue:
         for i in np.flatnonzero(self.active):
             out[i] = self._command(obs, int(i), goal[i])
         return out
+
+    def _track_one(self, phase: int, p: list[float], g: list[float]) -> bool:
+        """:meth:`__call__`'s progress count for one row, in Python floats (the same IEEE
+        operations as the array path); returns whether the row waits to be checked."""
+        changed = phase != int(self._phase[0])
+        if changed:
+            self.active[0] = False
+            self._phase[0] = phase
+        live = phase in (REACH, CARRY)
+        dx, dy = g[0] - p[0], g[1] - p[1]
+        d = math.sqrt(dx * dx + dy * dy)
+        ex, ey = g[0] - float(self._goal[0, 0]), g[1] - float(self._goal[0, 1])
+        moved = math.sqrt(ex * ex + ey * ey) > PROGRESS
+        best = float(self._best[0])
+        if moved:
+            self._goal[0] = g
+        if moved or changed:
+            best = d
+        better = d < best - PROGRESS
+        if better:
+            best = d
+        self._best[0] = best
+        since = 0 if better else int(self._since[0]) + 1
+        since = since if live and not changed else 0
+        self._since[0] = since
+        if not live:
+            self.active[0] = False
+        return live and not self.active[0] and since >= DETECT_STEPS
 
     def _blocked(self, obs: Any, i: int, goal: np.ndarray) -> bool:
         p = np.asarray(obs.position[i], dtype=float)
