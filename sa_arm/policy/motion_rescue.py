@@ -65,6 +65,24 @@ REACH, CARRY = 0, 2
 _SIGHT_SAMPLES = 24
 
 
+def _maybe_near(p: np.ndarray, obstacles: np.ndarray) -> bool:
+    """Whether an obstacle may lie within :data:`BLOCK_DISTANCE` of ``p`` [m]: False only when
+    every obstacle's bounding circle is farther (its signed distance is then farther still).
+
+    A cheap test in plain floats before the exact signed distance (the check runs on every
+    step a gripper rests, in reach or carry, after :data:`DETECT_TIME`).
+    """
+    px, py = float(p[0]), float(p[1])
+    for present, is_box, cx, cy, sx, sy in obstacles.tolist():
+        if present <= 0.5:
+            continue
+        bound = math.sqrt(sx * sx + sy * sy) if is_box > 0.5 else sx
+        dx, dy = px - cx, py - cy
+        if math.sqrt(dx * dx + dy * dy) - bound <= BLOCK_DISTANCE + 1e-9:
+            return True
+    return False
+
+
 class MotionRescue:
     """The deadlock rescue of ``motion`` over N episodes (see the module docstring).
 
@@ -162,7 +180,7 @@ class MotionRescue:
     def _blocked(self, obs: Any, i: int, goal: np.ndarray) -> bool:
         p = np.asarray(obs.position[i], dtype=float)
         o = np.asarray(obs.obstacles[i], dtype=float)
-        if np.linalg.norm(goal - p) < MIN_GOAL_DISTANCE or not (o[:, 0] > 0.5).any():
+        if np.linalg.norm(goal - p) < MIN_GOAL_DISTANCE or not _maybe_near(p, o):
             return False
         if scene_sdf(p, o) > BLOCK_DISTANCE:
             return False
