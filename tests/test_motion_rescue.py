@@ -145,3 +145,21 @@ def test_the_batch_of_one_path_counts_as_the_array_path():
         np.testing.assert_array_equal(out1[0], out2[0])
         activated += bool(one.active[0])
     assert activated > 10  # both the count and the rescue command were compared
+
+
+def test_the_quick_nearness_test_never_misses_a_near_obstacle():
+    from sa_arm.policy.motion_rescue import BLOCK_DISTANCE, _maybe_near
+
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(3000):
+        o = np.zeros((3, 6))
+        for k in range(rng.integers(1, 4)):
+            box = rng.random() < 0.5
+            half = rng.uniform(0.01, 0.07, 2) if box else np.full(2, rng.uniform(0.02, 0.05))
+            o[k] = [1.0, float(box), *rng.uniform(0.0, 0.4, 2), *half]
+        p = rng.uniform(0.0, 0.4, 2)
+        near = scene_sdf(p, o) <= BLOCK_DISTANCE
+        hits += near
+        assert _maybe_near(p, o) or not near
+    assert hits > 100  # the near case was exercised
