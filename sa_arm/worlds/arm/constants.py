@@ -209,7 +209,11 @@ FINGER_ARMATURE: float = 0.05
 IK_VELOCITY_FRACTION: float = 0.97
 """Fraction of the URDF joint velocity limits given to mink's VelocityLimit: the physical
 joints track the commanded velocity with up to ~1 % overshoot, and must stay within the URDF
-limits themselves."""
+limits themselves. Not always enough: after the command has sat at this limit while the joint
+lagged its position target, the joint can overshoot the command by up to ~15 % as it catches up
+(`learned` with the noisily optimal operator on the arm, joint ``right_e0``: 1.67 rad/s against
+1.455 commanded and 1.5 allowed; 23 ticks in 40 episodes). Counted as
+``velocity_limit_violations`` in ``sa-arm transfer``."""
 IK_POSITION_COST: float = 1.0
 """FrameTask position cost [cost / m]."""
 IK_ORIENTATION_COST: float = 0.5
