@@ -69,6 +69,22 @@ def check_mode(name: str) -> str:
     return name
 
 
+def parse_modes(modes: str) -> list[str]:
+    """The mode names of a comma-separated ``--modes`` list, each checked (:func:`check_mode`).
+
+    Raises:
+        UnknownNameError: an unknown mode.
+        ValueError: no mode, or one given twice (its results would overwrite each other).
+    """
+    names = [check_mode(m.strip()) for m in modes.split(",") if m.strip()]
+    if not names:
+        raise ValueError("--modes: give at least one mode")
+    twice = sorted({m for m in names if names.count(m) > 1})
+    if twice:
+        raise ValueError(f"--modes: {', '.join(repr(m) for m in twice)} given more than once")
+    return names
+
+
 def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:
     """Build the assistance policy of mode ``name``."""
     check_mode(name)

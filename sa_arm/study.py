@@ -20,7 +20,7 @@ from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS
 from sa_arm.data import Episode, EpisodeWriter
 from sa_arm.evaluation import paired_comparison, summarize
-from sa_arm.modes import ModeConfig, check_mode
+from sa_arm.modes import ModeConfig, check_mode, parse_modes
 from sa_arm.operators.population import participants_of
 from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
 from sa_arm.rollout import (
@@ -226,9 +226,7 @@ def mode_config(cfg: EvaluateConfig) -> ModeConfig:
 def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     """Run every mode on the same episodes; returns the results payload."""
     check_family(cfg.scenes)
-    modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
-    if not modes:
-        raise ValueError("--modes: give at least one mode")
+    modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name
     scenes = eval_scene_set(cfg.scenes)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)

@@ -27,7 +27,7 @@ import numpy as np
 
 from sa_arm import __version__
 from sa_arm.evaluation import mean_ci95, summarize, write_json
-from sa_arm.modes import ModeConfig, check_mode
+from sa_arm.modes import ModeConfig, parse_modes
 from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
@@ -147,7 +147,7 @@ def transfer_row(
 
 def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
-    modes = [check_mode(m.strip()) for m in cfg.modes.split(",") if m.strip()]
+    modes = parse_modes(cfg.modes)
     participants(cfg.participants)
     specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of

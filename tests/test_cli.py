@@ -108,3 +108,13 @@ def test_console_script_runs():
         [sys.executable, "-m", "sa_arm.cli", "--help"], capture_output=True, text=True
     )
     assert r.returncode == 0 and "evaluate" in r.stdout
+
+
+@pytest.mark.parametrize("command", ["evaluate", "transfer"])
+def test_a_mode_given_twice_is_refused(tmp_path, capsys, command):
+    # its two result rows would overwrite each other in the JSON
+    out = tmp_path / "x.json"
+    argv = [command, "--modes", "direct,learned,direct", "--episodes", "1", "--json", str(out)]
+    assert main(argv) == 2
+    assert "--modes: 'direct' given more than once" in capsys.readouterr().err
+    assert not out.exists()
