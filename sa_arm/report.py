@@ -3,7 +3,8 @@
 Contents (held-out participants throughout; shipped default checkpoints unless overridden):
 
 - E1, the paper's first study: direct against every shared-control mode, ``open`` and
-  ``obstacles``, intent trained on ``open`` only; tables, paired comparisons, Fig. 4 box plots.
+  ``obstacles``, intent trained on ``open`` only; tables, paired comparisons, Fig. 4 box plots;
+  ``obstacles`` again without the motion deadlock rescue (:data:`RESCUE_MODES`).
 - E2: completion time of the learned arbiter after each aggregation round (Fig. 5).
 - E3: one episode where the intent prediction is wrong for a while: trajectory with
   a_u / a_r / a_s, and alpha, confidence and grasp over time (Fig. 3).
@@ -56,6 +57,8 @@ ROBUSTNESS_MODES = (
     "learned-linear",
 )
 """Modes of the robustness section: direct, the best hand-crafted arbiter of each blend, learned."""
+RESCUE_MODES = ("direct", "linear-aggressive", "learned", "learned-linear", "autonomy")
+"""Modes of E1 ``obstacles`` run again without the motion deadlock rescue."""
 OTHER_OPERATOR = "sa_arm.operators.pursuit:factory"
 """The second operator family of the robustness section (:mod:`sa_arm.operators.pursuit`): a
 plug-in model structurally unlike the simulated participants every network was trained on."""
@@ -76,6 +79,8 @@ class ReportConfig:
         transfer_scenes: Scene families of the transfer section, each on its shipped
             evaluation set (``transfer.json`` for ``open``, ``transfer_<family>.json`` else).
         robustness: Include the corrupted-operator section (:data:`CORRUPTIONS`).
+        rescue_comparison: Include E1 ``obstacles`` without the motion deadlock rescue
+            (:data:`RESCUE_MODES`).
         loss_comparison: Include the training-loss comparison (two aggregation runs, about
             a minute each, kept in ``out/loss_runs`` and resumed).
         backend: ``process``, ``ray`` or ``serial``.
@@ -91,6 +96,7 @@ class ReportConfig:
     transfer: bool = True
     transfer_scenes: tuple[str, ...] = ("open", "obstacles")
     robustness: bool = True
+    rescue_comparison: bool = True
     loss_comparison: bool = True
     backend: str = "process"
     workers: int | None = None
@@ -110,6 +116,7 @@ def _evaluate(
     modes: Sequence[str],
     corruption: str | None = None,
     operator: str | None = None,
+    rescue: bool = True,
 ) -> dict[str, Any]:
     from sa_arm.study import EvaluateConfig, evaluate
 
@@ -123,6 +130,7 @@ def _evaluate(
         workers=cfg.workers,
         corruption=corruption,
         operator=operator,
+        rescue=rescue,
     )
     return evaluate(ecfg, progress=False)
 
@@ -197,6 +205,8 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
             "\nPaired (learned - other), completion time on episodes both completed:\n",
             _paired(e1[s]["paired"]),
         ]
+    if cfg.rescue_comparison:
+        sections += _rescue_section(cfg, out, e1["obstacles"])
     sections += [
         f"\n![Fig. 4]({Path(figs['fig4']).relative_to(out)})\n",
         "## E2: after each aggregation round\n",
@@ -284,6 +294,31 @@ def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[st
         for m in modes
         if m in episodes and base in episodes
     }
+
+
+def _rescue_section(cfg: ReportConfig, out: Path, rescued: dict[str, Any]) -> list[str]:
+    """E1 ``obstacles`` again for :data:`RESCUE_MODES` with the motion deadlock rescue off."""
+    res = _cached(
+        out / "e1_obstacles_no_rescue.json",
+        cfg.reuse,
+        lambda: _evaluate(cfg, "obstacles", RESCUE_MODES, rescue=False),
+    )
+    paired = {
+        f"{m}: rescue - no rescue": paired_comparison(
+            episode_rows(rescued["episodes"][m]), episode_rows(res["episodes"][m])
+        )
+        for m in RESCUE_MODES
+        if m in rescued["episodes"]
+    }
+    return [
+        "### obstacles without the motion deadlock rescue\n",
+        "The same episodes with `--no-rescue` (`sa_arm/policy/motion_rescue.py`): pi_r alone, "
+        "as before the rescue. Its timeouts are the network's deadlocks against obstacles "
+        "(`stalls`).\n",
+        markdown_table(res["results"]),
+        "\nPaired (with the rescue - without it), completion time on episodes both completed:\n",
+        _paired(paired),
+    ]
 
 
 def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> list[str]:

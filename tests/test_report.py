@@ -44,3 +44,19 @@ def test_robustness_section_runs_every_corruption_on_the_clean_episodes(tmp_path
         ReportConfig(out=str(tmp_path), episodes=3, reuse=True), tmp_path, clean
     )
     assert "\n".join(again) == text
+
+
+def test_rescue_section_runs_the_same_obstacle_episodes_without_the_rescue(tmp_path: Path) -> None:
+    from sa_arm.report import RESCUE_MODES, _rescue_section
+
+    cfg = ReportConfig(out=str(tmp_path), episodes=3, backend="serial")
+    rescued = _evaluate(cfg, "obstacles", RESCUE_MODES)
+    text = "\n".join(_rescue_section(cfg, tmp_path, rescued))
+    assert "### obstacles without the motion deadlock rescue" in text
+    res = json.loads((tmp_path / "e1_obstacles_no_rescue.json").read_text())
+    assert res["config"]["rescue"] is False and rescued["config"]["rescue"] is True
+    assert [r["mode"] for r in res["results"]] == list(RESCUE_MODES)
+    assert all(r["rescued_episodes"] == 0 for r in res["results"])
+    assert res["episodes"]["direct"]["index"] == rescued["episodes"]["direct"]["index"]
+    for m in RESCUE_MODES:
+        assert f"| {m}: rescue - no rescue | " in text
