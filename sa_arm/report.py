@@ -374,10 +374,9 @@ def _paired(paired: dict[str, Any]) -> str:
         "|---|---|---|---|---|",
     ]
     for name, p in paired.items():
+        ci, pv = (float("nan") if p[k] is None else p[k] for k in ("difference_ci95", "wilcoxon_p"))
         lines.append(
-            f"| {name} | {p['pairs']} | {p['difference_mean']:+.2f} | "
-            f"± {p['difference_ci95'] or float('nan'):.2f} | "
-            f"{p['wilcoxon_p'] or float('nan'):.3g} |"
+            f"| {name} | {p['pairs']} | {p['difference_mean']:+.2f} | ± {ci:.2f} | {pv:.3g} |"
         )
     return "\n".join(lines) + "\n"
 

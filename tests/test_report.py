@@ -60,3 +60,26 @@ def test_rescue_section_runs_the_same_obstacle_episodes_without_the_rescue(tmp_p
     assert res["episodes"]["direct"]["index"] == rescued["episodes"]["direct"]["index"]
     for m in RESCUE_MODES:
         assert f"| {m}: rescue - no rescue | " in text
+
+
+def test_a_zero_confidence_interval_prints_as_zero_not_as_missing() -> None:
+    from sa_arm.report import _paired
+
+    table = _paired(
+        {
+            "same": {
+                "pairs": 3,
+                "difference_mean": 0.0,
+                "difference_ci95": 0.0,
+                "wilcoxon_p": None,
+            },
+            "one": {
+                "pairs": 1,
+                "difference_mean": 0.5,
+                "difference_ci95": None,
+                "wilcoxon_p": None,
+            },
+        }
+    )
+    assert "| same | 3 | +0.00 | ± 0.00 | nan |" in table
+    assert "| one | 1 | +0.50 | ± nan | nan |" in table
