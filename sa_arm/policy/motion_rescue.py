@@ -4,9 +4,9 @@ The motion network imitates a trajectory optimizer. In a few obstacle layouts it
 gripper into an obstacle, or into a concave corner between two, where the clearance shield
 (:mod:`sa_arm.policy.motion_shield`) cancels the inward command. The gripper then stays there
 until the time limit, whoever steers: with the simulated participants, ``autonomy`` (pi_r alone
-toward the true goal) timed out this way in 4 of the 200 ``obstacles`` evaluation scenes, all
-in the carry (scenes 77, 112, 123, 151). The linear modes stalled in the same scenes, and so
-did the noisily optimal operator of :mod:`sa_arm.operators.pursuit`.
+toward the true goal) timed out this way in 5 of the 200 ``obstacles`` evaluation scenes
+(77, 112, 123 and 151 in the carry, 134 in the reach). The linear modes stalled in the same
+scenes, and so did the noisily optimal operator of :mod:`sa_arm.operators.pursuit`.
 
 **Rule**, per episode row. The row is *blocked* when the gripper has made no progress for
 :data:`DETECT_TIME` of reach or carry (its distance to the goal has not fallen below its best
@@ -38,11 +38,12 @@ from typing import Any
 
 import numpy as np
 
-from sa_arm.constants import DT, MAX_SPEED, STILL_RADIUS
+from sa_arm.constants import DT, MAX_SPEED, PLACE_RADIUS, STILL_RADIUS
 from sa_arm.geometry import scene_sdf, sdf_gradient
 from sa_arm.pathfield import PathField
 from sa_arm.policy.motion import MotionPolicy
 from sa_arm.policy.motion_shield import shield_np
+from sa_arm.scene import PATH_CLEARANCE
 
 DETECT_TIME = 1.0
 """Time of reach or carry without progress after which a pushing network is blocked [s]."""
@@ -53,10 +54,11 @@ PROGRESS = STILL_RADIUS
 """Decrease of the distance to the goal that counts as progress [m]."""
 MIN_COMMAND = 0.05
 """Smallest unshielded network command that counts as pushing [m/s]."""
-MIN_GOAL_DISTANCE = 0.03
+MIN_GOAL_DISTANCE = PLACE_RADIUS
 """A gripper closer than this to its goal is arriving, not blocked [m] (the place radius)."""
-CLEARANCE = 0.015
-"""Clearance of the rescue path from obstacles [m] (the scene sampler's path clearance)."""
+CLEARANCE = PATH_CLEARANCE
+"""Clearance of the rescue path from obstacles [m]: the one every sampled scene leaves between
+the start and each object and the place location (so the goal is reachable with it)."""
 RESCUE_SPEED = 0.5 * MAX_SPEED
 """Speed of the rescue command away from the goal [m/s]."""
 SLOW_RADIUS = 0.04
