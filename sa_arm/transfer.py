@@ -50,6 +50,8 @@ class TransferConfig:
         operator: ``module:factory`` of your own operator model.
         backend: ``process``, ``ray`` or ``serial``.
         workers: Worker processes.
+        rescue: The motion policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`), in
+            both worlds; ``--no-rescue`` runs the network alone.
     """
 
     json: str = "results/transfer.json"
@@ -62,6 +64,7 @@ class TransferConfig:
     operator: str | None = None
     backend: str = "process"
     workers: int | None = None
+    rescue: bool = True
 
 
 def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
@@ -157,7 +160,12 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
         job
         for mode, world in groups
         for job in make_jobs(
-            world, mode, specs, OperatorSpec(cfg.operator), ModeConfig(cfg.scenes), record=False
+            world,
+            mode,
+            specs,
+            OperatorSpec(cfg.operator),
+            ModeConfig(cfg.scenes, rescue=cfg.rescue),
+            record=False,
         )
     ]
     attrs: dict[tuple[str, str], list[dict[str, Any]]] = {g: [] for g in groups}

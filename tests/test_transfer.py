@@ -98,3 +98,25 @@ def test_paired_advantage_is_the_mean_difference_on_common_episodes(
             )
         assert paired[world]["n"] <= EPISODES
     assert "| learned-linear | " in (out / "transfer.md").read_text().split("same episodes")[1]
+
+
+@pytest.mark.parametrize("rescue", [True, False])
+def test_the_rescue_switch_reaches_every_job(monkeypatch: pytest.MonkeyPatch, rescue: bool) -> None:
+    import sa_arm.transfer as tr
+    from sa_arm.transfer import TransferConfig
+
+    seen = []
+
+    class _StopError(Exception):
+        pass
+
+    def make_jobs(world, mode, specs, operator, mode_config, **kw):
+        seen.append((world, mode_config.rescue))
+        if len(seen) == 4:
+            raise _StopError
+        return []
+
+    monkeypatch.setattr(tr, "make_jobs", make_jobs)
+    with pytest.raises(_StopError):
+        tr.transfer(TransferConfig(json="", modes="direct,learned", episodes=1, rescue=rescue))
+    assert seen == [(w, rescue) for _ in range(2) for w in ("planar", "arm")]
