@@ -3,7 +3,8 @@
 A :class:`PathField` holds, for one goal and one obstacle layout, the shortest-path distance
 from every cell of a :data:`RESOLUTION` grid over the workspace to the goal. Paths move between
 8-connected cells whose signed distance to every obstacle is at least ``clearance``. Its
-:meth:`PathField.aim` gives the point a short way ahead along that path. The simulated
+:meth:`PathField.aim` gives the point a short way ahead along that path; :class:`PathAims`
+steers straight where the way is clear and keeps one field per goal. The simulated
 noisily optimal operator steers by it (:mod:`sa_arm.operators.pursuit`), and so does the motion
 policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`). Building one takes about 15 ms.
 """
@@ -21,6 +22,8 @@ RESOLUTION = 0.005
 """Cell size of the path grid [m]."""
 LOOKAHEAD = 0.03
 """Default distance along the path of the point :meth:`PathField.aim` returns [m]."""
+SIGHT_SAMPLES = 24
+"""Points along a straight segment at which :class:`PathAims` checks its clearance."""
 
 
 class PathField:
@@ -97,3 +100,37 @@ class PathField:
                 break
             (i, j), travelled = best, travelled + step
         return np.asarray(self.points[i, j])
+
+
+class PathAims:
+    """Where to steer toward a goal: straight at it when the way is clear, else along the path.
+
+    :meth:`aim` returns the goal itself when no obstacle is present or the straight segment to
+    it keeps ``clearance`` at :data:`SIGHT_SAMPLES` points; otherwise the point
+    :data:`LOOKAHEAD` ahead on the :class:`PathField` of that goal and layout (built on first
+    use and kept until :meth:`clear`), or the goal when no path is connected.
+
+    Args:
+        clearance: Clearance of the straight segment and of the path fields [m].
+    """
+
+    def __init__(self, clearance: float) -> None:
+        self.clearance = float(clearance)
+        self._fields: dict[tuple[float, float, bytes], PathField] = {}
+
+    def clear(self) -> None:
+        """Forget the path fields (a new episode)."""
+        self._fields = {}
+
+    def aim(self, p: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """The point (2,) [m] to steer at from ``p`` toward ``goal`` (see the class docstring)."""
+        if not (obstacles[:, 0] > 0.5).any():
+            return goal
+        s = np.linspace(0.0, 1.0, SIGHT_SAMPLES)[:, None]
+        if scene_sdf(p + s * (goal - p), obstacles).min() >= self.clearance:
+            return goal
+        key = (round(float(goal[0]), 6), round(float(goal[1]), 6), obstacles.tobytes())
+        if key not in self._fields:
+            self._fields[key] = PathField(obstacles, goal, self.clearance)
+        aim = self._fields[key].aim(p)
+        return goal if aim is None else aim

@@ -338,13 +338,7 @@ def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> 
             cfg.reuse,
             lambda c=c: _evaluate(cfg, "open", ROBUSTNESS_MODES, corruption=c),
         )
-        sections += [
-            f"### {c}\n",
-            markdown_table(res["results"]),
-            "\nPaired (mode - direct, both corrupted), completion time on episodes both "
-            "completed:\n",
-            _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
-        ]
+        sections += _against_direct(f"### {c}\n", res, "both corrupted")
     sections += [
         "### another operator family: the noisily optimal user\n",
         f"`--operator {OTHER_OPERATOR}` (`sa_arm/operators/pursuit.py`): the shortest "
@@ -358,14 +352,18 @@ def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> 
             cfg.reuse,
             lambda s=scenes: _evaluate(cfg, s, ROBUSTNESS_MODES, operator=OTHER_OPERATOR),
         )
-        sections += [
-            f"#### {scenes}\n",
-            markdown_table(res["results"]),
-            "\nPaired (mode - direct, the same operators), completion time on episodes both "
-            "completed:\n",
-            _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
-        ]
+        sections += _against_direct(f"#### {scenes}\n", res, "the same operators")
     return sections
+
+
+def _against_direct(title: str, res: dict[str, Any], who: str) -> list[str]:
+    """A robustness table of :data:`ROBUSTNESS_MODES` and each mode paired against direct."""
+    return [
+        title,
+        markdown_table(res["results"]),
+        f"\nPaired (mode - direct, {who}), completion time on episodes both completed:\n",
+        _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
+    ]
 
 
 def _paired(paired: dict[str, Any]) -> str:

@@ -36,9 +36,8 @@ from typing import Any
 import numpy as np
 
 from sa_arm.constants import MAX_SPEED
-from sa_arm.geometry import scene_sdf
 from sa_arm.operators.base import OperatorCommand
-from sa_arm.pathfield import PathField
+from sa_arm.pathfield import PathAims
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import Phase, PlanarView
 
@@ -54,7 +53,6 @@ ACCURACY = 0.6
 """The grasp is pressed within this fraction of the grasp (or place) radius [-]."""
 CLEARANCE = 0.015
 """Clearance kept from obstacles by the planned path [m]."""
-_SIGHT_SAMPLES = 24
 
 
 class NoisyPursuit:
@@ -72,26 +70,14 @@ class NoisyPursuit:
         self.noise = float(rng.uniform(*NOISE_RANGE)) * self.speed
         self._episodes = 0
         self._rng = rng
-        self._fields: dict[tuple[float, float], PathField] = {}
+        self._paths = PathAims(CLEARANCE)
         self._target = 0
 
     def reset(self, scene: Scene) -> None:
         self._rng = np.random.default_rng([self.seed, self._episodes])
         self._episodes += 1
         self._target = int(scene.target)
-        self._fields = {}
-
-    def _direction(self, p: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-        if not (obstacles[:, 0] > 0.5).any():
-            return goal - p
-        s = np.linspace(0.0, 1.0, _SIGHT_SAMPLES)[:, None]
-        if scene_sdf(p + s * (goal - p), obstacles).min() >= CLEARANCE:
-            return goal - p
-        key = (round(float(goal[0]), 6), round(float(goal[1]), 6))
-        if key not in self._fields:
-            self._fields[key] = PathField(obstacles, goal, CLEARANCE)
-        aim = self._fields[key].aim(p)
-        return goal - p if aim is None else aim - p
+        self._paths.clear()
 
     def act(self, view: PlanarView) -> OperatorCommand:
         phase = int(view.phase)
@@ -105,7 +91,7 @@ class NoisyPursuit:
         else:  # the world holds the gripper in the grasp and place primitives
             return OperatorCommand(np.zeros(2), False)
         d = float(np.linalg.norm(goal - p))
-        direction = self._direction(p, goal, np.asarray(view.obstacles, dtype=float))
+        direction = self._paths.aim(p, goal, np.asarray(view.obstacles, dtype=float)) - p
         norm = float(np.linalg.norm(direction))
         unit = direction / norm if norm > 1e-9 else np.zeros(2)
         speed = self.speed * min(1.0, max(d / SLOW_RADIUS, MIN_SPEED_FRACTION))

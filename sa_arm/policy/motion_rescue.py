@@ -40,7 +40,7 @@ import numpy as np
 
 from sa_arm.constants import DT, MAX_SPEED, PLACE_RADIUS, STILL_RADIUS
 from sa_arm.geometry import scene_sdf, sdf_gradient
-from sa_arm.pathfield import PathField
+from sa_arm.pathfield import PathAims
 from sa_arm.policy.motion import MotionPolicy
 from sa_arm.policy.motion_shield import shield_np
 from sa_arm.scene import PATH_CLEARANCE
@@ -64,7 +64,6 @@ RESCUE_SPEED = 0.5 * MAX_SPEED
 SLOW_RADIUS = 0.04
 """Within this distance of the goal the rescue speed falls in proportion to it [m]."""
 REACH, CARRY = 0, 2
-_SIGHT_SAMPLES = 24
 
 
 def _maybe_near(p: np.ndarray, obstacles: np.ndarray) -> bool:
@@ -103,7 +102,7 @@ class MotionRescue:
         self._goal = np.full((n, 2), np.inf)
         self._best = np.full(n, np.inf)  # smallest distance to the goal this phase [m]
         self._since = np.zeros(n, dtype=np.int64)  # steps since it last fell by PROGRESS
-        self._fields: dict[tuple[int, float, float], PathField] = {}
+        self._paths = PathAims(CLEARANCE)
 
     def __call__(self, obs: Any, goal: np.ndarray, a_r: np.ndarray) -> np.ndarray:
         """a_r (N, 2) [m/s] with the rescue command on the blocked rows (a copy if any).
@@ -195,14 +194,7 @@ class MotionRescue:
     def _command(self, obs: Any, i: int, goal: np.ndarray) -> np.ndarray:
         p = np.asarray(obs.position[i], dtype=float)
         o = np.asarray(obs.obstacles[i], dtype=float)
-        s = np.linspace(0.0, 1.0, _SIGHT_SAMPLES)[:, None]
-        aim: np.ndarray | None = goal
-        if scene_sdf(p + s * (goal - p), o).min() < CLEARANCE:
-            key = (int(i), round(float(goal[0]), 6), round(float(goal[1]), 6))
-            if key not in self._fields:
-                self._fields[key] = PathField(o, goal, CLEARANCE)
-            aim = self._fields[key].aim(p)
-        direction = (goal if aim is None else aim) - p
+        direction = self._paths.aim(p, goal, o) - p
         norm = float(np.linalg.norm(direction))
         d = float(np.linalg.norm(goal - p))
         speed = RESCUE_SPEED * min(1.0, d / SLOW_RADIUS)
