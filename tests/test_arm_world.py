@@ -8,7 +8,8 @@ import pytest
 
 from sa_arm.constants import DT
 from sa_arm.scene import Scene, sample_scene
-from sa_arm.worlds.arm.constants import ARM_JOINTS
+from sa_arm.worlds.arm.constants import ARM_JOINTS, IK_FAIL_DISTANCE
+from sa_arm.worlds.arm.scripted import corner_passed
 from sa_arm.worlds.arm.tracking import episode_metrics, run_scripted_episode
 from sa_arm.worlds.arm.world import ArmWorld
 from sa_arm.worlds.base import Outcome, Phase, World
@@ -291,3 +292,21 @@ def test_placing_against_an_obstacle_opens_the_paddles_without_touching_it() -> 
     assert episode_metrics(np.array(world.records[:before]))["penetrations"] == 0  # pushing
     assert episode_metrics(np.array(world.records[before:]))["penetrations"] == 0  # placing
     assert episode_metrics(np.array(world.records[before:]))["moving_ticks"] == 0  # primitive
+
+
+def test_scripted_follower_leaves_a_corner_it_overshot() -> None:
+    corner, after = np.array([0.385, 0.235]), np.array([0.385, 0.105])  # next leg: -y
+    assert not corner_passed(np.array([0.380, 0.245]), corner, after)  # before it, 11 mm away
+    assert corner_passed(np.array([0.386, 0.236]), corner, after)  # within the capture radius
+    assert corner_passed(np.array([0.392, 0.231]), corner, after)  # 4 mm down the next leg
+
+
+def test_scripted_corner_is_taken_without_blocking_the_ik(world: ArmWorld) -> None:
+    # obstacles seed 38: the carry turns a corner 3 cm beside an obstacle; chasing the corner
+    # back after an overshoot swung the held block within the IK's collision margin of it
+    scene = sample_scene("obstacles", 38)
+    outcome, records, _ = run_scripted_episode(world, scene)
+    assert outcome == Outcome.SUCCESS
+    m = episode_metrics(records)
+    assert m["ik_failed_ticks"] == 0
+    assert m["ee_max_error_m"] <= IK_FAIL_DISTANCE

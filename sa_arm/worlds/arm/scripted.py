@@ -4,7 +4,9 @@ It visits every non-target object, then the target (and grasps it), then the pla
 places). Each leg is planned on a 5 mm grid over the workspace whose free cells keep the
 gripper's planar footprint (a rectangle: the finger paddles, and the held block during the
 carry, inflated by :data:`MARGIN`) clear of every obstacle; the grid path is shortened by line of
-sight and followed by a proportional controller. Planar commands only: it sees the
+sight and followed by a proportional controller, which brakes for each corner one decision
+period ahead (:data:`~sa_arm.constants.DT`: the command holds that long) and moves on to the next
+waypoint once it is at a corner or beyond it along the next leg. Planar commands only: it sees the
 :class:`~sa_arm.worlds.base.PlanarView`, the scene, and the hidden target (it is the operator).
 """
 
@@ -14,7 +16,7 @@ import heapq
 
 import numpy as np
 
-from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.constants import DT, WORKSPACE_SIZE
 from sa_arm.scene import Scene
 from sa_arm.worlds.arm.constants import IK_MIN_DISTANCE
 from sa_arm.worlds.arm.footprint import hand_footprint, rectangle_clear
@@ -41,7 +43,10 @@ CORNER_SPEED = 0.05
 """Speed at which a waypoint (a corner of the path) is passed [m/s]."""
 CORNER_DECEL = 1.0
 """Deceleration towards a corner [m/s^2]: the arm's jerk-limited smoothing would otherwise
-swing wide of a sharp turn at full speed (by up to v^2 / 2a = 2 cm)."""
+swing wide of a sharp turn at full speed (by up to v^2 / 2a = 2 cm). The braking distance is
+counted from where the gripper will be at the next decision; counted from where it is, the
+gripper reached the corner at 0.16 m/s instead of 0.05 and overshot it by 7 mm (arm-tracking
+``obstacles`` seed 38)."""
 
 
 def footprint(held_side: float | None, margin: float = MARGIN) -> np.ndarray:
@@ -145,6 +150,19 @@ def _plan(
     return [*points, np.asarray(goal, dtype=float)]
 
 
+def corner_passed(p: np.ndarray, corner: np.ndarray, after: np.ndarray) -> bool:
+    """Whether the follower at ``p`` is done with waypoint ``corner`` [m]: within
+    :data:`WAYPOINT_REACHED` of it, or beyond it along the next leg (towards ``after``).
+
+    The second test keeps the follower from circling a corner it overshot: the arm's smoothing
+    carries the gripper a few millimetres past a corner between two decisions, more than the
+    capture radius, and chasing the corner back swung it by up to 2 cm, towards the obstacle
+    the corner goes around.
+    """
+    to_p, leg = p - corner, after - corner
+    return float(np.linalg.norm(to_p)) < WAYPOINT_REACHED or float(to_p @ leg) > 0.0
+
+
 class ScriptedOperator:
     """Visit every object, grasp the target, place it (see module docstring).
 
@@ -181,7 +199,7 @@ class ScriptedOperator:
             self.waypoints = plan(self.scene, p, goal, held)
             self._planned_for = key
         self.waypoints[-1] = goal
-        while len(self.waypoints) > 1 and np.linalg.norm(self.waypoints[0] - p) < WAYPOINT_REACHED:
+        while len(self.waypoints) > 1 and corner_passed(p, self.waypoints[0], self.waypoints[1]):
             self.waypoints.pop(0)
         to_goal = goal - p
         dist = float(np.linalg.norm(to_goal))
@@ -197,6 +215,9 @@ class ScriptedOperator:
         )
         speed = min(self.speed, GAIN * remaining)
         if len(self.waypoints) > 1:  # a corner ahead
-            speed = min(speed, float(np.sqrt(CORNER_SPEED**2 + 2 * CORNER_DECEL * norm_aim)))
+            # the command holds for one decision period: brake for the corner as if the
+            # gripper were already where it will be at the next decision
+            ahead = max(norm_aim - float(np.linalg.norm(view.velocity)) * DT, 0.0)
+            speed = min(speed, float(np.sqrt(CORNER_SPEED**2 + 2 * CORNER_DECEL * ahead)))
         norm = float(np.linalg.norm(aim))
         return (aim / norm * speed if norm > 1e-9 else np.zeros(2)), False
