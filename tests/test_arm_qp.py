@@ -3,6 +3,8 @@ the preassembled :class:`IkProblem` is :func:`mink.build_ik`'s QP element for el
 
 from __future__ import annotations
 
+from collections import Counter
+
 import mink
 import numpy as np
 import pytest
@@ -36,7 +38,7 @@ def _mink(world: ArmWorld, limits: list[mink.Limit]) -> np.ndarray:
 def test_same_velocity_as_mink_while_the_gripper_moves(world: ArmWorld) -> None:
     c = world.controller
     rng = np.random.default_rng(0)
-    active = 0
+    active: Counter[tuple[int, int]] = Counter()
     for i in range(300):
         if i % 30 == 0:  # a new planar velocity every 60 ms, up to the speed cap
             c.set_velocity(np.append(rng.uniform(-0.3, 0.3, 2), 0.0))
@@ -44,12 +46,18 @@ def test_same_velocity_as_mink_while_the_gripper_moves(world: ArmWorld) -> None:
         # The next tick's problem, with a target offset so the velocity limits can bind.
         goal = c.configuration.data.site_xpos[c._site] + rng.normal(0.0, 0.004, 3)
         c.frame_task.set_target(mink.SE3(np.concatenate([c._quat, goal])))
-        ours = solve_ik_step(c.configuration, c._tasks, c.dt, IK_DAMPING, c.limits)
-        ref = _mink(world, c.limits)
-        np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
-        G = c.limits[1].compute_qp_inequalities(c.configuration, c.dt)
-        active += int(np.any(np.abs(G.G @ (ref * c.dt) - G.h) < 1e-9))
-    assert active > 0  # some steps were pressed against the velocity limit
+        # with every limit (the effort limit binds first on such jumps), and without the
+        # effort limit, so that the velocity limit binds
+        for limits in (c.limits, [lim for lim in c.limits if lim is not c.effort_limit]):
+            ours = solve_ik_step(c.configuration, c._tasks, c.dt, IK_DAMPING, limits)
+            ref = _mink(world, limits)
+            np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+            for k, lim in enumerate(limits):
+                G = lim.compute_qp_inequalities(c.configuration, c.dt)
+                active[(len(limits), k)] += int(np.any(np.abs(G.G @ (ref * c.dt) - G.h) < 1e-9))
+    n = len(c.limits)
+    assert active[(n, n - 1)] > 0  # some steps were pressed against the effort limit
+    assert active[(n - 1, 1)] > 0  # and without it, against the velocity limit
 
 
 def test_no_limits_is_the_unconstrained_solution(world: ArmWorld) -> None:
@@ -98,7 +106,7 @@ def test_preassembled_problem_is_minks_bit_for_bit_on_the_arm() -> None:
     tasks, limits = c._tasks, c.limits
     ik = IkProblem(c.configuration, tasks, limits, c.dt, IK_DAMPING)
     assert ik._fast_posture == [False, True]
-    assert ik._limit_kind == ["configuration", "velocity", "generic"]
+    assert ik._limit_kind == ["configuration", "velocity", "generic", "generic"]
     rng = np.random.default_rng(3)
     collision_rows = 0
     c.set_position(c.frame_position() - np.array([0.0, 0.0, HOVER_HEIGHT - 0.01]))
@@ -114,7 +122,7 @@ def test_preassembled_problem_is_minks_bit_for_bit_on_the_arm() -> None:
         np.testing.assert_array_equal(
             ik.solve(), solve_ik_step(c.configuration, tasks, c.dt, IK_DAMPING, limits)
         )
-        collision_rows += int(np.isfinite(ik.inequalities()[1][28:]).sum())
+        collision_rows += int(np.isfinite(ik.inequalities()[1][ik._limit_rows[2]]).sum())
     assert collision_rows > 0  # some pairs were within the detection distance
 
 

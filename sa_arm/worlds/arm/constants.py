@@ -214,6 +214,10 @@ ran up to 11 % past the URDF limit (`learned` with the noisily optimal operator 
 joint ``right_e0``: 1.52-1.67 rad/s against 1.455 commanded and 1.5 allowed; 23 ticks in 40
 episodes). With the mid-tick reference (:meth:`~sa_arm.worlds.arm.world.ArmWorld.tick`) those
 episodes have none. Counted as ``velocity_limit_violations`` in ``sa-arm transfer``."""
+IK_EFFORT_FRACTION: float = 0.8
+"""Fraction of the URDF effort limits the IK step's inverse-dynamics feed-forward may use
+(:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`); the rest is left to the joint PD's
+corrections, which stay within a few N m while the joints track (measured on the arm)."""
 IK_POSITION_COST: float = 1.0
 """FrameTask position cost [cost / m]."""
 IK_ORIENTATION_COST: float = 0.5

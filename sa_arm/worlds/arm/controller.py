@@ -15,7 +15,10 @@ One control tick (period ``dt`` [s], 2 ms by default):
    ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
    CollisionAvoidanceLimit (:class:`~sa_arm.worlds.arm.collision_limit.
    DisplacementCollisionLimit`: gripper and hand vs. table and obstacles, the held-block proxy
-   vs. obstacles), solver daqp (called directly: :mod:`sa_arm.worlds.arm.qp`).
+   vs. obstacles) and a :class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit` (the step's
+   inverse-dynamics feed-forward within :data:`~sa_arm.worlds.arm.constants.
+   IK_EFFORT_FRACTION` of the URDF effort; dropped for a tick that has no step within it),
+   solver daqp (called directly: :mod:`sa_arm.worlds.arm.qp`).
    ``q_cmd += v dt``.
    The IK target is the smoothed target, but at most
    :data:`~sa_arm.worlds.arm.constants.IK_STEP_LIMIT` from the commanded frame.
@@ -48,6 +51,7 @@ from sa_arm.worlds.arm.constants import (
     IK_COLLISION_TIME_CONSTANT,
     IK_DAMPING,
     IK_DETECTION_DISTANCE,
+    IK_EFFORT_FRACTION,
     IK_FAIL_DISTANCE,
     IK_MIN_DISTANCE,
     IK_ORIENTATION_COST,
@@ -63,6 +67,7 @@ from sa_arm.worlds.arm.constants import (
 )
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
+from sa_arm.worlds.arm.torque_limit import TorqueLimit
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
 GRIPPER_GEOMS = (
@@ -81,12 +86,15 @@ class TickReport:
     Attributes:
         ik_failed: The QP had no solution, or the commanded frame is off the target.
         no_solution: ``mink.NoSolutionFound`` was raised.
+        effort_relaxed: The step within the actuators' effort had no solution, so the step was
+            solved without that limit (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
         edge_stop: The target was clamped at the table-rectangle edge.
         target_error: Distance from the commanded frame to the smoothed target [m].
     """
 
     ik_failed: bool = False
     no_solution: bool = False
+    effort_relaxed: bool = False
     edge_stop: bool = False
     target_error: float = 0.0
 
@@ -139,6 +147,8 @@ class TaskSpaceController:
                 collision_detection_distance=IK_DETECTION_DISTANCE,
             ),
         ]
+        self.effort_limit = TorqueLimit(lim.effort, IK_EFFORT_FRACTION)
+        self.limits.append(self.effort_limit)
         self._ik = IkProblem(self.configuration, self._tasks, self.limits, self.dt, IK_DAMPING)
         self._proxy = ik_model.geom(HELD_PROXY).id
         # The proxy and the paddles are re-posed at run time: their frames must be computed
@@ -317,6 +327,26 @@ class TaskSpaceController:
         self.target = p
         return edge
 
+    def set_dynamics(self, mass: np.ndarray, bias: np.ndarray) -> None:
+        """The arm's joint-space inertia (7, 7) [kg m^2] and bias less passive forces (7,)
+        [N m] at the present state, for the next tick's effort limit (:class:`~sa_arm.worlds.
+        arm.torque_limit.TorqueLimit`; without them the step is not limited by effort)."""
+        self.effort_limit.set_dynamics(mass, bias, self.qd_cmd)
+
+    def _solve(self, report: TickReport) -> np.ndarray:
+        """One IK step; without the effort limit if no step within it exists."""
+        try:
+            return self._ik.solve()
+        except mink.NoSolutionFound:
+            if not self.effort_limit.has_dynamics:
+                raise
+        report.effort_relaxed = True
+        self.effort_limit.relaxed = True
+        try:
+            return self._ik.solve()
+        finally:
+            self.effort_limit.relaxed = False
+
     def tick(self) -> TickReport:
         """Smooth the target, solve one IK step and integrate ``q_cmd``."""
         report = TickReport(edge_stop=self._smooth())
@@ -330,7 +360,7 @@ class TaskSpaceController:
         goal = self.target if dist <= IK_STEP_LIMIT else frame + lead * (IK_STEP_LIMIT / dist)
         task.set_target(mink.SE3(np.concatenate([self._quat, goal])))
         try:
-            v = self._ik.solve()
+            v = self._solve(report)
         except mink.NoSolutionFound:
             report.no_solution = True
             v = np.zeros(7)

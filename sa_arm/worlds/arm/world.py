@@ -143,6 +143,7 @@ class ArmWorld:
         self._site = model.site(EE_FRAME).id
         self._qacc = np.zeros(model.nv)
         self._tau = np.zeros(model.nv)
+        self._mass = np.zeros((model.nv, model.nv))
         self._rel_quat = np.zeros(4)
         self._block_body = np.array([model.body(f"block_{i}").id for i in range(4)])
         self._block_geom = np.array([model.geom(f"block_{i}").id for i in range(4)])
@@ -258,6 +259,11 @@ class ArmWorld:
         if self.phase == Phase.CARRY:
             self._sync_held_proxy()
         qd_prev = c.qd_cmd
+        d = self.data
+        arm = self._dadr
+        mujoco.mj_fullM(self.model, d, self._mass)
+        bias = d.qfrc_bias[arm] - d.qfrc_passive[arm]
+        c.set_dynamics(self._mass[arm, arm], bias)  # the step's feed-forward within the effort
         report = c.tick()
         # Inverse-dynamics feed-forward: tau = M(q) qdd_cmd + bias - passive (Coriolis and
         # gravity, less gravcomp and joint damping), passed through the position actuator as an
@@ -267,10 +273,9 @@ class ArmWorld:
         # (qd_prev + qd_cmd) / 2 (the feed-forward's constant acceleration). Referenced to the
         # tick's end instead, the PD pushed on top of the feed-forward and the joints ran ~0.7
         # tick ahead of their command, past the velocity limits at the IK's 0.97 of them.
-        d = self.data
-        self._qacc[self._dadr] = (c.qd_cmd - qd_prev) * self.control_rate
+        self._qacc[arm] = (c.qd_cmd - qd_prev) * self.control_rate
         mujoco.mj_mulM(self.model, d, self._tau, self._qacc)
-        tau = self._tau[self._dadr] + d.qfrc_bias[self._dadr] - d.qfrc_passive[self._dadr]
+        tau = self._tau[arm] + bias
         q_ref = c.q_cmd - (0.5 * self.tick_dt) * c.qd_cmd
         d.ctrl[self._act] = q_ref + FEEDFORWARD * (0.5 * (c.qd_cmd + qd_prev)) + tau * INV_KP
         for _ in range(self.substeps):
