@@ -213,7 +213,10 @@ Until 2026-12-17 the joint PD was referenced to the end of each tick, and at thi
 ran up to 11 % past the URDF limit (`learned` with the noisily optimal operator on the arm,
 joint ``right_e0``: 1.52-1.67 rad/s against 1.455 commanded and 1.5 allowed; 23 ticks in 40
 episodes). With the mid-tick reference (:meth:`~sa_arm.worlds.arm.world.ArmWorld.tick`) those
-episodes have none. Counted as ``velocity_limit_violations`` in ``sa-arm transfer``."""
+episodes have none. The re-aggregated arbiters of 2026-12-17 found another cause (35 ticks in
+the same 40 episodes): a joint's jump at another's velocity cap needing more than the
+actuators' effort, now excluded by :data:`IK_EFFORT_FRACTION`. Counted as
+``velocity_limit_violations`` in ``sa-arm transfer``."""
 IK_EFFORT_FRACTION: float = 0.8
 """Fraction of the URDF effort limits the IK step's inverse-dynamics feed-forward may use
 (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`); the rest is left to the joint PD's
