@@ -148,6 +148,9 @@ class TaskSpaceController:
             ),
         ]
         self.effort_limit = TorqueLimit(lim.effort, IK_EFFORT_FRACTION)
+        # Two assemblies of the QP: without the effort rows (most ticks need no more), and
+        # with them (:meth:`_solve`)
+        self._ik_free = IkProblem(self.configuration, self._tasks, self.limits, self.dt, IK_DAMPING)
         self.limits.append(self.effort_limit)
         self._ik = IkProblem(self.configuration, self._tasks, self.limits, self.dt, IK_DAMPING)
         self._proxy = ik_model.geom(HELD_PROXY).id
@@ -334,18 +337,21 @@ class TaskSpaceController:
         self.effort_limit.set_dynamics(mass, bias, self.qd_cmd)
 
     def _solve(self, report: TickReport) -> np.ndarray:
-        """One IK step; without the effort limit if no step within it exists."""
+        """One IK step within the effort limit; without it if no step within it exists.
+
+        The QP is strictly convex (damped), so when the optimum without the effort rows
+        satisfies them it is also the optimum with them: the rows are only assembled and solved
+        for the ticks whose unlimited step would need more than the effort fraction.
+        """
+        v = self._ik_free.solve()
+        limit = self.effort_limit
+        if not limit.has_dynamics or limit.admits(v, self.dt):
+            return v
         try:
             return self._ik.solve()
         except mink.NoSolutionFound:
-            if not self.effort_limit.has_dynamics:
-                raise
-        report.effort_relaxed = True
-        self.effort_limit.relaxed = True
-        try:
-            return self._ik.solve()
-        finally:
-            self.effort_limit.relaxed = False
+            report.effort_relaxed = True
+            return v
 
     def tick(self) -> TickReport:
         """Smooth the target, solve one IK step and integrate ``q_cmd``."""

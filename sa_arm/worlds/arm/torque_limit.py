@@ -47,13 +47,13 @@ class TorqueLimit(mink.Limit):
 
     def __init__(self, effort: np.ndarray, fraction: float) -> None:
         self.bound = fraction * np.asarray(effort, dtype=float)
+        self._loose = (self.bound * (1.0 + 1e-9)).tolist()
         n = len(self.bound)
         self._G = np.zeros((2 * n, n))
         self._h = np.full(2 * n, UNBOUNDED)
         self._mass: np.ndarray | None = None
         self._bias = np.zeros(n)
         self._velocity = np.zeros(n)
-        self.relaxed = False
 
     @property
     def has_dynamics(self) -> bool:
@@ -67,10 +67,23 @@ class TorqueLimit(mink.Limit):
         self._bias = bias
         self._velocity = velocity
 
+    def admits(self, v: np.ndarray, dt: float) -> bool:
+        """Whether the commanded velocity ``v`` (nv,) [rad/s] of a step of ``dt`` [s] needs at
+        most the bound: ``|M (v - v_prev) / dt + b| <= f tau_max`` (to 1e-9 relative)."""
+        if self._mass is None:
+            return True
+        inv = 1.0 / dt
+        change = np.dot(self._mass, v - self._velocity).tolist()  # M (v - v_prev) [N m s]
+        # Python floats for the 7 comparisons: a third of the cost of the numpy reductions
+        for m_dv, b, bound in zip(change, self._bias.tolist(), self._loose, strict=True):
+            if abs(m_dv * inv + b) > bound:
+                return False
+        return True
+
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
         n = len(self.bound)
         G, h = self._G, self._h
-        if self._mass is None or self.relaxed:
+        if self._mass is None:
             G[:] = 0.0
             h[:] = UNBOUNDED
             return Constraint(G=G, h=h)
