@@ -24,7 +24,9 @@ other limits'):
 
 ``f`` is :data:`~sa_arm.worlds.arm.constants.IK_EFFORT_FRACTION`: the rest of the effort is left
 to the PD's corrections. The world gives ``M`` and ``b`` each tick (:meth:`set_dynamics`);
-without them the rows are inactive (``h`` at DAQP's infinity), e.g. for a bare controller.
+without them the rows are inactive (``h`` at DAQP's infinity), e.g. for a bare controller. The
+controller solves the QP with these rows only when the step without them is not
+:meth:`admits`-ible (:meth:`~sa_arm.worlds.arm.controller.TaskSpaceController._solve`).
 """
 
 from __future__ import annotations
