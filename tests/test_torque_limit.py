@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-import pytest
 
 from sa_arm.scene import sample_scene
 from sa_arm.worlds.arm.constants import IK_DAMPING, IK_EFFORT_FRACTION, arm_limits
@@ -68,17 +67,15 @@ def test_no_step_within_the_effort_is_solved_without_it() -> None:
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("limited", [True, False])
-def test_effort_limit_rows_need_the_dynamics(limited: bool) -> None:
+def test_effort_limit_rows_need_the_dynamics() -> None:
     world = ArmWorld()
     world.reset(sample_scene("open", 4))  # builds the controller; no tick yet
     c = world.controller
     G = c.effort_limit.compute_qp_inequalities(c.configuration, c.dt)
     assert G.h is not None and np.all(G.h >= 1e29)  # no dynamics given yet: inactive rows
-    if limited:
-        c.set_dynamics(np.eye(7), np.zeros(7))
-        G = c.effort_limit.compute_qp_inequalities(c.configuration, c.dt)
-        assert G.h is not None
-        np.testing.assert_allclose(
-            G.h[:7], c.dt**2 * IK_EFFORT_FRACTION * arm_limits().effort, rtol=1e-12
-        )
+    c.set_dynamics(np.eye(7), np.zeros(7))
+    G = c.effort_limit.compute_qp_inequalities(c.configuration, c.dt)
+    assert G.h is not None
+    np.testing.assert_allclose(
+        G.h[:7], c.dt**2 * IK_EFFORT_FRACTION * arm_limits().effort, rtol=1e-12
+    )

@@ -86,8 +86,8 @@ class TickReport:
     Attributes:
         ik_failed: The QP had no solution, or the commanded frame is off the target.
         no_solution: ``mink.NoSolutionFound`` was raised.
-        effort_relaxed: The step within the actuators' effort had no solution, so the step was
-            solved without that limit (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
+        effort_relaxed: No step within the actuators' effort exists, so the step without that
+            limit was kept (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
         edge_stop: The target was clamped at the table-rectangle edge.
         target_error: Distance from the commanded frame to the smoothed target [m].
     """

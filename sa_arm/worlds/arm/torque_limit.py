@@ -35,8 +35,11 @@ import mink
 import numpy as np
 from mink.limits.limit import Constraint
 
-UNBOUNDED = 1e30
-"""Right-hand side of an inactive row (DAQP's infinity, as in :mod:`~sa_arm.worlds.arm.qp`)."""
+from sa_arm.worlds.arm.qp import LOWER_UNBOUNDED
+
+UNBOUNDED = -LOWER_UNBOUNDED
+"""Right-hand side of an inactive row: DAQP's infinity, the bound :mod:`~sa_arm.worlds.arm.qp`
+passes as the rows' lower side."""
 
 
 class TorqueLimit(mink.Limit):
