@@ -406,11 +406,10 @@ EVAL_SET_SIZE = 200
 
 def eval_scene_set(family: str) -> list[Scene]:
     """The shipped, fixed evaluation scenes of ``family`` (``assets/scenes/<family>.json``)."""
-    from importlib.resources import files
+    from sa_arm.resources import asset_dir
 
     check_family(family)
-    path = files("sa_arm.assets").joinpath("scenes", f"{family}.json")
-    return load_scene_set(Path(str(path)))
+    return load_scene_set(asset_dir() / "scenes" / f"{family}.json")
 
 
 def _pair(value: Any, name: str) -> tuple[float, float]:

@@ -63,9 +63,9 @@ def bench_optimizer(problems: int = 200, seed: int = 0) -> dict[str, dict[str, A
 
 
 def _default_checkpoint() -> Path:
-    from importlib.resources import files
+    from sa_arm.policy.defaults import checkpoint_dir
 
-    return Path(str(files("sa_arm.assets").joinpath("checkpoints", "motion_obstacles.pt")))
+    return checkpoint_dir() / "motion_obstacles.pt"
 
 
 def bench_motion(

@@ -11,10 +11,10 @@
 
 from __future__ import annotations
 
-from importlib.resources import files
 from pathlib import Path
 
 from sa_arm.errors import CheckpointError
+from sa_arm.resources import asset_dir
 
 DEFAULTS: dict[str, dict[str, str]] = {
     "motion": {"open": "motion_open.pt", "obstacles": "motion_obstacles.pt"},
@@ -25,7 +25,7 @@ DEFAULTS: dict[str, dict[str, str]] = {
 
 def checkpoint_dir() -> Path:
     """The shipped checkpoint folder (``assets/checkpoints``)."""
-    return Path(str(files("sa_arm.assets").joinpath("checkpoints")))
+    return asset_dir() / "checkpoints"
 
 
 def default_checkpoint(network: str, scenes: str, overrides: dict[str, str] | None = None) -> Path:

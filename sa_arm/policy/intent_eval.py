@@ -20,13 +20,12 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass
-from importlib.resources import files
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sa_arm import __version__
+from sa_arm.policy.defaults import checkpoint_dir
 from sa_arm.policy.intent_baselines import bayes_scores, fit_beta, nearest_scores
 from sa_arm.policy.intent_data import IntentSequences, from_episodes
 from sa_arm.policy.intent_metrics import (
@@ -80,8 +79,8 @@ class IntentEvalConfig:
 
 def shipped_checkpoints() -> list[str]:
     """Paths of the shipped intent checkpoints that exist."""
-    root = files("sa_arm.assets").joinpath("checkpoints")
-    return [str(root.joinpath(n)) for n in SHIPPED if Path(str(root.joinpath(n))).is_file()]
+    root = checkpoint_dir()
+    return [str(root / n) for n in SHIPPED if (root / n).is_file()]
 
 
 def direct_sequences(
