@@ -195,11 +195,17 @@ def _torch_maps(net: IntentNet, q: dict[str, np.ndarray]) -> np.ndarray:
     return maps.double().numpy()
 
 
-@pytest.mark.parametrize("scene_skip", [True, False])
-def test_one_episode_kernel_equals_the_torch_forward(scene_skip: bool) -> None:
+@pytest.mark.parametrize(
+    ("scene_skip", "object_hidden", "mixture"),
+    [(True, 0, False), (False, 0, False), (True, 5, False), (True, 5, True), (True, 0, True)],
+)
+def test_one_episode_kernel_equals_the_torch_forward(
+    scene_skip: bool, object_hidden: int, mixture: bool
+) -> None:
     """Batch 1 runs its own kernel (fused products, read-out on unnormalised maps, rows of the
-    read-out rebuilt only for the object that moves in the carry half of the sequence)."""
-    net = _random_net(scene_skip=scene_skip)
+    read-out rebuilt only for the object that moves in the carry half of the sequence; the
+    mixture's scores from the raster masses under each object, without forming the map)."""
+    net = _random_net(scene_skip=scene_skip, object_hidden=object_hidden, mixture=mixture)
     b, t = 3, 8
     q = _sequence(b, t)
     want = _torch_maps(net, q)
@@ -208,12 +214,14 @@ def test_one_episode_kernel_equals_the_torch_forward(scene_skip: bool) -> None:
     assert pred.dtype == np.float64
     for i in range(b):
         one = {k: v[i : i + 1] for k, v in q.items()}
-        pred.reset(1)
-        for k in range(t):
-            out = _step(pred, one, k, one["objects"], return_heatmap=True)
-            np.testing.assert_allclose(out.heatmap[0], want[i, k], atol=1e-12)
-            under = read_scores(want[i, k], q["objects"][i, k], sides[i, k])
-            np.testing.assert_allclose(out.scores[0], under, atol=1e-12)
+        for heatmap in (True, False):  # the scores do not depend on forming the map
+            pred.reset(1)
+            for k in range(t):
+                out = _step(pred, one, k, one["objects"], return_heatmap=heatmap)
+                if heatmap:
+                    np.testing.assert_allclose(out.heatmap[0], want[i, k], atol=1e-12)
+                under = read_scores(want[i, k], q["objects"][i, k], sides[i, k])
+                np.testing.assert_allclose(out.scores[0], under, atol=1e-12)
 
 
 def test_a_float32_network_runs_in_float32() -> None:

@@ -4,7 +4,8 @@
 tap: output pixel ``(2m + a, 2n + b)`` only sees inputs ``(m + d, n + e)``,
 ``d, e in {-1, 0, 1}``, through tap ``k(a, d)`` with ``k(0, 0) = 1, k(0, -1) = 3, k(1, 1) = 0,
 k(1, 0) = 2`` (from ``y = 2 i - 1 + k``), i.e. four taps per output pixel (the sub-pixel view of
-Shi et al. 2016). :class:`OneEpisode` is the predictor's whole step at batch 1, the live loops.
+Shi et al. 2016). :class:`OneEpisode` is the predictor's whole step at batch 1, the live loops,
+with :class:`ObjectCell`, the object-wise LSTM's step, for the models that have one.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from sa_arm.constants import N_OBJECTS
-from sa_arm.policy.intent import axis_masks, check_features
+from sa_arm.policy.intent import PER_OBJECT, axis_masks, check_features
 
 if TYPE_CHECKING:
     from sa_arm.policy.intent_predictor import IntentPredictor
@@ -105,8 +106,55 @@ class TapDeconv:
         return out.reshape(n, self.c_out, 2 * s, 2 * s) + self.bias
 
 
+class ObjectCell:
+    """The object-wise LSTM of one episode (:meth:`IntentPredictor._object_step` at batch 1).
+
+    The four slots are the rows of one product ``[f_i | |v| |a_u| | h_i | 1] @ [W_own; W_speed;
+    W_h; b]`` (4, 4 H_o), and the raster-weight term ``w . h_i + b`` is a second product on the
+    ``[h_i | 1]`` columns of the same buffer, where the cell writes ``h_i``.
+    """
+
+    def __init__(self, pred: IntentPredictor) -> None:
+        dt, ho = pred.dtype, pred.object_hidden
+        speeds = 2
+        self.w = np.concatenate([pred._wxo_own, pred._wxo_speed, pred._who, pred._bo[None]])
+        self.w_out = np.append(pred._wout, pred._bout).astype(dt)  # (H_o + 1,)
+        self.xo = np.zeros((N_OBJECTS, PER_OBJECT + speeds + ho + 1), dtype=dt)
+        k = PER_OBJECT + speeds
+        self.own, self.speeds = self.xo[:, :PER_OBJECT], self.xo[:, PER_OBJECT:k]
+        self.h, self.h1 = self.xo[:, k : k + ho], self.xo[:, k:]
+        self.c = np.zeros((N_OBJECTS, ho), dtype=dt)
+        self.z = np.zeros((N_OBJECTS, 4 * ho), dtype=dt)
+        self.s = np.zeros((N_OBJECTS, 4 * ho), dtype=dt)
+        self.s_i, self.s_f = self.s[:, :ho], self.s[:, ho : 2 * ho]
+        self.z_g, self.s_o = self.z[:, 2 * ho : 3 * ho], self.s[:, 3 * ho :]
+        self.out = np.zeros(N_OBJECTS, dtype=dt)
+
+    def reset(self) -> tuple[np.ndarray, np.ndarray]:
+        """Zero the state; views ``(h_o, c_o)`` (4, H_o) of it for the predictor."""
+        self.xo[:] = 0.0
+        self.xo[:, -1] = 1.0
+        self.c[:] = 0.0
+        return self.h, self.c
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        """Advance on the step's features ``x`` (F,): the raster-weight terms (4,)."""
+        self.own[:] = x[6 : 6 + PER_OBJECT * N_OBJECTS].reshape(N_OBJECTS, PER_OBJECT)
+        self.speeds[:] = np.hypot(x[2:5:2], x[3:6:2])  # |v|, |a_u| [m/s], every slot
+        z, s, c = self.z, self.s, self.c
+        np.matmul(self.xo, self.w, out=z)
+        np.tanh(z, out=z)  # pre-halved i, f, o sums, as in the global LSTM
+        np.multiply(z, 0.5, out=s)
+        s += 0.5
+        c *= self.s_f
+        c += self.s_i * self.z_g
+        np.tanh(c, out=self.h)
+        self.h *= self.s_o
+        return np.matmul(self.h1, self.w_out, out=self.out)
+
+
 class OneEpisode:
-    """The step of one episode (batch 1, the live loops) for the plain and scene-skip decoders.
+    """The step of one episode (batch 1, the live loops) for every decoder.
 
     The same function as :meth:`IntentPredictor._advance` plus the read-out, on preallocated
     buffers of the predictor's precision, in ~25 numpy calls instead of ~70:
@@ -115,7 +163,11 @@ class OneEpisode:
     - ``fc`` and the scene-skip weights ``beta`` are one product on ``h``;
     - the skip term is one product ``R beta`` with ``R[(i, j), k] = e_x[k, i] e_y[k, j]``, and
       the read-out is ``c = M e / sum(e)`` with ``M[k, (i, j)] = m_x[k, i] m_y[k, j]`` on the
-      unnormalised ``e = exp(l - max l)``; ``R`` and ``M`` are rebuilt when an object moves.
+      unnormalised ``e = exp(l - max l)``; ``R`` and ``M`` are rebuilt when an object moves;
+    - the object-wise LSTM (:class:`ObjectCell`) adds its terms to ``beta`` before ``R beta``;
+    - the mixture decoder's scores need no map: with ``pi = softmax(beta)`` and ``K`` the
+      unit-mass rasters (rows of ``R^T``), ``c = pi_free M e / sum(e) + A pi_goals`` with
+      ``A = M K^T`` (4, 5), rebuilt with ``M`` and ``R``; the map is only formed if asked for.
     """
 
     def __init__(self, pred: IntentPredictor) -> None:
@@ -156,12 +208,18 @@ class OneEpisode:
         self.masks = self.read[:N_OBJECTS].reshape(N_OBJECTS, pred.grid, pred.grid)
         self.rasters = np.zeros((N_OBJECTS + 1, pred.grid, pred.grid), dtype=dt)  # R^T
         self.rasters_t = self.rasters.reshape(N_OBJECTS + 1, g2)
+        self.mixture = pred.mixture
+        self.mass = np.zeros((N_OBJECTS, N_OBJECTS + 1), dtype=dt)  # A = M K^T (mixture)
+        self.objects = ObjectCell(pred) if pred.object_hidden else None
 
     def reset(self) -> tuple[np.ndarray, np.ndarray]:
-        """Zero the LSTM state; views ``(h, c)`` (1, H) of it for the predictor."""
+        """Zero the LSTM states; views ``(h, c)`` (1, H) of the global one for the predictor
+        (the object-wise one's: :attr:`objects`)."""
         self.xh1[:] = 0.0
         self.xh1[-1] = 1.0
         self.c[:] = 0.0
+        if self.objects is not None:
+            self.objects.reset()
         self.scene: tuple[list[list[float]], list[float], list[float]] | None = None
         return self.h[None], self.c[None]
 
@@ -176,10 +234,13 @@ class OneEpisode:
         last, self.scene = self.scene, scene
         if last is None or scene[1:] != last[1:]:  # a new scene: every row
             self._rows(objects[0], sides[0], np.concatenate([objects[0], place]))
-            return
-        for k, (now, then) in enumerate(zip(scene[0], last[0], strict=True)):
-            if now != then:
-                self._rows(objects[0, k : k + 1], sides[0, k : k + 1], objects[0, k : k + 1], k)
+        else:
+            for k, (now, then) in enumerate(zip(scene[0], last[0], strict=True)):
+                if now != then:
+                    o, s = objects[0, k : k + 1], sides[0, k : k + 1]
+                    self._rows(o, s, o, k)
+        if self.mixture:
+            np.matmul(self.read[:N_OBJECTS], self.rasters_t.T, out=self.mass)
 
     def _rows(self, o: np.ndarray, sides: np.ndarray, goals: np.ndarray, k: int = 0) -> None:
         """Rows ``k, k + 1, ...`` of ``M`` (objects ``o`` (K, 2), ``sides`` (K,) [m]) and of
@@ -188,6 +249,8 @@ class OneEpisode:
         np.multiply(mx[:, :, None], my[:, None, :], out=self.masks[k : k + len(o)])
         if self.pred._skip:
             ex, ey = self.pred._raster_factors(goals)
+            if self.mixture:  # unit mass, as in IntentPredictor._goal_rasters
+                ex, ey = ex / ex.sum(-1, keepdims=True), ey / ey.sum(-1, keepdims=True)
             np.multiply(ex[:, :, None], ey[:, None, :], out=self.rasters[k : k + len(goals)])
 
     def step(self, row: list[float], heatmap: bool) -> tuple[np.ndarray, np.ndarray | None]:
@@ -209,6 +272,8 @@ class OneEpisode:
         np.tanh(c, out=h)
         h *= self.s_o
         np.matmul(self.h1, self.w_head, out=self.head)
+        if self.objects is not None:
+            self.beta[:N_OBJECTS] += self.objects.step(x)
         np.maximum(self.fc, 0.0, out=self.fc)
         self.pred._d1.one(self.fc_map, out=self.y1)
         np.maximum(self.y1, 0.0, out=self.y1)
@@ -216,13 +281,28 @@ class OneEpisode:
         np.matmul(d2.wt, self.y1_map, out=d2._products)
         taps2 = self.taps2
         np.take(d2.z_one, self.idx2, out=taps2[:4], mode="clip")
-        if self.pred._skip:
+        if self.pred._skip and not self.mixture:
             np.matmul(self.beta, self.rasters_t, out=taps2[4])
         e = np.add.reduce(taps2, axis=0, out=self.logits)
         e -= e.max()
         np.exp(e, out=e)
         read = np.matmul(self.read, e)  # (c_1 ... c_4, sum e), unnormalised
+        if self.mixture:
+            return self._mixture(e, read, heatmap)
         scores = read[:N_OBJECTS] / read[N_OBJECTS]
         if not heatmap:
             return scores[None], None
         return scores[None], (e / read[N_OBJECTS]).reshape(1, self.pred.grid, self.pred.grid)
+
+    def _mixture(
+        self, e: np.ndarray, read: np.ndarray, heatmap: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The mixture decoder's scores (and map) from the free part's unnormalised ``e``."""
+        pi = np.exp(self.beta - self.beta.max())
+        pi /= pi.sum()
+        free, goals = pi[-1] / read[N_OBJECTS], pi[:-1]
+        scores = free * read[:N_OBJECTS] + self.mass @ goals
+        if not heatmap:
+            return scores[None], None
+        p = free * e + goals @ self.rasters_t
+        return scores[None], p.reshape(1, self.pred.grid, self.pred.grid)

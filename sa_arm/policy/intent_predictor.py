@@ -83,15 +83,6 @@ def _goal_one(window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array([sums.index(top)]), np.array([conf])
 
 
-def _softmax_one(logits: np.ndarray) -> np.ndarray:
-    """Softmax over all cells of one (1, G, G) map, in place: the batched path's operations."""
-    flat = logits.reshape(-1)
-    np.subtract(flat, flat.max(), out=flat)
-    np.exp(flat, out=flat)
-    flat /= flat.sum()
-    return logits
-
-
 DEFAULT_SIDE = 0.04
 """Object side assumed when a caller gives none [m] (the middle of the sampled range)."""
 
@@ -156,7 +147,7 @@ class IntentPredictor:
         self._centres = sd["centres"]
         self._sigma = net.cfg.raster_sigma * net.cfg.workspace[0] / net.cfg.grid
         self.hidden = net.cfg.hidden
-        self._one = OneEpisode(self) if not (self.object_hidden or self.mixture) else None
+        self._one = OneEpisode(self)
         self.reset(1)
 
     def _cast(self, a: np.ndarray) -> np.ndarray:
@@ -187,13 +178,16 @@ class IntentPredictor:
     def reset(self, n: int) -> None:
         """Start ``n`` episodes (zero LSTM state, empty score window)."""
         self.n = int(n)
-        if self.n == 1 and self._one is not None:  # the one-episode kernel's own buffers
+        if self.n == 1:  # the one-episode kernel's own buffers
             self.h, self.c = self._one.reset()
         else:
             self.h = np.zeros((self.n, self.hidden), dtype=self.dtype)
             self.c = np.zeros((self.n, self.hidden), dtype=self.dtype)
-        self.h_o = np.zeros((self.n * N_OBJECTS, self.object_hidden), dtype=self.dtype)
-        self.c_o = np.zeros((self.n * N_OBJECTS, self.object_hidden), dtype=self.dtype)
+        if self.n == 1 and self._one.objects is not None:
+            self.h_o, self.c_o = self._one.objects.h, self._one.objects.c
+        else:
+            self.h_o = np.zeros((self.n * N_OBJECTS, self.object_hidden), dtype=self.dtype)
+            self.c_o = np.zeros((self.n * N_OBJECTS, self.object_hidden), dtype=self.dtype)
         self._buf = np.zeros((self.n, self.window, N_OBJECTS))
         self.start = np.zeros((self.n, 2))
         self.t = 0
@@ -250,7 +244,7 @@ class IntentPredictor:
             else np.asarray(object_sides, float).reshape(n, N_OBJECTS)
         )
         key = (obj.tobytes(), sides.tobytes(), place_.tobytes())
-        if self._one is not None and n == 1:
+        if n == 1:
             row = self._features_row(p, vel, u, obj, place_, hl, obs)
             if key != self._mask_key:  # objects only move when held
                 self._mask_key = key
@@ -417,16 +411,13 @@ class IntentPredictor:
         return e.reshape(free.shape) + (pi[:, :k, None] * kx).transpose(0, 2, 1) @ ky
 
     def _advance(self, x: np.ndarray) -> np.ndarray:
-        """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities."""
+        """LSTM cell + decoder + softmax: (N, F) features -> (N, G, G) probabilities (N > 1;
+        one episode runs :class:`~sa_arm.policy.intent_kernels.OneEpisode`)."""
         h, self.c = _lstm_cell(x @ self._wx + self.h @ self._wh + self._b, self.c)
         self.h = h
         y = np.maximum(h @ self._wfc + self._bfc, 0.0)
-        if len(h) == 1:  # the unpadded taps on (C, pixels) maps, no batch axis
-            y = self._d1.one(y.reshape(self._c0, -1))
-            logits = self._d2.one(np.maximum(y, 0.0)).reshape(1, self.grid, self.grid)
-        else:
-            y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
-            logits = self._d2(np.maximum(y, 0.0))[:, 0]
+        y = self._d1(y.reshape(len(h), self._c0, self._base, self._base))
+        logits = self._d2(np.maximum(y, 0.0))[:, 0]
         if self._rasters is not None:
             ex, ey = self._rasters
             beta = h @ self._wb + self._bb
@@ -434,12 +425,7 @@ class IntentPredictor:
                 beta[:, :N_OBJECTS] += self._object_step(x)
             if self.mixture:
                 return self._mixture(logits, beta, ex, ey)
-            if len(h) == 1:  # the same sums on 2-D maps, in place
-                logits[0] += (beta[0, :, None] * ex[0]).T @ ey[0]
-                return _softmax_one(logits)
             logits = logits + (beta[:, :, None] * ex).transpose(0, 2, 1) @ ey
-        if len(h) == 1:
-            return _softmax_one(logits)
         flat = logits.reshape(len(h), -1)
         e = np.exp(flat - flat.max(1, keepdims=True))
         return (e / e.sum(1, keepdims=True)).reshape(logits.shape)
