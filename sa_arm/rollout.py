@@ -375,16 +375,28 @@ def make_jobs(
     max_steps: int = MAX_STEPS,
     record: bool = True,
     chunk_size: int | None = None,
+    world_options: dict[str, Any] | None = None,
 ) -> list[RolloutJob]:
-    """Split episodes into fixed-size jobs (:data:`CHUNK_SIZE`, or :data:`ARM_CHUNK_SIZE`)."""
+    """Split episodes into fixed-size jobs (:data:`CHUNK_SIZE`, or :data:`ARM_CHUNK_SIZE`).
+
+    ``world_options``: keyword arguments of the world (the arm's, e.g. ``ee_max_jerk``)."""
     if world not in WORLDS:
         raise UnknownNameError("world", world, WORLDS)
+    if world_options and world != "arm":
+        raise ValueError(f"world_options {sorted(world_options)}: only the arm world takes options")
     operator.check()
     if chunk_size is None:
         chunk_size = CHUNK_SIZE if world == "planar" else ARM_CHUNK_SIZE
     return [
         RolloutJob(
-            world, mode, tuple(specs[i : i + chunk_size]), operator, mode_config, max_steps, record
+            world,
+            mode,
+            tuple(specs[i : i + chunk_size]),
+            operator,
+            mode_config,
+            max_steps,
+            record,
+            dict(world_options or {}),
         )
         for i in range(0, len(specs), chunk_size)
     ]

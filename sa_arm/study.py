@@ -189,6 +189,8 @@ class EvaluateConfig:
         arbitration: Arbitration checkpoint override.
         rescue: The motion policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`);
             ``--no-rescue`` runs the network alone.
+        arm_jerk: Jerk limit of the arm's smoothed end-effector target [m/s^3] (``--world
+            arm`` only; default: the arm's ``EE_MAX_JERK``).
     """
 
     json: str = "results/evaluate.json"
@@ -207,6 +209,16 @@ class EvaluateConfig:
     motion: str | None = None
     arbitration: str | None = None
     rescue: bool = True
+    arm_jerk: float | None = None
+
+
+def arm_options(arm_jerk: float | None) -> dict[str, float]:
+    """The arm world's options of a command line: ``{"ee_max_jerk": ...}`` if it is given."""
+    if arm_jerk is None:
+        return {}
+    from sa_arm.worlds.arm.controller import check_jerk
+
+    return {"ee_max_jerk": check_jerk(arm_jerk, "--arm-jerk")}
 
 
 def _overrides(intent: str | None, motion: str | None, arbitration: str | None) -> dict[str, str]:
@@ -228,6 +240,9 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name
+    if cfg.arm_jerk is not None and cfg.world != "arm":
+        raise ValueError(f"--arm-jerk: applies to --world arm, not {cfg.world!r}")
+    options = arm_options(cfg.arm_jerk)
     scenes = eval_scene_set(cfg.scenes)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}
@@ -240,6 +255,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
             OperatorSpec(cfg.operator, cfg.corruption),
             mode_config(cfg),
             record=False,
+            world_options=options,
         )
         attrs = [r.attrs for r in iter_rollouts(jobs, cfg.backend, cfg.workers, mode, progress)]
         per_mode[mode] = attrs

@@ -32,7 +32,7 @@ from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
 from sa_arm.scene import check_family, eval_scene_set
-from sa_arm.study import episode_specs
+from sa_arm.study import arm_options, episode_specs
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,8 @@ class TransferConfig:
         workers: Worker processes.
         rescue: The motion policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`), in
             both worlds; ``--no-rescue`` runs the network alone.
+        arm_jerk: Jerk limit of the arm's smoothed end-effector target [m/s^3] (default: the
+            arm's ``EE_MAX_JERK``); how fast the arm takes up a change of the command.
     """
 
     json: str = "results/transfer.json"
@@ -65,6 +67,7 @@ class TransferConfig:
     backend: str = "process"
     workers: int | None = None
     rescue: bool = True
+    arm_jerk: float | None = None
 
 
 def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
@@ -152,6 +155,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants(cfg.participants)
+    options = arm_options(cfg.arm_jerk)
     specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
     # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).
@@ -166,6 +170,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
             OperatorSpec(cfg.operator),
             ModeConfig(cfg.scenes, rescue=cfg.rescue),
             record=False,
+            world_options=options if world == "arm" else None,
         )
     ]
     attrs: dict[tuple[str, str], list[dict[str, Any]]] = {g: [] for g in groups}

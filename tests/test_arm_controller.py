@@ -105,3 +105,35 @@ def test_blocked_target_flags_ik_failure_and_holds(world: ArmWorld) -> None:
     assert rec[:, 3].sum() == 0  # no arm-obstacle penetration
     # it stopped short of the column (fingers reach 22.5 mm towards it, plus mink's margin)
     assert r.view.position[1] < 0.16 - 0.05 - 0.02
+
+
+@pytest.mark.parametrize("jerk", [30.0, 120.0])
+def test_jerk_limit_sets_how_fast_a_reversal_is_taken_up(jerk: float) -> None:
+    """A full reversal of the command (+v_max to -v_max) takes the time-optimal jerk-limited
+    profile's 2 v_max / a_max + a_max / j (acceleration ramps of a_max / j at each end), and the
+    target's third difference stays within the jerk limit."""
+    w = ArmWorld(ee_max_jerk=jerk)
+    w.reset(sample_scene("open", 2))
+    c = w.controller
+    c.set_velocity(np.array([MAX_SPEED, 0.0, 0.0]))
+    for _ in range(250):  # 0.5 s: at speed
+        w.tick()
+    c.set_velocity(np.array([-MAX_SPEED, 0.0, 0.0]))
+    p = [c.target.copy()]
+    for _ in range(300):
+        w.tick()
+        p.append(c.target.copy())
+    v = np.diff(np.array(p), axis=0) * w.control_rate
+    j = np.diff(v, n=2, axis=0) * w.control_rate**2
+    assert v[0, 0] == pytest.approx(MAX_SPEED, rel=1e-3)
+    reversed_at = int(np.argmax(v[:, 0] <= -MAX_SPEED * (1 - 1e-6))) / w.control_rate
+    expected = 2 * MAX_SPEED / MAX_ACCEL + MAX_ACCEL / jerk
+    assert reversed_at == pytest.approx(expected, abs=2.0 / w.control_rate)
+    assert np.abs(j).max() <= jerk * (1 + 1e-6)
+
+
+def test_bad_jerk_limit_is_named() -> None:
+    with pytest.raises(ValueError, match="ee_max_jerk"):
+        ArmWorld(ee_max_jerk=0.0)
+    with pytest.raises(ValueError, match="ee_max_jerk"):
+        ArmWorld(ee_max_jerk=float("nan"))

@@ -112,6 +112,25 @@ def test_same_operator_plugin_runs_on_the_arm():
     assert moved @ push > 0
 
 
+def test_arm_world_options_reach_the_arm_world_only():
+    """A jerk limit of 1 m/s^3 from rest bounds the distance covered along each axis in time T
+    by j T^3 / 6 (ruckig limits each degree of freedom; the default limit covers ~10 times that)."""
+    pytest.importorskip("mujoco")
+    from sa_arm.constants import DT
+
+    op = OperatorSpec(factory="test_operators:StraightLine")
+    jobs = make_jobs(
+        "arm", "direct", specs(1), op, max_steps=12, world_options={"ee_max_jerk": 1.0}
+    )
+    (res,) = run_rollouts(jobs, backend="serial", progress=False)
+    p = res.steps["position"]
+    elapsed = len(p) * DT  # the last record is at the start of the last step: a bound
+    moved = float(np.abs(p[-1] - p[0]).max())
+    assert 0.0 < moved <= 1.0 * elapsed**3 / 6 + 1e-3  # + tracking error
+    with pytest.raises(ValueError, match="only the arm"):
+        make_jobs("planar", "direct", specs(1), world_options={"ee_max_jerk": 1.0})
+
+
 class _AlternatingGoal:
     """Direct control that reports g* = the target on even steps, another object on odd ones."""
 

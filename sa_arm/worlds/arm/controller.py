@@ -79,6 +79,14 @@ GRIPPER_GEOMS = (
 """IK-model geoms kept away from the table and the obstacles."""
 
 
+def check_jerk(max_jerk: float, name: str = "max_jerk") -> float:
+    """``max_jerk`` [m/s^3] as a float, or a ValueError naming ``name`` (finite and > 0)."""
+    j = float(max_jerk)
+    if not (math.isfinite(j) and j > 0.0):
+        raise ValueError(f"{name}: expected a finite jerk limit > 0 m/s^3, got {max_jerk!r}")
+    return j
+
+
 @dataclass
 class TickReport:
     """What one control tick did.
@@ -106,12 +114,19 @@ class TaskSpaceController:
         ik_model: The 7-DoF IK model of the scene (:func:`sa_arm.worlds.arm.scene_mjcf.ik_mjcf`).
         dt: Control period [s].
         bounds: Table rectangle in the base frame, ``(lo, hi)`` each (2,) [m] (x, y).
+        max_jerk: Jerk limit of the smoothed target [m/s^3] (:data:`EE_MAX_JERK` by default),
+            in both the velocity and the position mode.
     """
 
     def __init__(
-        self, ik_model: mujoco.MjModel, dt: float, bounds: tuple[np.ndarray, np.ndarray]
+        self,
+        ik_model: mujoco.MjModel,
+        dt: float,
+        bounds: tuple[np.ndarray, np.ndarray],
+        max_jerk: float = EE_MAX_JERK,
     ) -> None:
         self.model = ik_model
+        self.max_jerk = check_jerk(max_jerk)
         self.dt = float(dt)
         self.lo = np.asarray(bounds[0], dtype=float)
         self.hi = np.asarray(bounds[1], dtype=float)
@@ -177,7 +192,7 @@ class TaskSpaceController:
         self._otg = ruckig.Ruckig(3, self.dt)
         self._inp = ruckig.InputParameter(3)
         self._out = ruckig.OutputParameter(3)
-        self._inp.max_jerk = [EE_MAX_JERK] * 3
+        self._inp.max_jerk = [self.max_jerk] * 3
         self._velocity_command = np.zeros(3)
         self._velocity_list = [0.0, 0.0, 0.0]
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()

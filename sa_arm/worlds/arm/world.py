@@ -48,6 +48,7 @@ from sa_arm.worlds.arm.constants import (
     BLOCK_HEIGHT,
     CONTROL_RATE,
     EE_FRAME,
+    EE_MAX_JERK,
     HOVER_HEIGHT,
     IK_MIN_DISTANCE,
     JOINT_KP,
@@ -55,7 +56,7 @@ from sa_arm.worlds.arm.constants import (
     PHYSICS_SUBSTEPS,
     TABLE_TOP_Z,
 )
-from sa_arm.worlds.arm.controller import TaskSpaceController, TickReport
+from sa_arm.worlds.arm.controller import TaskSpaceController, TickReport, check_jerk
 from sa_arm.worlds.arm.footprint import configuration_space_obstacles, hand_footprint
 from sa_arm.worlds.arm.gripper import Gripper
 from sa_arm.worlds.arm.ik import solve_pose
@@ -103,6 +104,9 @@ class ArmWorld:
         configuration_space_view: Give the assistance networks the obstacles grown by the
             gripper's footprint (:meth:`assistance_view`, module docstring); False gives them
             the real obstacles.
+        ee_max_jerk: Jerk limit of ruckig's smoothed end-effector target [m/s^3]: how fast the
+            arm takes up a change of the planar command (``sa_arm/worlds/arm/README.md``,
+            "Response to the command").
     """
 
     dt: float = DT
@@ -114,7 +118,9 @@ class ArmWorld:
         max_steps: int = MAX_STEPS,
         record: bool = False,
         configuration_space_view: bool = True,
+        ee_max_jerk: float = EE_MAX_JERK,
     ) -> None:
+        self.ee_max_jerk = check_jerk(ee_max_jerk, "ee_max_jerk")
         self.control_rate = float(control_rate)
         self.configuration_space_view = bool(configuration_space_view)
         self.substeps = int(substeps)
@@ -154,7 +160,10 @@ class ArmWorld:
         lo = planar_to_base(np.zeros(2))
         hi = planar_to_base(np.array(WORKSPACE_SIZE))
         self.controller = TaskSpaceController(
-            self.ik_model, self.tick_dt, (np.minimum(lo, hi), np.maximum(lo, hi))
+            self.ik_model,
+            self.tick_dt,
+            (np.minimum(lo, hi), np.maximum(lo, hi)),
+            self.ee_max_jerk,
         )
         start = solve_pose(self.ik_model, planar_to_point(scene.start, HOVER_HEIGHT))
         self.data.qpos[self._qadr] = start.q
