@@ -191,6 +191,9 @@ class EvaluateConfig:
             ``--no-rescue`` runs the network alone.
         arm_jerk: Jerk limit of the arm's smoothed end-effector target [m/s^3] (``--world
             arm`` only; default: the arm's ``EE_MAX_JERK``).
+        arm_grown_obstacles: The arm's assistance networks see the obstacles grown by the
+            gripper's footprint (``--world arm``; ``--no-arm-grown-obstacles`` shows them the
+            real ones, the ablation of ``sa_arm/worlds/arm/README.md``).
     """
 
     json: str = "results/evaluate.json"
@@ -210,15 +213,20 @@ class EvaluateConfig:
     arbitration: str | None = None
     rescue: bool = True
     arm_jerk: float | None = None
+    arm_grown_obstacles: bool = True
 
 
-def arm_options(arm_jerk: float | None) -> dict[str, float]:
-    """The arm world's options of a command line: ``{"ee_max_jerk": ...}`` if it is given."""
-    if arm_jerk is None:
-        return {}
-    from sa_arm.worlds.arm.controller import check_jerk
+def arm_options(arm_jerk: float | None, grown_obstacles: bool = True) -> dict[str, Any]:
+    """The arm world's options of a command line (only those that differ from its defaults):
+    ``ee_max_jerk`` and ``configuration_space_view``."""
+    options: dict[str, Any] = {}
+    if arm_jerk is not None:
+        from sa_arm.worlds.arm.controller import check_jerk
 
-    return {"ee_max_jerk": check_jerk(arm_jerk, "--arm-jerk")}
+        options["ee_max_jerk"] = check_jerk(arm_jerk, "--arm-jerk")
+    if not grown_obstacles:
+        options["configuration_space_view"] = False
+    return options
 
 
 def _overrides(intent: str | None, motion: str | None, arbitration: str | None) -> dict[str, str]:
@@ -240,9 +248,14 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name
-    if cfg.arm_jerk is not None and cfg.world != "arm":
-        raise ValueError(f"--arm-jerk: applies to --world arm, not {cfg.world!r}")
-    options = arm_options(cfg.arm_jerk)
+    options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
+    if options and cfg.world != "arm":
+        flags = {
+            "ee_max_jerk": "--arm-jerk",
+            "configuration_space_view": "--no-arm-grown-obstacles",
+        }
+        given = ", ".join(flags[k] for k in options)
+        raise ValueError(f"{given}: applies to --world arm, not {cfg.world!r}")
     scenes = eval_scene_set(cfg.scenes)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}

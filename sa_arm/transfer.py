@@ -54,6 +54,8 @@ class TransferConfig:
             both worlds; ``--no-rescue`` runs the network alone.
         arm_jerk: Jerk limit of the arm's smoothed end-effector target [m/s^3] (default: the
             arm's ``EE_MAX_JERK``); how fast the arm takes up a change of the command.
+        arm_grown_obstacles: The arm's assistance networks see the obstacles grown by the
+            gripper's footprint; ``--no-arm-grown-obstacles`` shows them the real ones.
     """
 
     json: str = "results/transfer.json"
@@ -68,6 +70,7 @@ class TransferConfig:
     workers: int | None = None
     rescue: bool = True
     arm_jerk: float | None = None
+    arm_grown_obstacles: bool = True
 
 
 def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
@@ -155,7 +158,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants(cfg.participants)
-    options = arm_options(cfg.arm_jerk)
+    options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
     specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
     # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).

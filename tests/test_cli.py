@@ -76,6 +76,22 @@ def test_unknown_names_give_clear_errors(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["evaluate", "--arm-jerk", "50"], "--arm-jerk: applies to --world arm, not 'planar'"),
+        (["evaluate", "--no-arm-grown-obstacles"], "--no-arm-grown-obstacles: applies to --world"),
+        (["evaluate", "--world", "arm", "--arm-jerk", "0"], "--arm-jerk: expected a finite jerk"),
+        (["transfer", "--arm-jerk", "nan"], "--arm-jerk: expected a finite jerk limit > 0"),
+    ],
+)
+def test_arm_options_are_checked_before_any_work(tmp_path, capsys, argv, message):
+    out = tmp_path / "out.json"
+    assert main([*argv, "--episodes", "1", "--json", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
     ("argv", "flag", "minimum", "given"),
     [
         (["evaluate", "--episodes", "0"], "--episodes", 1, 0),
