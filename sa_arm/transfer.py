@@ -48,6 +48,7 @@ class TransferConfig:
         seed: Run seed.
         participants: Participant split.
         operator: ``module:factory`` of your own operator model.
+        corruption: ``laggy:P`` or ``noisy:EPS`` applied to every operator, in both worlds.
         backend: ``process``, ``ray`` or ``serial``.
         workers: Worker processes.
         rescue: The motion policy's deadlock rescue (:mod:`sa_arm.policy.motion_rescue`), in
@@ -66,6 +67,7 @@ class TransferConfig:
     seed: int = 0
     participants: str = "heldout"
     operator: str | None = None
+    corruption: str | None = None
     backend: str = "process"
     workers: int | None = None
     rescue: bool = True
@@ -170,7 +172,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
             world,
             mode,
             specs,
-            OperatorSpec(cfg.operator),
+            OperatorSpec(cfg.operator, cfg.corruption),
             ModeConfig(cfg.scenes, rescue=cfg.rescue),
             record=False,
             world_options=options if world == "arm" else None,
