@@ -10,7 +10,11 @@ from sa_arm.constants import DT
 from sa_arm.scene import Scene, sample_scene
 from sa_arm.worlds.arm.constants import ARM_JOINTS, IK_FAIL_DISTANCE
 from sa_arm.worlds.arm.scripted import corner_passed
-from sa_arm.worlds.arm.tracking import episode_metrics, run_scripted_episode
+from sa_arm.worlds.arm.tracking import (
+    episode_metrics,
+    run_scripted_episode,
+    tracking_evaluation,
+)
 from sa_arm.worlds.arm.world import ArmWorld
 from sa_arm.worlds.base import Outcome, Phase, World
 
@@ -310,3 +314,12 @@ def test_scripted_corner_is_taken_without_blocking_the_ik(world: ArmWorld) -> No
     m = episode_metrics(records)
     assert m["ik_failed_ticks"] == 0
     assert m["ee_max_error_m"] <= IK_FAIL_DISTANCE
+
+
+def test_tracking_evaluation_runs_on_the_arm_it_is_given() -> None:
+    """Two scripted scenes (one with obstacles) at another jerk limit: both placed, sub-mm RMS
+    tracking, no limit violation; the report names the limit it ran with."""
+    r = tracking_evaluation(2, 0, {"ee_max_jerk": 100.0})
+    assert r["ee_max_jerk"] == 100.0 and r["success_rate"] == 1.0
+    assert r["ee_rms_error_m"] < 1e-3
+    assert r["joint_limit_violations"] == r["velocity_limit_violations"] == 0

@@ -71,23 +71,26 @@ def episode_metrics(records: np.ndarray) -> dict[str, int | float]:
     }
 
 
-def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
+def tracking_evaluation(
+    n_scenes: int = 100, seed: int = 0, world_options: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Scripted pick-and-place over ``n_scenes`` scenes, alternating ``obstacles`` and ``open``.
 
     Args:
         n_scenes: Scenes to run (scene ``i`` is ``sample_scene(family, seed * 100_003 + i)``,
             family ``obstacles`` for even ``i``, ``open`` for odd).
         seed: Seed of the scene set.
+        world_options: Keyword arguments of :class:`ArmWorld` (e.g. ``ee_max_jerk``).
 
     Returns:
-        ``{"scenes", "success_rate", "outcomes", "ee_rms_error_m", "ee_rms_error_worst_scene_m",
+        ``{"scenes", "ee_max_jerk", "success_rate", "outcomes", "ee_rms_error_m", "ee_rms_error_worst_scene_m",
         "ee_max_error_m", "height_max_deviation_m", "joint_limit_violations",
         "velocity_limit_violations", "command_velocity_limit_violations", "penetrations",
         "ik_failed_ticks", "mean_episode_time_s", "failures", "flagged"}``; ``failures`` lists
         the scenes that did not succeed, ``flagged`` those with a violation or an IK failure
         tick, with their figures.
     """
-    world = ArmWorld(record=True)
+    world = ArmWorld(record=True, **(world_options or {}))
     outcomes: dict[str, int] = {}
     sq = 0.0
     ticks: float = 0  # sums of episode_metrics values (ints at runtime)
@@ -137,6 +140,7 @@ def tracking_evaluation(n_scenes: int = 100, seed: int = 0) -> dict[str, Any]:
         times.append(steps * world.dt)
     return {
         "scenes": int(n_scenes),
+        "ee_max_jerk": world.ee_max_jerk,
         "success_rate": outcomes.get("SUCCESS", 0) / max(n_scenes, 1),
         "outcomes": outcomes,
         "ee_rms_error_m": float(np.sqrt(sq / max(ticks, 1))),
