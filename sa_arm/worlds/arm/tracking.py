@@ -83,10 +83,11 @@ def tracking_evaluation(
         world_options: Keyword arguments of :class:`ArmWorld` (e.g. ``ee_max_jerk``).
 
     Returns:
-        ``{"scenes", "ee_max_jerk", "success_rate", "outcomes", "ee_rms_error_m", "ee_rms_error_worst_scene_m",
-        "ee_max_error_m", "height_max_deviation_m", "joint_limit_violations",
-        "velocity_limit_violations", "command_velocity_limit_violations", "penetrations",
-        "ik_failed_ticks", "mean_episode_time_s", "failures", "flagged"}``; ``failures`` lists
+        ``{"scenes", "ee_max_jerk", "success_rate", "outcomes", "ee_rms_error_m",
+        "ee_rms_error_worst_scene_m", "ee_max_error_m", "height_max_deviation_m",
+        "joint_limit_violations", "velocity_limit_violations",
+        "command_velocity_limit_violations", "penetrations", "ik_failed_ticks",
+        "mean_episode_time_s", "failures", "flagged"}``; ``failures`` lists
         the scenes that did not succeed, ``flagged`` those with a violation or an IK failure
         tick, with their figures.
     """
