@@ -216,16 +216,27 @@ class EvaluateConfig:
     arm_grown_obstacles: bool = True
 
 
-def arm_options(arm_jerk: float | None, grown_obstacles: bool = True) -> dict[str, Any]:
+def arm_options(
+    arm_jerk: float | None, grown_obstacles: bool = True, world: str = "arm"
+) -> dict[str, Any]:
     """The arm world's options of a command line (only those that differ from its defaults):
-    ``ee_max_jerk`` and ``configuration_space_view``."""
+    ``ee_max_jerk`` and ``configuration_space_view``.
+
+    Raises:
+        ValueError: a bad jerk, or options given for another ``world`` (naming the flags).
+    """
+    flags = []
     options: dict[str, Any] = {}
     if arm_jerk is not None:
         from sa_arm.worlds.arm.controller import check_jerk
 
+        flags.append("--arm-jerk")
         options["ee_max_jerk"] = check_jerk(arm_jerk, "--arm-jerk")
     if not grown_obstacles:
+        flags.append("--no-arm-grown-obstacles")
         options["configuration_space_view"] = False
+    if options and world != "arm":
+        raise ValueError(f"{', '.join(flags)}: applies to --world arm, not {world!r}")
     return options
 
 
@@ -248,14 +259,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name
-    options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
-    if options and cfg.world != "arm":
-        flags = {
-            "ee_max_jerk": "--arm-jerk",
-            "configuration_space_view": "--no-arm-grown-obstacles",
-        }
-        given = ", ".join(flags[k] for k in options)
-        raise ValueError(f"{given}: applies to --world arm, not {cfg.world!r}")
+    options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles, cfg.world)
     scenes = eval_scene_set(cfg.scenes)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}

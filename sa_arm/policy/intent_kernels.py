@@ -249,8 +249,6 @@ class OneEpisode:
         np.multiply(mx[:, :, None], my[:, None, :], out=self.masks[k : k + len(o)])
         if self.pred._skip:
             ex, ey = self.pred._raster_factors(goals)
-            if self.mixture:  # unit mass, as in IntentPredictor._goal_rasters
-                ex, ey = ex / ex.sum(-1, keepdims=True), ey / ey.sum(-1, keepdims=True)
             np.multiply(ex[:, :, None], ey[:, None, :], out=self.rasters[k : k + len(goals)])
 
     def step(self, row: list[float], heatmap: bool) -> tuple[np.ndarray, np.ndarray | None]:

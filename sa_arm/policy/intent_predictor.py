@@ -375,14 +375,15 @@ class IntentPredictor:
         normalised to unit sum for the mixture decoder.
         """
         ex, ey = self._raster_factors(np.concatenate([objects, place[:, None]], axis=1))
-        if self.mixture:  # the mixture's components have unit mass
-            ex, ey = ex / ex.sum(-1, keepdims=True), ey / ey.sum(-1, keepdims=True)
         return self._cast(ex), self._cast(ey)
 
     def _raster_factors(self, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Unnormalised Gaussian factors along x and y of goals (..., K, 2) [m]: (..., K, G)."""
+        """Gaussian factors along x and y of goals (..., K, 2) [m]: (..., K, G); each of unit
+        sum for the mixture decoder (its components have unit mass)."""
         ex = np.exp(-0.5 * ((self._centres[0] - goals[..., 0:1]) / self._sigma) ** 2)
         ey = np.exp(-0.5 * ((self._centres[1] - goals[..., 1:2]) / self._sigma) ** 2)
+        if self.mixture:
+            ex, ey = ex / ex.sum(-1, keepdims=True), ey / ey.sum(-1, keepdims=True)
         return ex, ey
 
     def _object_step(self, x: np.ndarray) -> np.ndarray:

@@ -272,7 +272,7 @@ class ArmWorld:
         arm = self._dadr
         mujoco.mj_fullM(self.model, d, self._mass)
         bias = d.qfrc_bias[arm] - d.qfrc_passive[arm]
-        c.set_dynamics(self._mass[arm, arm], bias)  # the step's feed-forward within the effort
+        c.set_dynamics(self._mass[arm][:, arm], bias)  # the step's feed-forward within the effort
         report = c.tick()
         # Inverse-dynamics feed-forward: tau = M(q) qdd_cmd + bias - passive (Coriolis and
         # gravity, less gravcomp and joint damping), passed through the position actuator as an
