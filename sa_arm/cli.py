@@ -62,10 +62,9 @@ def cmd_evaluate(cfg: Any) -> None:
     _write(cfg.json, payload)
     table = markdown_table(payload["results"])
     if cfg.markdown:
-        from pathlib import Path
+        from sa_arm.atomic import write_text
 
-        Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(cfg.markdown).write_text(table)
+        write_text(cfg.markdown, table)
     print(table)
 
 

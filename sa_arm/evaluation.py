@@ -32,11 +32,12 @@ import json
 import math
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy import stats
+
+from sa_arm.atomic import write_text
 
 RESULT_FIELDS = (
     "world",
@@ -148,15 +149,22 @@ def _finite(x: Any) -> Any:
 
 def write_json(path: str | os.PathLike[str], payload: dict[str, Any]) -> None:
     """Write JSON atomically (NaN and inf become null, so any JSON reader accepts it)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_finite(payload), indent=2))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(_finite(payload), indent=2))
+
+
+def fmt(x: float | None, spec: str, scale: float = 1.0, suffix: str = "") -> str:
+    """``format(scale * x, spec) + suffix``, or ``-`` for a missing value.
+
+    Missing is NaN or inf in memory and ``null`` in a JSON file read back (:func:`write_json`
+    writes non-finite numbers as ``null``), e.g. the completion time of a mode with no success.
+    """
+    if x is None or not math.isfinite(x):
+        return "-"
+    return format(scale * x, spec) + suffix
 
 
 def _percent(x: float | None) -> str:
-    return f"{100 * x:.1f} %" if x is not None and math.isfinite(x) else "-"
+    return fmt(x, ".1f", 100.0, " %")
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -171,9 +179,9 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
         ci_s = f" ± {ci:.2f}" if ci is not None and math.isfinite(ci) else ""
         lines.append(
             f"| {r['world']} | {r['scenes']} | {r['mode']} | {r['episodes']} | "
-            f"{100 * r['success_rate']:.1f} % | {r['completion_time_mean']:.2f}{ci_s} | "
-            f"{r['path_length_mean']:.3f} | {r['disagreement_deg_mean']:.1f} | "
-            f"{r['alpha_mean']:.2f} | {_percent(r.get('goal_error_reach'))} | "
+            f"{_percent(r['success_rate'])} | {fmt(r['completion_time_mean'], '.2f')}{ci_s} | "
+            f"{fmt(r['path_length_mean'], '.3f')} | {fmt(r['disagreement_deg_mean'], '.1f')} | "
+            f"{fmt(r['alpha_mean'], '.2f')} | {_percent(r.get('goal_error_reach'))} | "
             f"{r.get('stalled_episodes', '')} | {r.get('rescued_episodes', '')} |"
         )
     return "\n".join(lines) + "\n"

@@ -23,7 +23,6 @@ With ``--reuse`` the JSON results already in ``out/`` are read instead of recomp
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from sa_arm.evaluation import episode_rows, markdown_table, paired_comparison, write_json
+from sa_arm.atomic import write_text
+from sa_arm.evaluation import episode_rows, fmt, markdown_table, paired_comparison, write_json
 
 SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
 CEILING = ("hindsight", "oracle-geometric", "hindsight-linear", "oracle-linear")
@@ -280,9 +280,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
                 f"\n![{name}]({Path(figs[name]).relative_to(out)})\n",
             ]
     text = "\n".join(sections)
-    tmp = out / "report.md.tmp"
-    tmp.write_text(text)
-    os.replace(tmp, out / "report.md")
+    write_text(out / "report.md", text)
     return {"report": str(out / "report.md"), "figures": figs}
 
 
@@ -372,9 +370,9 @@ def _paired(paired: dict[str, Any]) -> str:
         "|---|---|---|---|---|",
     ]
     for name, p in paired.items():
-        ci, pv = (float("nan") if p[k] is None else p[k] for k in ("difference_ci95", "wilcoxon_p"))
         lines.append(
-            f"| {name} | {p['pairs']} | {p['difference_mean']:+.2f} | ± {ci:.2f} | {pv:.3g} |"
+            f"| {name} | {p['pairs']} | {fmt(p['difference_mean'], '+.2f')} | "
+            f"± {fmt(p['difference_ci95'], '.2f')} | {fmt(p['wilcoxon_p'], '.3g')} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from sa_arm.atomic import write_text
 from sa_arm.constants import (
     MAX_OBSTACLES,
     N_OBJECTS,
@@ -372,11 +373,8 @@ def sample_scenes(family: str, n: int, seed: int) -> list[Scene]:
 # --- scene sets on disk ------------------------------------------------------------------------
 def save_scene_set(path: str | os.PathLike[str], scenes: Sequence[Scene], **meta: Any) -> None:
     """Write scenes to a JSON file atomically (temporary file, then rename)."""
-    path = Path(path)
     payload = {"version": SCENE_FORMAT_VERSION, **meta, "scenes": [s.to_dict() for s in scenes]}
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=1))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(payload, indent=1))
 
 
 def load_scene_set(path: str | os.PathLike[str]) -> list[Scene]:

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sa_arm import __version__
-from sa_arm.evaluation import mean_ci95, summarize, write_json
+from sa_arm.atomic import write_text
+from sa_arm.evaluation import fmt, mean_ci95, summarize, write_json
 from sa_arm.modes import ModeConfig, parse_modes
 from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
@@ -205,8 +205,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     }
     write_json(cfg.json, payload)
     if cfg.markdown:
-        Path(cfg.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(cfg.markdown).write_text(markdown(rows) + advantage_markdown(paired))
+        write_text(cfg.markdown, markdown(rows) + advantage_markdown(paired))
     return payload
 
 
@@ -224,8 +223,8 @@ def advantage_markdown(paired: dict[str, dict[str, dict[str, float]]]) -> str:
     for mode, w in paired.items():
         p, a = w["planar"], w["arm"]
         lines.append(
-            f"| {mode} | {p['mean']:+.3f} ± {p['ci95']:.3f} | {a['mean']:+.3f} ± {a['ci95']:.3f} "
-            f"| {p['n']} / {a['n']} |"
+            f"| {mode} | {fmt(p['mean'], '+.3f')} ± {fmt(p['ci95'], '.3f')} | "
+            f"{fmt(a['mean'], '+.3f')} ± {fmt(a['ci95'], '.3f')} | {p['n']} / {a['n']} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -240,12 +239,15 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         p, a = r["planar"], r["arm"]
         lines.append(
-            f"| {r['mode']} | {100 * p['success_rate']:.1f} % | {100 * a['success_rate']:.1f} % | "
-            f"{r['success_ratio']:.3f} | {p['completion_time_excl_primitives_mean']:.2f} | "
-            f"{a['completion_time_excl_primitives_mean']:.2f} | {r['completion_time_ratio']:.3f} | "
-            f"{a['primitive_time_mean']:.2f} | {p['alpha_mean']:.2f} / {a['alpha_mean']:.2f} | "
-            f"{p['disagreement_deg_mean']:.1f} / {a['disagreement_deg_mean']:.1f} | "
-            f"{1000 * a['tracking_rms_m']:.2f} | "
+            f"| {r['mode']} | {fmt(p['success_rate'], '.1f', 100, ' %')} | "
+            f"{fmt(a['success_rate'], '.1f', 100, ' %')} | {fmt(r['success_ratio'], '.3f')} | "
+            f"{fmt(p['completion_time_excl_primitives_mean'], '.2f')} | "
+            f"{fmt(a['completion_time_excl_primitives_mean'], '.2f')} | "
+            f"{fmt(r['completion_time_ratio'], '.3f')} | {fmt(a['primitive_time_mean'], '.2f')} | "
+            f"{fmt(p['alpha_mean'], '.2f')} / {fmt(a['alpha_mean'], '.2f')} | "
+            f"{fmt(p['disagreement_deg_mean'], '.1f')} / "
+            f"{fmt(a['disagreement_deg_mean'], '.1f')} | "
+            f"{fmt(a['tracking_rms_m'], '.2f', 1000)} | "
             f"{a['joint_limit_violations'] + a['velocity_limit_violations']} |"
         )
     return "\n".join(lines) + "\n\n*time without the grasp and place phases.\n"

@@ -67,6 +67,22 @@ def test_the_markdown_table_has_stalls_and_rescued_columns() -> None:
     )
 
 
+def test_a_mode_without_a_success_tabulates_after_a_json_round_trip(tmp_path) -> None:
+    """No success: the time and path means are NaN, written as null, read back as None."""
+    import json
+
+    from sa_arm.evaluation import markdown_table, write_json
+
+    row = summarize([_episode("timeout", 30.0, 25.0)] * 3, "planar", "obstacles", "learned")
+    write_json(tmp_path / "r.json", {"results": [row]})
+    back = json.loads((tmp_path / "r.json").read_text())["results"][0]
+    assert back["completion_time_mean"] is None and back["path_length_mean"] is None
+    line = markdown_table([back]).splitlines()[2]
+    assert line.startswith("| planar | obstacles | learned | 3 | 0.0 % | - | - | ")
+    assert markdown_table([back]) == markdown_table([row])
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left
+
+
 def test_a_run_of_no_episodes_is_refused_by_the_library_too():
     from sa_arm.parallel import map_jobs
     from sa_arm.study import EvaluateConfig, evaluate

@@ -81,5 +81,8 @@ def test_a_zero_confidence_interval_prints_as_zero_not_as_missing() -> None:
             },
         }
     )
-    assert "| same | 3 | +0.00 | ± 0.00 | nan |" in table
-    assert "| one | 1 | +0.50 | ± nan | nan |" in table
+    assert "| same | 3 | +0.00 | ± 0.00 | - |" in table
+    assert "| one | 1 | +0.50 | ± - | - |" in table
+    # no common pairs, as read back from the report's JSON (NaN written as null)
+    none = {"pairs": 0, "difference_mean": None, "difference_ci95": None, "wilcoxon_p": None}
+    assert "| none | 0 | - | ± - | - |" in _paired({"none": none})

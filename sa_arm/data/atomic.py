@@ -1,34 +1,29 @@
-"""Crash-safe file replacement (copy, modify, fsync, rename) and a single-writer lock.
+"""Crash-safe modification of episode files: copy, modify, fsync, rename, under one writer.
 
 HDF5 is not crash-safe when a file is modified in place: a process killed while writing can
-leave a file no reader can open. So a file is never modified in place. :func:`replacing` copies
-it to a temporary file next to it, lets the caller modify the copy, flushes it to disk and then
-renames it onto the target with :func:`os.replace` (atomic on POSIX and Windows). At any moment,
-including after SIGKILL or power loss with ``fsync=True``, the target is either the old or the
-new complete file. A killed writer may leave a temporary ``.<name>.<pid>.<hex>.tmp`` file; the
-next writer of the same file removes it.
+leave a file no reader can open. So a file is never modified in place: the writer takes the
+:class:`WriterLock`, :func:`sa_arm.atomic.replacing` copies the file to a temporary file next to
+it, the writer modifies the copy, and the copy is flushed and renamed onto the target. At any
+moment, including after SIGKILL or power loss with ``fsync=True``, the target is either the old
+or the new complete file. A killed writer may leave a temporary ``.<name>.<pid>.<hex>.tmp``
+file; the next writer of the same file removes it (:func:`remove_stale_temps`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import shutil
-import uuid
-from collections.abc import Iterator
 from pathlib import Path
 
+from sa_arm.atomic import fsync_path, replacing, temp_path
 from sa_arm.data.errors import WriterBusyError
+
+__all__ = ["WriterLock", "fsync_path", "remove_stale_temps", "replacing", "temp_path"]
 
 try:
     import fcntl
 except ImportError:  # pragma: no cover - Windows: no advisory lock
     fcntl = None  # type: ignore[assignment]
-
-
-def temp_path(path: Path) -> Path:
-    """A fresh temporary path in the same directory as ``path`` (same file system)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
 
 
 def remove_stale_temps(path: Path) -> list[Path]:
@@ -42,50 +37,6 @@ def remove_stale_temps(path: Path) -> list[Path]:
             p.unlink()
             removed.append(p)
     return removed
-
-
-def fsync_path(path: Path) -> None:
-    """Flush a file's (or a directory's) contents to disk."""
-    flags = (os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)) if path.is_dir() else os.O_RDONLY
-    try:
-        fd = os.open(path, flags)
-    except OSError:  # pragma: no cover - e.g. directories on Windows
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover - some file systems refuse fsync on directories
-        pass
-    finally:
-        os.close(fd)
-
-
-@contextlib.contextmanager
-def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[Path]:
-    """Yield a temporary copy of ``path`` (absent if ``path`` is); on success, put it in place.
-
-    Args:
-        path: The target file.
-        copy: Start from a copy of ``path``; if False the temporary file starts absent (the
-            caller writes a whole new file).
-        fsync: Flush the new file and the directory to disk before and after the rename
-            (survives power loss, not only process death).
-
-    On an exception inside the block the temporary file is removed and the target untouched.
-    """
-    tmp = temp_path(path)
-    try:
-        if copy and path.exists():
-            shutil.copyfile(path, tmp)
-        yield tmp
-        if fsync:
-            fsync_path(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    if fsync:
-        fsync_path(path.parent)
 
 
 class WriterLock:

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm import __version__
+from sa_arm.atomic import replacing
 from sa_arm.constants import DT, MAX_OBSTACLES
 from sa_arm.errors import DataFileError, SceneError
 from sa_arm.expert.optimizer import SolverConfig, TrajectoryResult, optimize_trajectory
@@ -243,13 +244,11 @@ def write_expert_file(
     import h5py
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with h5py.File(tmp, "w") as f:
+    with replacing(path, copy=False) as tmp, h5py.File(tmp, "w") as f:
         for k, v in arrays.items():
             f.create_dataset(k, data=v, compression="gzip" if v.ndim >= 2 else None)
         f.create_dataset("scenes", data=np.array(scenes, dtype=object), dtype=h5py.string_dtype())
         f.attrs.update(attrs)
-    os.replace(tmp, path)
 
 
 @dataclass(frozen=True)

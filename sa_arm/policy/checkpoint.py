@@ -28,6 +28,7 @@ from typing import Any
 import torch
 
 from sa_arm import __version__
+from sa_arm.atomic import replacing
 from sa_arm.errors import CheckpointError
 
 FORMAT = "sa_arm.checkpoint"
@@ -101,9 +102,8 @@ def save_checkpoint(
         "extras": {k: v.detach().cpu().clone() for k, v in (extras or {}).items()},
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with replacing(path, copy=False) as tmp:
+        torch.save(payload, tmp)
 
 
 def _load_failure(exc: Exception) -> str:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sa_arm.atomic import save_figure
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.data import Episode
 from sa_arm.scene import Box, Disc
@@ -102,8 +103,6 @@ def plot_episode(episode: Episode, out: str | os.PathLike[str], title: str | Non
     ax2.set_xlabel("time [s]")
     ax2.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    path = save_figure(fig, out, dpi=120)
     plt.close(fig)
     return path

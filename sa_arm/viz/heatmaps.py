@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from sa_arm.atomic import save_figure
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.worlds.base import Phase
 
@@ -128,12 +129,8 @@ def plot_heatmap_sequence(
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    out = save_figure(fig, path, dpi=110)
     plt.close(fig)
-    os.replace(tmp, out)
     return out
 
 

@@ -14,10 +14,10 @@ import base64
 import os
 import re
 import zlib
-from pathlib import Path
 
 import meshcat
 
+from sa_arm.atomic import write_text
 from sa_arm.errors import SaArmError
 
 _COMMAND = re.compile(
@@ -78,9 +78,4 @@ def write_html(vis: meshcat.Visualizer, path: str | os.PathLike[str], compress: 
     html = vis.static_html()
     if compress:
         html = compress_static_html(html)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(html, encoding="utf-8")
-    os.replace(tmp, out)
-    return out.stat().st_size
+    return write_text(path, html).stat().st_size

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sa_arm.atomic import save_figure
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.policy.motion import MotionPolicy
 from sa_arm.scene import Scene
@@ -114,12 +115,10 @@ def plot_motion_quiver(
     ax.set_title(title or f"pi_r toward the goal ({scene.family})", fontsize=9)
     if not own:
         return None
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out)
+    path = save_figure(fig, out)
     plt.close(fig)
-    return out
+    return path
 
 
 def plot_motion_quiver_pair(
@@ -140,9 +139,7 @@ def plot_motion_quiver_pair(
     plot_motion_quiver(
         obstacles_policy, obstacles_scene, out, ax=axes[1], title="pi_r, with obstacles"
     )
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out)
+    path = save_figure(fig, out)
     plt.close(fig)
-    return out
+    return path

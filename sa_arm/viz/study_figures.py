@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from sa_arm.atomic import save_figure
+
 
 def _plt() -> Any:
     import matplotlib
@@ -23,14 +25,10 @@ def _plt() -> Any:
 
 
 def _save(fig: Any, out: str | os.PathLike[str]) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp.png")
     fig.tight_layout()
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, out)
+    path = save_figure(fig, out, dpi=120)
     _plt().close(fig)
-    return out
+    return path
 
 
 def _times(payload: dict[str, Any], mode: str) -> list[float]:

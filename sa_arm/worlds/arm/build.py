@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sa_arm.atomic import write_text
 from sa_arm.worlds.arm.constants import (
     ARM_JOINTS,
     CONTROL_RATE,
@@ -337,10 +338,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("path", nargs="?", type=Path, default=default_output())
     args = parser.parse_args(argv)
-    args.path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.path.with_name(args.path.name + ".tmp")
-    tmp.write_text(robot_mjcf())
-    tmp.replace(args.path)
+    write_text(args.path, robot_mjcf())
     print(f"wrote {args.path}")
 
 

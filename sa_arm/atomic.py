@@ -1,0 +1,92 @@
+"""Crash-safe file output: every file the package writes goes through :func:`replacing`.
+
+A file is never written in place. :func:`replacing` yields a fresh temporary path next to the
+target (same file system), the caller writes the whole new file there, and on success it is
+flushed to disk and renamed onto the target with :func:`os.replace` (atomic on POSIX and
+Windows). At any moment, including after SIGKILL or, with ``fsync=True``, power loss, the
+target is either the old or the new complete file. Temporary names are unique per process and
+call (``.<name>.<pid>.<hex>.tmp``), so two writers of one file never share a temporary file;
+the last rename wins. :func:`write_text` and :func:`save_figure` are the two common cases.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+
+def temp_path(path: Path) -> Path:
+    """A fresh temporary path in the same directory as ``path`` (same file system)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+
+
+def fsync_path(path: Path) -> None:
+    """Flush a file's (or a directory's) contents to disk."""
+    flags = (os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)) if path.is_dir() else os.O_RDONLY
+    try:
+        fd = os.open(path, flags)
+    except OSError:  # pragma: no cover - e.g. directories on Windows
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - some file systems refuse fsync on directories
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[Path]:
+    """Yield a temporary copy of ``path`` (absent if ``path`` is); on success, put it in place.
+
+    Args:
+        path: The target file.
+        copy: Start from a copy of ``path``; if False the temporary file starts absent (the
+            caller writes a whole new file).
+        fsync: Flush the new file and the directory to disk before and after the rename
+            (survives power loss, not only process death).
+
+    On an exception inside the block the temporary file is removed and the target untouched.
+    """
+    tmp = temp_path(path)
+    try:
+        if copy and path.exists():
+            shutil.copyfile(path, tmp)
+        yield tmp
+        if fsync:
+            fsync_path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    if fsync:
+        fsync_path(path.parent)
+
+
+def write_text(path: str | os.PathLike[str], text: str, *, fsync: bool = True) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically, creating its directory; returns the path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with replacing(out, fsync=fsync, copy=False) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return out
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], **savefig: Any) -> Path:
+    """``fig.savefig`` to ``path`` atomically (format from the target's suffix); returns it.
+
+    The temporary name ends in ``.tmp``, so the format matplotlib would infer from the suffix
+    is passed explicitly (``format=`` in ``savefig`` overrides it).
+    """
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    savefig.setdefault("format", out.suffix.lstrip(".") or "png")
+    with replacing(out, copy=False) as tmp:
+        fig.savefig(tmp, **savefig)
+    return out
