@@ -132,6 +132,22 @@ def test_corruptions(cls):
     assert DT > 0
 
 
+def test_stacked_corruptions_draw_from_separate_streams():
+    """laggy and noisy share one key (common random numbers across runs), so a stack of the
+    two must not: on the same seeds the two layers' uniforms differ."""
+    from sa_arm.operators.corruptions import STREAM, corrupt
+
+    scenes = sample_scenes("open", 3, 1)
+    base = SimulatedParticipants(participants("train")[:3])
+    laggy = corrupt(base, "laggy:0.3")
+    stack = corrupt(laggy, "noisy:0.3")
+    stack.reset(scenes, [5, 6, 7])
+    assert (laggy.depth, stack.depth) == (0, 1)
+    # the inner layer keeps the single-corruption stream
+    assert np.array_equal(laggy.u[0], np.random.default_rng([5, STREAM]).random(laggy.u[0].shape))
+    assert np.abs(stack.u - laggy.u).max() > 0.1
+
+
 def test_single_episode_participant_matches_the_batch():
     from sa_arm.operators.participant import SimulatedParticipant
     from sa_arm.worlds.planar import PlanarWorld

@@ -9,6 +9,11 @@
 Each wrapper draws its randomness per episode from the episode seed, so episodes stay
 bit-identical across batches and backends. Both the batched (:class:`OperatorBatch`) and the
 single-episode (:class:`Operator`) forms are wrapped.
+
+The stream of one wrapper is ``default_rng([seed, STREAM])``, the same for both kinds: a
+``laggy`` and a ``noisy`` run of the same episodes use common random numbers. Wrappers can be
+stacked (``corrupt(corrupt(op, "laggy:0.2"), "noisy:0.1")``); each layer then appends its depth
+to the key, so no two layers share draws.
 """
 
 from __future__ import annotations
@@ -26,6 +31,10 @@ from sa_arm.worlds.base import PlanarView
 
 CORRUPTIONS = ("laggy", "noisy")
 
+STREAM = 0xC5
+"""Key of the corruption streams beside the episode seed (the operator model's own streams
+use other keys)."""
+
 
 class _Corrupted:
     """Shared machinery: per-row uniform streams drawn at reset."""
@@ -40,13 +49,16 @@ class _Corrupted:
         self.inner = inner
         self.probability = float(probability)
         self.max_steps = max_steps
+        self.depth = inner.depth + 1 if isinstance(inner, _Corrupted) else 0
+        """Number of corruption wrappers inside this one (0 for a corruption of a person)."""
 
     def reset(self, scenes: Sequence[Scene], seeds: Sequence[int]) -> None:
         self.inner.reset(scenes, seeds)
         n, T = len(seeds), self.max_steps + 1
         self.u = np.empty((n, T, 3))
+        layer = [self.depth] if self.depth else []
         for i, seed in enumerate(seeds):
-            self.u[i] = np.random.default_rng([int(seed), 0xC0 + len(self.kind)]).random((T, 3))
+            self.u[i] = np.random.default_rng([int(seed), STREAM, *layer]).random((T, 3))
         self.t = 0
         self.last = np.zeros((n, 2))
 
