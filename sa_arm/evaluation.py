@@ -9,7 +9,8 @@ Definitions (per mode, over its episodes):
   confidence interval. (Failures are counted by the success rate, not folded into the time.)
 - ``path_length_mean`` [m]: mean distance travelled by the gripper (successful episodes).
 - ``disagreement_deg_mean`` [deg]: mean over episodes of the mean angle between ``a_u`` and
-  ``a_s`` over the steps where both are non-zero.
+  ``a_s`` over the steps where both are non-zero (an episode without such a step has NaN and
+  is left out).
 - ``alpha_mean``: mean over episodes of the mean arbitration value.
 - ``goal_error_reach``: intent accuracy *under this mode's own assistance*: mean over episodes
   of the fraction of reach steps in which the predicted goal ``g*`` that the robot assisted
@@ -94,7 +95,7 @@ def summarize(
         if ok
         else math.nan,
         "path_length_mean": float(np.mean([a["path_length"] for a in ok])) if ok else math.nan,
-        "disagreement_deg_mean": float(np.mean([a["disagreement_deg_mean"] for a in attrs])),
+        "disagreement_deg_mean": _nanmean([a["disagreement_deg_mean"] for a in attrs]),
         "alpha_mean": float(np.mean([a["alpha_mean"] for a in attrs])),
         "goal_error_reach": _nanmean([a.get("goal_error_reach", math.nan) for a in attrs]),
         "outcomes": outcomes,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -325,7 +326,9 @@ class _Recorder:
                 "success": bool(oc == Outcome.SUCCESS),
                 "completion_time": length * DT,
                 "path_length": float(self.path_length[i]),
-                "disagreement_deg_mean": float(self.disagreement_sum[i] / count) if count else 0.0,
+                "disagreement_deg_mean": float(self.disagreement_sum[i] / count)
+                if count
+                else math.nan,
                 "alpha_mean": float(self.alpha_sum[i] / max(length, 1)),
                 "fallback": bool(self.fallback_any[i]),
                 "primitive_time": float(self.primitive_steps[i] * DT),

@@ -240,6 +240,38 @@ def test_checkpoint_round_trip_and_mismatch(tmp_path):
         check_trained_with(path, trained_with, IntentPredictor(intent))
 
 
+def test_an_arbiter_run_with_other_intent_weights_warns_once(tmp_path, caplog):
+    import hashlib
+    import logging
+
+    from sa_arm.policy.shared_modes import warn_if_trained_with_other_weights
+
+    ip, mp = _tiny_checkpoints(tmp_path)
+    sha = hashlib.sha256(mp.read_bytes()).hexdigest()  # the motion file is the one trained with
+    trained_with = {"intent_hash": "0" * 64, "motion_hash": sha}
+    with caplog.at_level(logging.WARNING, logger="sa_arm.policy.shared_modes"):
+        for _ in range(3):
+            differ = warn_if_trained_with_other_weights(
+                tmp_path / "a.pt", trained_with, {"intent": ip, "motion": mp}
+            )
+            assert differ == ["intent"]
+    assert len(caplog.records) == 1
+    assert "another intent checkpoint (sha256 000000000000...)" in caplog.text
+    assert f"sa-arm aggregate --intent {ip}" in caplog.text
+    # an arbiter saved before the hashes were recorded passes silently
+    assert warn_if_trained_with_other_weights(tmp_path / "b.pt", {}, {"intent": ip}) == []
+
+
+def test_a_round_of_the_shipped_arbiter_is_refused_with_an_arbitration_override(tmp_path):
+    from sa_arm.errors import CheckpointError
+    from sa_arm.modes import ModeConfig
+    from sa_arm.policy.shared_modes import arbitration_path
+
+    cfg = ModeConfig(scenes="open", checkpoints={"arbitration": str(tmp_path / "mine.pt")})
+    with pytest.raises(CheckpointError, match="use mode 'learned-linear' with --arbitration"):
+        arbitration_path(cfg, "learned-linear@2")
+
+
 def _tiny_checkpoints(tmp_path):
     intent, motion, _ = small_nets()
     ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
@@ -348,7 +380,7 @@ def test_arbiter_of_the_other_blend_is_refused_naming_both(tmp_path):
     trained = {"intent_grid": 28, "motion_encoding": [3, 6]}
     for blend, wrong_mode, right_mode in (
         ("geometric", "learned-linear", "learned"),
-        ("linear", "learned@2", "learned-linear@2"),
+        ("linear", "learned", "learned-linear"),
     ):
         path = tmp_path / f"{blend}.pt"
         arbiter.save(path, "hash", {**trained, "blend": blend})

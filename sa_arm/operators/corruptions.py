@@ -49,7 +49,7 @@ class _Corrupted:
         self.inner = inner
         self.probability = float(probability)
         self.max_steps = max_steps
-        self.depth = inner.depth + 1 if isinstance(inner, _Corrupted) else 0
+        self.depth: int = inner.depth + 1 if isinstance(inner, _Corrupted) else 0
         """Number of corruption wrappers inside this one (0 for a corruption of a person)."""
 
     def reset(self, scenes: Sequence[Scene], seeds: Sequence[int]) -> None:

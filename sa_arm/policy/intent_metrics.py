@@ -10,8 +10,9 @@ For an episode with a reach phase of ``R`` steps (steps ``0 .. R-1``, until the 
   whether ``g*`` is right; with ``M = 10`` equal-width bins ``B_m`` of confidence,
   ``ECE = sum_m |B_m| / n |acc(B_m) - conf(B_m)|``.
 - **last change fraction**: ``(t_c + 1) / R`` where ``t_c`` is the last reach step at which
-  ``g*`` differs from the step before (0 if it never changes), averaged over episodes: how much
-  of the reach must be seen before the prediction settles.
+  ``g*`` differs from the step before, and 0 for an episode in which ``g*`` never changes (it
+  was settled before any step was seen), averaged over episodes: how much of the reach must be
+  seen before the prediction settles.
 - **paired comparison** of two predictors on the same episodes at each fraction (McNemar's
   exact test): with ``b`` the episodes only the first gets right and ``c`` those only the
   second gets right, the accuracy difference is ``(b - c) / n`` and the two-sided p-value is

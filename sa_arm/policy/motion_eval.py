@@ -28,7 +28,7 @@ from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
 from sa_arm.expert.sampling import sample_start
 from sa_arm.geometry import scene_sdf
 from sa_arm.policy.motion import MotionPolicy
-from sa_arm.scene import EVAL_SET_SEED, Scene, sample_scenes
+from sa_arm.scene import Scene, eval_scene_set
 
 REST_SPEED = 0.02
 """Speed below which the gripper counts as at rest [m/s]."""
@@ -37,12 +37,13 @@ HORIZON_S = 10.0
 
 
 def _scenes(family: str, n: int) -> list[Scene]:
-    try:
-        from sa_arm.scene import eval_scene_set
+    """The first ``n`` shipped evaluation scenes of ``family``, cycled if ``n`` exceeds them.
 
-        scenes = eval_scene_set(family)
-    except Exception:
-        scenes = sample_scenes(family, n, EVAL_SET_SEED)
+    Raises:
+        SceneError: the shipped scene file is missing or corrupt (never silently resampled:
+            figures on other scenes would not compare with the shipped ones).
+    """
+    scenes = eval_scene_set(family)
     return [scenes[i % len(scenes)] for i in range(n)]
 
 

@@ -11,7 +11,10 @@
 Each uses the default intent and motion checkpoints of the scene family (see
 :mod:`sa_arm.policy.defaults`), or the ``--intent`` / ``--motion`` / ``--arbitration`` overrides.
 A learned arbiter is refused if the intent grid or the motion obstacle encoding it was trained
-with differ from those in use.
+with differ from those in use. If only the weights differ (the SHA-256 of the intent or motion
+checkpoint it was aggregated with is not that of the file in use) it runs, with a warning once
+per process: it was trained on another network's scores or commands. ``--arbitration`` names
+one arbiter, so it is refused with ``learned@R``, which names a round of the shipped ones.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.modes import ModeConfig, register_mode
 from sa_arm.policy.arbiters import HANDCRAFTED
 from sa_arm.policy.arbitration import ArbitrationNet
+from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionPolicy
@@ -65,9 +69,15 @@ def mode_blend(name: str) -> str:
 
 def arbitration_path(config: ModeConfig, name: str) -> Any:
     """The arbitration checkpoint of ``learned[-linear]`` or ``learned[-linear]@R``."""
-    if config.checkpoints.get("arbitration"):
-        return default_checkpoint("arbitration", config.scenes, config.checkpoints)
     m = _ROUND.match(name)
+    if config.checkpoints.get("arbitration"):
+        if m:
+            raise CheckpointError(
+                f"mode {name!r} names round {m.group(2)} of the shipped arbiter, and "
+                f"--arbitration {config.checkpoints['arbitration']} names another checkpoint: "
+                f"use mode {m.group(1)!r} with --arbitration, or drop --arbitration"
+            )
+        return default_checkpoint("arbitration", config.scenes, config.checkpoints)
     stem = arbitration_stem(config.scenes, mode_blend(name))
     path = checkpoint_dir() / (f"{stem}_r{int(m.group(2))}.pt" if m else f"{stem}.pt")
     if not path.exists():
@@ -95,6 +105,37 @@ def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPr
         raise CheckpointError(f"intent grid {intent.grid} differs from the package's {INTENT_GRID}")
 
 
+_WARNED: set[tuple[str, str, str]] = set()
+
+
+def warn_if_trained_with_other_weights(
+    path: Any, trained_with: dict[str, Any], checkpoints: dict[str, Any]
+) -> list[str]:
+    """Warn (once per process and file pair) if the arbiter at ``path`` was aggregated with
+    another intent or motion checkpoint than ``checkpoints`` ({"intent": path, "motion":
+    path}); returns the networks that differ. Arbiters without recorded hashes pass."""
+    differ = []
+    for network, file in checkpoints.items():
+        recorded = trained_with.get(f"{network}_hash")
+        if recorded is None or file_hash(file) == recorded:
+            continue
+        differ.append(network)
+        key = (str(path), network, str(file))
+        if key not in _WARNED:
+            _WARNED.add(key)
+            log.warning(
+                "%s: arbiter aggregated with another %s checkpoint (sha256 %s...) than %s; "
+                "re-aggregate it on this one (sa-arm aggregate --%s %s)",
+                path,
+                network,
+                str(recorded)[:12],
+                file,
+                network,
+                file,
+            )
+    return differ
+
+
 def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
     intent, motion = networks(config)
     return SharedAssistance(intent, motion, HANDCRAFTED[name], rescue=config.rescue)
@@ -105,6 +146,11 @@ def _learned(config: ModeConfig, name: str) -> SharedAssistance:
     path = arbitration_path(config, name)
     net, trained_with = ArbitrationNet.load(path)
     check_trained_with(path, trained_with, intent)
+    warn_if_trained_with_other_weights(
+        path,
+        trained_with,
+        {n: default_checkpoint(n, config.scenes, config.checkpoints) for n in ("intent", "motion")},
+    )
     blend, expected = trained_with.get("blend", "geometric"), mode_blend(name)
     if blend != expected:
         # alpha means another thing under the other blend: the mode name would mislabel it

@@ -23,8 +23,10 @@ OBS_SIZE = 2 + 2 + 1 + 1 + 1 + N_OBJECTS * 3 + 3 + MAX_OBSTACLES * 6 + 2
 
 
 def flatten_view(view: PlanarView) -> np.ndarray:
-    """time, position, velocity, phase, held, objects (x, y, side) x 4, place (x, y, r),
-    obstacles (3 x 6), start: a float32 vector of length :data:`OBS_SIZE`."""
+    """position (2), velocity (2), time (1), phase (1), held (1), objects (x, y, side) x 4,
+    place (x, y, r), obstacles (3 x 6), start (2): a float32 vector of length :data:`OBS_SIZE`.
+
+    Units: positions and sizes [m], velocity [m/s], time [s]; phase and held as numbers."""
     parts = [
         np.atleast_1d(view.position),
         np.atleast_1d(view.velocity),
