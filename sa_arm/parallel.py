@@ -8,8 +8,10 @@ the number of workers.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from multiprocessing.context import BaseContext
 from typing import Any, TypeVar
 
@@ -75,6 +77,12 @@ def _init_worker() -> None:
         pass
 
 
+MAIN_GUARD = (
+    "The process backend's workers import your __main__ script: if you call sa_arm from a "
+    "script, put the calls under `if __name__ == \"__main__\":`, or pass backend=\"serial\""
+)
+
+
 def imap_jobs(
     fn: Callable[[T], R],
     jobs: Sequence[T],
@@ -94,9 +102,15 @@ def imap_jobs(
         desc: Progress-bar label.
         progress: Show a progress bar on stderr.
 
+    The ``process`` backend starts workers that import the caller's ``__main__`` script (as
+    ``__mp_main__``, like every ``forkserver`` or ``spawn`` pool), so a script must make its
+    calls under ``if __name__ == "__main__":``.
+
     Raises:
         UnknownNameError: an unknown backend.
         ValueError: ``workers`` below 1.
+        RuntimeError: a process pool is started while a worker imports the caller's script (no
+            ``__main__`` guard), or a worker of the pool died.
     """
     if backend not in BACKENDS:
         raise UnknownNameError("backend", backend, BACKENDS)
@@ -112,6 +126,9 @@ def imap_jobs(
         elif backend == "process":
             import multiprocessing as mp
 
+            if getattr(sys.modules.get("__main__"), "__name__", "") == "__mp_main__":
+                raise RuntimeError(MAIN_GUARD)
+
             ctx: BaseContext
             if os.name == "posix":
                 server = mp.get_context("forkserver")
@@ -120,9 +137,12 @@ def imap_jobs(
             else:  # pragma: no cover - Windows
                 ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as pool:
-                for result in pool.map(fn, jobs):
-                    yield result
-                    bar.update(1)
+                try:
+                    for result in pool.map(fn, jobs):
+                        yield result
+                        bar.update(1)
+                except BrokenProcessPool as exc:
+                    raise RuntimeError(f"a worker process died ({exc}). {MAIN_GUARD}") from exc
         else:
             yield from _ray_map(fn, jobs, workers, bar)
     finally:

@@ -111,8 +111,28 @@ class CollectConfig:
     arbitration: str | None = None
 
 
+def set_participant_masks(writer: EpisodeWriter) -> dict[str, list[str]]:
+    """One ``/mask/<participant>`` per simulated participant in the file: its episode names.
+
+    Splits by person are the ones the training recipes make (whole participants held out for
+    validation), so a reader can take them with ``EpisodeFile.episodes(split="T03")``.
+    Episodes of a plugged-in operator (no participant name) get no mask. Returns the masks.
+    """
+    by_person: dict[str, list[str]] = {}
+    for name, who in writer.values_by_name("participant").items():
+        if who:
+            by_person.setdefault(str(who), []).append(name)
+    for who, names in sorted(by_person.items()):
+        writer.set_mask(who, names)
+    return by_person
+
+
 def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
-    """Run and record ``cfg.episodes`` episodes; returns a summary."""
+    """Run and record ``cfg.episodes`` episodes; returns a summary.
+
+    Appends to ``cfg.out`` (a resumed run writes only the missing episodes), with a mask per
+    participant (:func:`set_participant_masks`).
+    """
     check_family(cfg.scenes)
     check_mode(cfg.mode)
     scenes = sample_scenes(cfg.scenes, min(cfg.episodes, 5000), COLLECT_SCENE_SEED + cfg.seed)
@@ -153,6 +173,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
                 continue
             writer.append(ep)
             attrs.append(result.attrs)
+        set_participant_masks(writer)
         total = len(writer)
     elapsed = time.perf_counter() - t0
     summary = summarize(attrs, cfg.world, cfg.scenes, cfg.mode) if attrs else {}
@@ -171,7 +192,9 @@ class EvaluateConfig:
     """``sa-arm evaluate``: compare shared-control modes on the same episodes.
 
     Attributes:
-        json: Where to write the results (the JSON contract of ARCHITECTURE.md).
+        json: Where ``sa-arm evaluate`` writes the results (the JSON contract of
+            ARCHITECTURE.md). The library function :func:`evaluate` returns the payload and
+            writes nothing; save it with :func:`sa_arm.evaluation.write_json`.
         world: ``planar`` or ``arm``.
         scenes: Scene family; the shipped evaluation set of that family is used.
         modes: Comma-separated mode names.
@@ -183,7 +206,8 @@ class EvaluateConfig:
         corruption: ``laggy:P`` or ``noisy:EPS``.
         backend: ``process``, ``ray`` or ``serial``.
         workers: Worker processes.
-        markdown: Optional markdown table output.
+        markdown: Where ``sa-arm evaluate`` also writes the markdown table (optional;
+            :func:`sa_arm.evaluation.markdown_table` of the payload's ``results``).
         intent: Intent checkpoint override.
         motion: Motion checkpoint override.
         arbitration: Arbitration checkpoint override.
@@ -255,7 +279,12 @@ def mode_config(cfg: EvaluateConfig) -> ModeConfig:
 
 
 def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
-    """Run every mode on the same episodes; returns the results payload."""
+    """Run every mode on the same episodes; returns the results payload (writes no file).
+
+    The payload is the JSON contract of ``sa-arm evaluate`` plus per-episode lists
+    (``episodes``) and paired comparisons (``paired``); ``cfg.json`` and ``cfg.markdown`` are
+    used by the command only.
+    """
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name

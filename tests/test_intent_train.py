@@ -227,3 +227,15 @@ def test_assisted_episodes_join_training_and_init_warm_starts(
                 out=str(tmp_path / "x.pt"),
             )
         )
+
+
+def test_collect_writes_one_mask_per_participant(episodes: str) -> None:
+    """Each /mask/<participant> names exactly the episodes whose attribute is that person."""
+    from sa_arm.data import EpisodeFile
+
+    with EpisodeFile(episodes) as f:
+        masks = f.masks
+        people = {name: ep.attrs["participant"] for name, ep in f.items()}
+    assert set(masks) == set(people.values()) and len(masks) > 1
+    for who, names in masks.items():
+        assert sorted(names) == sorted(n for n, p in people.items() if p == who)

@@ -32,3 +32,32 @@ def test_pool_workers_start_with_the_preloaded_modules() -> None:
     jobs = [names, names]
     for loaded in map_jobs(loaded_modules, jobs, backend="process", workers=2, progress=False):
         assert loaded == [True] * len(names), dict(zip(names, loaded))
+
+
+def test_a_script_without_a_main_guard_gets_told_to_add_one(tmp_path) -> None:
+    """The pool's workers import the caller's script; without the guard each would start its
+    own pool while importing. The caller gets the reason, not a bare BrokenProcessPool."""
+    import subprocess
+
+    script = tmp_path / "no_guard.py"
+    script.write_text(
+        "from sa_arm.parallel import map_jobs\n"
+        "print(map_jobs(abs, [-1, -2, -3], backend='process', workers=2, progress=False))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    assert proc.returncode == 1
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError: a worker process died")
+    assert 'put the calls under `if __name__ == "__main__":`' in last
+    guarded = tmp_path / "guarded.py"
+    guarded.write_text(
+        "from sa_arm.parallel import map_jobs\n"
+        "if __name__ == '__main__':\n"
+        "    print(map_jobs(abs, [-1, -2, -3], backend='process', workers=2, progress=False))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, str(guarded)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "[1, 2, 3]"

@@ -295,6 +295,12 @@ class EpisodeWriter:
                 out.add(tuple(a[k] for k in attrs))
         return out
 
+    def values_by_name(self, attr: str) -> dict[str, Any]:
+        """``attr`` of every episode in the file and the buffer that has it: name -> value."""
+        out = dict(self._read_disk_values(attr))
+        out.update({n: a[attr] for n, a in self._attrs.items() if attr in a})
+        return out
+
     def has(self, key: Any, attr: str = KEY_ATTR) -> bool:
         """Whether an episode with ``attrs[attr] == key`` is in the file or the buffer."""
         return key in self._values(attr)
