@@ -79,7 +79,7 @@ def _init_worker() -> None:
 
 MAIN_GUARD = (
     "The process backend's workers import your __main__ script: if you call sa_arm from a "
-    "script, put the calls under `if __name__ == \"__main__\":`, or pass backend=\"serial\""
+    'script, put the calls under `if __name__ == "__main__":`, or pass backend="serial"'
 )
 
 
