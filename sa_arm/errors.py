@@ -25,6 +25,10 @@ class InvalidCommandError(SaArmError, ValueError):
     """A command of the wrong shape, or with NaN or inf in it."""
 
 
+class OperatorError(SaArmError, TypeError):
+    """A plugged-in operator factory that returns something other than an Operator."""
+
+
 class SceneError(SaArmError, ValueError):
     """A scene or scene file that is malformed or does not fit this package's workspace."""
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
-from sa_arm.errors import InvalidCommandError, UnknownNameError
+from sa_arm.errors import InvalidCommandError, OperatorError, UnknownNameError
 from sa_arm.modes import ModeConfig, build_mode
 from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
 from sa_arm.operators.corruptions import corrupt, parse_corruption
@@ -122,6 +122,22 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     return obj
 
 
+def checked_operator(obj: object, spec: str) -> Operator:
+    """``obj`` if it implements :class:`Operator` (``reset`` and ``act``), else a clear error.
+
+    Raises:
+        OperatorError: names the factory and what the object it returned lacks.
+    """
+    missing = [f"{m}()" for m in ("reset", "act") if not callable(getattr(obj, m, None))]
+    if missing:
+        raise OperatorError(
+            f"--operator {spec}: the factory returned {type(obj).__name__}, which lacks "
+            f"{' and '.join(missing)}; it must return an Operator "
+            f"(sa_arm.operators.base: reset(scene), act(view) -> (velocity, grasp))"
+        )
+    return obj  # type: ignore[return-value]
+
+
 def build_operators(
     specs: Sequence[EpisodeSpec], scenes: Sequence[Scene], op: OperatorSpec
 ) -> OperatorBatch:
@@ -131,7 +147,7 @@ def build_operators(
         batch: OperatorBatch = SimulatedParticipants([participant(s.participant) for s in specs])
     else:
         factory = load_factory(op.factory)
-        batch = BatchOfOperators([factory(seed) for seed in seeds])
+        batch = BatchOfOperators([checked_operator(factory(seed), op.factory) for seed in seeds])
     if op.corruption:
         batch = corrupt(batch, op.corruption)
     batch.reset(scenes, seeds)

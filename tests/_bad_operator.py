@@ -18,3 +18,16 @@ class NaNOperator:
 
 def factory(seed: int) -> NaNOperator:
     return NaNOperator(seed)
+
+
+def returns_none(seed: int) -> None:
+    """A factory that forgot its ``return``."""
+
+
+class NoReset:
+    def act(self, view):
+        return OperatorCommand(np.zeros(2), False)
+
+
+def no_reset(seed: int) -> NoReset:
+    return NoReset()

@@ -87,6 +87,21 @@ def test_bad_operator_output_is_named():
         run_rollouts(make_jobs("planar", "direct", specs(2), op), backend="serial", progress=False)
 
 
+@pytest.mark.parametrize(
+    ("factory", "message"),
+    [
+        ("returns_none", r"returned NoneType, which lacks reset\(\) and act\(\)"),
+        ("no_reset", r"returned NoReset, which lacks reset\(\);"),
+    ],
+)
+def test_a_factory_that_returns_no_operator_is_named(factory, message):
+    from sa_arm.errors import OperatorError
+
+    op = OperatorSpec(factory=f"_bad_operator:{factory}")
+    with pytest.raises(OperatorError, match=f"_bad_operator:{factory}: the factory {message}"):
+        run_rollouts(make_jobs("planar", "direct", specs(2), op), backend="serial", progress=False)
+
+
 def test_unknown_names():
     with pytest.raises(UnknownNameError, match="direct"):
         check_mode("telepathy")

@@ -15,6 +15,25 @@ Two forms:
 - :class:`OperatorBatch`: N episodes at once, for fast planar rollouts. The simulated
   participants are natively batched; :class:`BatchOfOperators` runs any list of single
   operators as a batch.
+
+What a plugged-in operator must know:
+
+- ``act`` is called on **every** step of the episode, in every phase (``view.phase``: reach,
+  grasp, carry, place; in a planar batch also after its own episode is done, while others run),
+  and must always return a finite velocity of shape (2,). The worlds ignore the velocity during
+  the grasp and place primitives and once done, and cap its norm at
+  :data:`~sa_arm.constants.MAX_SPEED`. A NaN, inf or wrongly shaped command raises
+  :class:`~sa_arm.errors.InvalidCommandError`, naming the row.
+- The grasp press follows the task's rules (:mod:`sa_arm.worlds.task`): during reach, pressing
+  within an object's grasp radius grasps the nearest such object (the wrong one ends the
+  episode as ``WRONG_OBJECT``), elsewhere it does nothing; during carry, pressing within the
+  place radius places, elsewhere it drops the object (``DROPPED``). So press only where you
+  mean it.
+- ``describe()`` (optional, no arguments) returns a JSON-serialisable dict of the operator's
+  parameters; it is recorded as each episode's ``operator`` attribute (the class name if
+  absent).
+- ``factory(seed)`` is called once per episode with that episode's seed; draw every random
+  number of the episode from it, and episodes are reproducible on any backend.
 """
 
 from __future__ import annotations
