@@ -70,6 +70,11 @@ def __getattr__(name: str) -> object:
     raise AttributeError(f"module 'sa_arm' has no attribute {name!r}")
 
 
+def __dir__() -> list[str]:
+    """The module's names including the lazily imported ones (for ``dir`` and completion)."""
+    return sorted(set(globals()) | set(_LAZY))
+
+
 def _register_envs() -> None:
     try:
         from sa_arm.worlds.gym_env import register

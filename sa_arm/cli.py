@@ -51,7 +51,7 @@ def cmd_collect(cfg: Any) -> None:
     from sa_arm.study import collect
 
     summary = collect(cfg)
-    print(json.dumps(summary, indent=2, default=str))
+    _print_json(summary)
 
 
 def cmd_evaluate(cfg: Any) -> None:
@@ -155,7 +155,7 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
 
     payload = check_kinematics(cfg.configurations, cfg.seed)
     _write(cfg.json, payload)
-    print(json.dumps(payload, indent=2))
+    _print_json(payload)
 
 
 def cmd_transfer(cfg: Any) -> None:
@@ -187,7 +187,10 @@ def cmd_report(cfg: Any) -> None:
 
 
 def _print_json(payload: Any) -> None:
-    print(json.dumps(payload, indent=2, default=str))
+    """Print strict JSON (NaN and inf as null, like the files)."""
+    from sa_arm.evaluation import json_ready
+
+    print(json.dumps(json_ready(payload), indent=2, default=str))
 
 
 def cmd_expert(cfg: Any) -> None:

@@ -138,19 +138,21 @@ def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) 
     return {"pairs": int(d.size), "difference_mean": mean, "difference_ci95": ci, "wilcoxon_p": p}
 
 
-def _finite(x: Any) -> Any:
+def json_ready(x: Any) -> Any:
+    """``x`` with every NaN or inf float (in nested dicts, lists and tuples) as None: strict
+    JSON, as any reader accepts."""
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
+        return {k: json_ready(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
+        return [json_ready(v) for v in x]
     return x
 
 
 def write_json(path: str | os.PathLike[str], payload: dict[str, Any]) -> None:
     """Write JSON atomically (NaN and inf become null, so any JSON reader accepts it)."""
-    write_text(path, json.dumps(_finite(payload), indent=2))
+    write_text(path, json.dumps(json_ready(payload), indent=2))
 
 
 def fmt(x: float | None, spec: str, scale: float = 1.0, suffix: str = "") -> str:

@@ -24,6 +24,7 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
 from sa_arm.errors import InvalidCommandError, OperatorError, UnknownNameError
+from sa_arm.geometry import signed_angle
 from sa_arm.modes import ModeConfig, build_mode
 from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
 from sa_arm.operators.corruptions import corrupt, parse_corruption
@@ -260,8 +261,8 @@ class _Recorder:
         nu = np.linalg.norm(a_u, axis=1)
         ns = np.linalg.norm(out.a_s, axis=1)
         both = live & (nu > 1e-6) & (ns > 1e-6)
-        cos = np.sum(a_u * out.a_s, axis=1) / np.maximum(nu * ns, 1e-12)
-        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        # atan2 form: exactly 0 for parallel commands (arccos of a rounded cosine is ~1e-6 deg)
+        angle = np.degrees(np.abs(signed_angle(a_u, out.a_s)))
         self.disagreement_sum += np.where(both, angle, 0.0)
         self.disagreement_count += both
         self.alpha_sum += np.where(live, out.alpha, 0.0)

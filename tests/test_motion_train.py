@@ -38,3 +38,20 @@ def test_training_is_deterministic_and_checkpoint_is_complete(tmp_path):
     assert ck.data_hash == file_hash(data)
     assert ck.config["train"]["epochs"] == 2 and ck.config["net"]["hidden"] == [16, 16]
     assert "in_mean" in ck.state_dict and "in_std" in ck.state_dict
+
+
+def test_a_dataset_of_one_scene_is_refused_naming_the_split(tmp_path):
+    """Whole scenes are held out for validation, so one scene would leave no training data."""
+    import pytest
+
+    from sa_arm.errors import DataFileError
+
+    data = tmp_path / "one.h5"
+    generate_expert_dataset(
+        ExpertDatasetConfig(
+            scenes="open", trajectories=4, out=str(data), seed=5, backend="serial", progress=False
+        )
+    )
+    with pytest.raises(DataFileError, match=r"one.h5: 1 scene\(s\); need at least 2"):
+        train_motion(MotionTrainConfig(data=str(data), out=str(tmp_path / "m.pt"), progress=False))
+    assert not (tmp_path / "m.pt").exists()

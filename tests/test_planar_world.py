@@ -231,3 +231,16 @@ def test_an_episode_does_not_depend_on_the_others_in_its_batch():
     place_step = next(i for i, p in enumerate(alone) if np.linalg.norm(p - b.place) <= 0.03) + 1
     together = run([a, b], place_step)  # A's reach press coincides with B's place press
     np.testing.assert_array_equal(together, alone)
+
+
+def test_a_time_limit_below_one_step_is_refused() -> None:
+    import pytest
+
+    from sa_arm.scene import sample_scene
+    from sa_arm.worlds.planar import PlanarWorld, PlanarWorldBatch
+
+    for bad in (0, -5):
+        with pytest.raises(ValueError, match=f"max_steps: expected at least 1, got {bad}"):
+            PlanarWorldBatch([sample_scene("open", 0)], max_steps=bad)
+        with pytest.raises(ValueError, match="max_steps: expected at least 1"):
+            PlanarWorld(max_steps=bad)

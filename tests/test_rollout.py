@@ -216,3 +216,9 @@ def test_a_stalled_timeout_reports_its_phase_and_still_time():
         assert 44 * DT - 1e-9 <= r.attrs["still_time_at_end"] <= 50 * DT + 1e-9
         assert good.attrs["final_phase"] == "place" and good.attrs["success"]
         assert good.attrs["still_time_at_end"] < good.attrs["completion_time"]
+
+
+def test_direct_control_has_exactly_zero_disagreement():
+    """In direct control a_s is a_u: the angle between them is 0, not a rounding residue."""
+    res = run_rollouts(make_jobs("planar", "direct", specs(3)), backend="serial", progress=False)
+    assert [r.attrs["disagreement_deg_mean"] for r in res] == [0.0, 0.0, 0.0]

@@ -4,7 +4,7 @@ and a validating reader.
 Layout (robomimic-like) and per-step fields: :mod:`sa_arm.data.schema`. Usage::
 
     ep = Episode.from_steps(step_dicts, scene=scene, operator=params, mode="learned",
-                            seed=seed, world="planar", participant="p03", outcome="SUCCESS",
+                            seed=seed, world="planar", participant="T03", outcome="success",
                             success=True, completion_time=12.3, key=f"learned/{seed}")
     with EpisodeWriter("runs/eval.hdf5", env_args) as w:   # appends; crash-safe commits
         if not w.has(ep.attrs["key"]):

@@ -130,7 +130,7 @@ EPISODE_ATTRS: dict[str, AttrSpec] = {
         AttrSpec("sa_arm_version", str, "", "sa_arm version that recorded the episode."),
         AttrSpec("world", str, "", "World name ('planar' or 'arm')."),
         AttrSpec("participant", str, "", "Simulated participant or operator name."),
-        AttrSpec("outcome", str, "", "How it ended (sa_arm.worlds.base.Outcome name)."),
+        AttrSpec("outcome", str, "", "How it ended: the Outcome name in lower case (success)."),
         AttrSpec("success", bool, "", "Whether the task was completed."),
         AttrSpec("completion_time", float, "s", "Time at the end of the episode."),
     )

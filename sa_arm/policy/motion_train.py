@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from sa_arm.errors import DataFileError
 from sa_arm.expert.dataset import load_expert_dataset
 from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.motion import MotionNet, MotionNetConfig, motion_features
@@ -141,7 +142,12 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
         part["scene"] = part["scene"] + i * 10_000_000  # scenes of different files differ
     s = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
     scenes = np.unique(s["scene"])
-    n_val = max(1, round(cfg.val_fraction * len(scenes)))
+    if len(scenes) < 2:
+        raise DataFileError(
+            f"{cfg.data}: {len(scenes)} scene(s); need at least 2, since whole scenes are held "
+            f"out for validation (val_fraction {cfg.val_fraction})"
+        )
+    n_val = min(len(scenes) - 1, max(1, round(cfg.val_fraction * len(scenes))))
     val_scenes = rng.choice(scenes, size=n_val, replace=False)
     is_val = np.isin(s["scene"], val_scenes)
     train = _tensors(s, np.where(~is_val)[0])

@@ -201,7 +201,8 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
 
     Returns:
         ``{"world", "frames", "steps", "duration_s", "url", "html", "html_bytes",
-        "export_s"}`` (``html*`` only with ``--html``).
+        "export_s"}`` (``html*`` only with ``--html``; ``url`` only if the server was held
+        open, since it is shut down when this returns).
     """
     track = load_track(cfg.episodes, cfg.episode)
     t0 = time.perf_counter()
@@ -224,6 +225,8 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
                 file=sys.stderr,
             )
             _hold(hold)
+        else:
+            del info["url"]  # the server stops on leaving this block: the URL would be dead
     return info
 
 

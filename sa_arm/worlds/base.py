@@ -20,6 +20,13 @@ import numpy as np
 from sa_arm.scene import Scene
 
 
+def check_max_steps(max_steps: int) -> int:
+    """A world's time limit [steps] as an int, refused below 1 (an episode needs a step)."""
+    if int(max_steps) < 1:
+        raise ValueError(f"max_steps: expected at least 1, got {max_steps}")
+    return int(max_steps)
+
+
 class Phase(IntEnum):
     """Task phase: reach -> grasp -> carry -> place -> done."""
 

@@ -37,7 +37,7 @@ from sa_arm.constants import (
 from sa_arm.errors import InvalidCommandError, check_finite_vector
 from sa_arm.geometry import scene_sdf, toi_box, toi_disc
 from sa_arm.scene import Scene
-from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult
+from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult, check_max_steps
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
 
 GRASP_STEPS = round(GRASP_DURATION / DT)
@@ -63,7 +63,7 @@ class PlanarWorldBatch:
             raise ValueError("scenes: need at least one scene")
         self.scenes = list(scenes)
         self.n = len(scenes)
-        self.max_steps = int(max_steps)
+        self.max_steps = check_max_steps(max_steps)
         self._object_sides = np.stack([s.object_sides for s in scenes])
         self._radii = self._object_sides / 2.0
         self._place = np.stack([s.place for s in scenes])
@@ -302,7 +302,7 @@ class PlanarWorld:
     dt: float = DT
 
     def __init__(self, max_steps: int = MAX_STEPS) -> None:
-        self.max_steps = max_steps
+        self.max_steps = check_max_steps(max_steps)
         self._batch: PlanarWorldBatch | None = None
 
     def reset(self, scene: Scene) -> PlanarView:

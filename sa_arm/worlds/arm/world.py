@@ -69,7 +69,7 @@ from sa_arm.worlds.arm.table_frame import (
     planar_to_point,
     planar_vector_to_base,
 )
-from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult
+from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult, check_max_steps
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
 
 FEEDFORWARD = np.array(JOINT_KV) / np.array(JOINT_KP)
@@ -128,7 +128,7 @@ class ArmWorld:
         self.ticks_per_step = round(DT * self.control_rate)
         if abs(self.ticks_per_step * self.tick_dt - DT) > 1e-9:
             raise ValueError(f"control_rate: {control_rate} Hz does not divide DT = {DT} s")
-        self.max_steps = int(max_steps)
+        self.max_steps = check_max_steps(max_steps)
         self.record = record
         self.records: list[np.ndarray] = []
         self.scene: Scene | None = None
