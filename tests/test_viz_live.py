@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import pytest
+
 from sa_arm.viz.live import ViewConfig, view
 
 
@@ -28,3 +30,16 @@ def test_live_planar_view_renders_and_cleans_up() -> None:
     assert info["frames"] >= 10  # ~2 s of episode at up to 30 Hz
     assert info["url"].startswith("http://127.0.0.1:")
     assert _children() == before
+
+
+def test_the_live_view_takes_a_plugged_in_operator(monkeypatch) -> None:
+    """``--operator module:factory`` means the same as for evaluate: the user's model runs."""
+    monkeypatch.syspath_prepend(str(Path(__file__).parent))
+    from sa_arm.errors import InvalidCommandError, OperatorError
+    from sa_arm.viz.live import make_operator
+
+    assert type(make_operator("_bad_operator:factory", "H01", 3)).__name__ == "NaNOperator"
+    with pytest.raises(OperatorError, match="lacks reset"):
+        make_operator("_bad_operator:no_reset", "H01", 3)
+    with pytest.raises(InvalidCommandError, match="NaN"):
+        view(ViewConfig(operator="_bad_operator:factory", realtime=False, hold=0, max_steps=5))

@@ -42,7 +42,9 @@ class ViewConfig:
         world: ``planar`` or ``arm``.
         scenes: Scene family of the sampled scene (``open`` or ``obstacles``).
         scene_seed: Seed of the scene.
-        operator: ``participant`` (a simulated participant) or ``scripted``.
+        operator: ``participant`` (a simulated participant), ``scripted``, or your own model as
+            ``module:factory`` (``factory(seed)`` returns an Operator, as for ``sa-arm
+            evaluate --operator``).
         participant: Name of the simulated participant (e.g. ``H01``).
         mode: Shared-control mode.
         seed: Seed of the operator's randomness.
@@ -84,6 +86,11 @@ class ScriptedAdapter:
 
 
 def make_operator(kind: str, participant: str, seed: int) -> Operator:
+    """The operator of a live episode: ``participant``, ``scripted`` or ``module:factory``."""
+    if ":" in kind:
+        from sa_arm.rollout import checked_operator, load_factory
+
+        return checked_operator(load_factory(kind)(seed), kind)
     if kind == "participant":
         from sa_arm.operators.participant import SimulatedParticipant
         from sa_arm.operators.population import participant as lookup
