@@ -43,7 +43,15 @@ def flatten_view(view: PlanarView) -> np.ndarray:
 
 
 class PickPlaceEnv(gym.Env):
-    """A :class:`~sa_arm.worlds.base.World` as a gymnasium environment."""
+    """A :class:`~sa_arm.worlds.base.World` as a gymnasium environment.
+
+    Action ``[vx, vy, grasp]``: the velocity command [m/s] and a grasp press (> 0.5). The box
+    bounds each axis by ``MAX_SPEED``; the world caps the command's norm at ``MAX_SPEED`` as
+    well, so a diagonal command inside the box (norm up to ``sqrt(2) MAX_SPEED``) is scaled
+    down to the speed limit. Observation: :func:`flatten_view` (unbounded box: scene sizes and
+    positions are bounded by the workspace, the time by the time limit). Reward 1 on success,
+    else 0; ``truncated`` on timeout, ``terminated`` on any other end.
+    """
 
     metadata = {"render_modes": []}
 
