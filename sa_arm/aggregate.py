@@ -31,7 +31,7 @@ from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
 from sa_arm.operators.population import participants_of
 from sa_arm.policy.arbitration import ArbitrationNet
-from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode
+from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode, live_a_r
 from sa_arm.policy.arbitration_train import ArbiterTraining, train_arbiter
 from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
@@ -221,6 +221,7 @@ class Aggregation:
                         self.motion,
                         self.intent.window,
                         self.cfg.blend,
+                        recorded_a_r=live_a_r(ep.steps, ep.attrs),
                     )
                 out.append(self._labels[key])
         return out

@@ -69,6 +69,31 @@ def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[
         fsync_path(path.parent)
 
 
+@contextlib.contextmanager
+def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
+    """Like :func:`replacing` (no copy), but the temporary file is ``<name>.tmp`` inside a
+    fresh hidden directory next to ``path``.
+
+    For writers that embed the file's own name in its bytes: ``torch.save`` names the root of
+    its zip archive after the file, so a checkpoint saved through a unique temporary name would
+    differ byte for byte (and in :func:`~sa_arm.policy.checkpoint.file_hash`) from one run to
+    the next. Here the archive is always named after the target, and the bytes depend only on
+    the contents.
+    """
+    box = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    box.mkdir()
+    try:
+        tmp = box / f"{path.name}.tmp"
+        yield tmp
+        if fsync:
+            fsync_path(tmp)
+        os.replace(tmp, path)
+    finally:
+        shutil.rmtree(box, ignore_errors=True)
+    if fsync:
+        fsync_path(path.parent)
+
+
 def write_text(path: str | os.PathLike[str], text: str, *, fsync: bool = True) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically, creating its directory; returns the path."""
     out = Path(path)

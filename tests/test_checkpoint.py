@@ -108,3 +108,22 @@ def test_pickled_objects_are_never_unpickled(tmp_path):
     message = str(refused.value)
     assert "Unsupported global" in message
     assert "weights_only" not in message and "add_safe_globals" not in message
+
+
+def test_a_checkpoint_s_bytes_depend_only_on_its_contents(tmp_path) -> None:
+    """torch.save names its zip archive after the file: saved through a unique temporary name,
+    the same network would hash differently on every run (and an arbiter's recorded
+    intent/motion hashes would never match a retrained identical file)."""
+    import zipfile
+
+    import torch
+
+    from sa_arm.policy.checkpoint import file_hash, save_checkpoint
+
+    paths = [tmp_path / d / "motion.pt" for d in ("a", "b")]
+    for p in paths:
+        p.parent.mkdir()
+        save_checkpoint(p, "motion", {"hidden": [4]}, {"w": torch.arange(3.0)})
+    assert file_hash(paths[0]) == file_hash(paths[1])
+    assert zipfile.ZipFile(paths[0]).namelist()[0] == "motion.pt/data.pkl"
+    assert sorted(p.name for p in paths[0].parent.iterdir()) == ["motion.pt"]

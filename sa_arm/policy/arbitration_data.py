@@ -5,7 +5,12 @@ For every step of a recorded episode (direct or shared control):
 1. the intent model is run over the observed history (it does not depend on the arbiter), giving
    scores and ``g*``;
 2. ``a_r = pi_r(state, goal(g*))`` (the place location while carrying), and the **hindsight
-   action** ``a_h = pi_r(state, true goal)`` with the true goal known in hindsight;
+   action** ``a_h = pi_r(state, true goal)`` with the true goal known in hindsight. In an
+   episode in which the motion policy's deadlock rescue drove a_r
+   (:mod:`sa_arm.policy.motion_rescue`, attribute ``rescue_time`` > 0), ``a_r`` is the
+   recorded one instead: the rescue is stateful, and the recorded command is the one the
+   arbiter read and the blend used live. ``a_h`` stays the network's own, as in the oracle
+   modes;
 3. the **hindsight alpha** (Eq. 3) from ``a_u``, ``a_r`` and ``a_h``, and its validity mask;
 4. the arbitration features.
 
@@ -106,11 +111,14 @@ def label_episode(
     motion: MotionPolicy,
     window: int,
     blend: str = "geometric",
+    recorded_a_r: np.ndarray | None = None,
 ) -> LabelledEpisode:
     """Label one recorded episode (see the module docstring).
 
     ``blend`` selects the label: Eq. 3 for the geometric blend, its least-squares analogue
-    (:func:`hindsight_alpha_linear`) for the linear one.
+    (:func:`hindsight_alpha_linear`) for the linear one. ``recorded_a_r`` (T, 2) [m/s]: the
+    robot command the episode ran with, used instead of recomputing it (pass it for episodes
+    the deadlock rescue took part in; see :func:`live_a_r`).
     """
     pos, vel, a_u = steps["position"], steps["velocity"], steps["a_u"]
     phase = steps["phase"]
@@ -122,13 +130,30 @@ def label_episode(
     rows = np.arange(len(pos))
     goal = np.where(carry[:, None], place, objects[rows, np.clip(g_star, 0, N_OBJECTS - 1)])
     obstacles = np.repeat(_obstacles(scene)[None], len(pos), axis=0)
-    a_r = motion.act(pos, vel, goal, obstacles)
+    if recorded_a_r is None:
+        a_r = motion.act(pos, vel, goal, obstacles)
+    else:
+        a_r = np.asarray(recorded_a_r, dtype=float)
+        if a_r.shape != pos.shape or not np.isfinite(a_r).all():
+            raise ValueError(
+                f"recorded a_r: expected finite values of shape {pos.shape}, got {a_r.shape}"
+            )
     a_h = motion.act(pos, vel, steps["goal_position"], obstacles)
     label = hindsight_alpha if blend == "geometric" else hindsight_alpha_linear
     alpha, valid = label(a_u, a_r, a_h)
     steerable = (phase == REACH) | (phase == CARRY)
     feats = arbitration_features(pos, vel, a_u, a_r, scores, carry, goal)
     return LabelledEpisode(feats, a_u, a_r, a_h, alpha, valid & steerable)
+
+
+def live_a_r(steps: dict[str, np.ndarray], attrs: dict[str, Any]) -> np.ndarray | None:
+    """The recorded a_r of an episode in which the deadlock rescue drove it, else None.
+
+    Elsewhere the recorded a_r is the network's command toward ``g*``, which
+    :func:`label_episode` recomputes (so labels of those episodes do not depend on how the
+    episode was batched).
+    """
+    return steps["a_r"] if float(attrs.get("rescue_time", 0.0)) > 0.0 else None
 
 
 def pad(episodes: list[LabelledEpisode]) -> dict[str, torch.Tensor]:

@@ -28,7 +28,7 @@ from typing import Any
 import torch
 
 from sa_arm import __version__
-from sa_arm.atomic import replacing
+from sa_arm.atomic import replacing_named
 from sa_arm.errors import CheckpointError
 
 FORMAT = "sa_arm.checkpoint"
@@ -102,7 +102,7 @@ def save_checkpoint(
         "extras": {k: v.detach().cpu().clone() for k, v in (extras or {}).items()},
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    with replacing(path, copy=False) as tmp:
+    with replacing_named(path) as tmp:  # the archive inside is named after `path`
         torch.save(payload, tmp)
 
 
