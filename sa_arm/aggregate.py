@@ -15,6 +15,7 @@ killed run resumes: finished rounds are skipped, a round's missing episodes are 
 
 from __future__ import annotations
 
+import json
 import shutil
 import time
 from dataclasses import dataclass
@@ -27,12 +28,14 @@ from sa_arm import __version__
 from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
 from sa_arm.data import EpisodeFile, EpisodeWriter
 from sa_arm.data.atomic import replacing
+from sa_arm.errors import CheckpointError, DataFileError, UnknownNameError
 from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
 from sa_arm.operators.population import participants_of
 from sa_arm.policy.arbitration import ArbitrationNet
 from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode, live_a_r
-from sa_arm.policy.arbitration_train import ArbiterTraining, train_arbiter
+from sa_arm.policy.arbitration_train import LOSSES, ArbiterTraining, train_arbiter
+from sa_arm.policy.blend import BLENDS
 from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent import IntentNet
@@ -115,11 +118,91 @@ def _key(r: int, i: int) -> str:
     return f"direct/{i}" if r == 0 else f"round{r}/{i}"
 
 
+RUN_IDENTITY = (
+    "scenes",
+    "participants",
+    "seed",
+    "loss",
+    "blend",
+    "episodes_per_round",
+    "pretrain_episodes",
+    "pretrain_epochs",
+    "round_epochs",
+    "start",
+    "intent",
+    "motion",
+)
+"""Config fields that make a run folder's episodes and checkpoints what they are: resuming a
+folder with any of them changed is refused (``rounds`` may grow; where to install, the backend
+and the workers may change)."""
+
+
+def check_config(cfg: AggregateConfig) -> None:
+    """Refuse a config that would fail later or train on the wrong people, before any work.
+
+    Raises:
+        UnknownNameError: an unknown scene family, blend, loss or participant.
+        ValueError: the held-out (or the whole) split as the people to train on.
+        CheckpointError: ``start`` unreadable, or trained for another blend or intent grid.
+    """
+    check_family(cfg.scenes)
+    if cfg.blend not in BLENDS:
+        raise UnknownNameError("blend", cfg.blend, BLENDS)
+    if cfg.loss not in LOSSES:
+        raise UnknownNameError("loss", cfg.loss, LOSSES)
+    if cfg.participants in ("heldout", "all"):
+        raise ValueError(
+            f"--participants {cfg.participants}: aggregation trains on the people it runs "
+            f"with; give 'train', or one participant's name for per-user adaptation (e.g. "
+            f"H01), so that the held-out split stays unseen"
+        )
+    participants_of(cfg.participants)  # an unknown name is refused here
+    if cfg.start is not None:
+        _, trained_with = ArbitrationNet.load(cfg.start)  # names cfg.start if unreadable
+        blend = trained_with.get("blend", "geometric")
+        if blend != cfg.blend:
+            raise CheckpointError(
+                f"--start {cfg.start}: arbiter trained for the {blend} blend, this run uses "
+                f"--blend {cfg.blend} (start from an arbiter of the same blend, e.g. "
+                f"assets/checkpoints/{arbitration_stem(cfg.scenes, cfg.blend)}.pt)"
+            )
+        grid = trained_with.get("intent_grid")
+        if grid is not None and int(grid) != INTENT_GRID:
+            raise CheckpointError(
+                f"--start {cfg.start}: arbiter trained with a {grid} x {grid} intent grid, "
+                f"this package uses {INTENT_GRID} x {INTENT_GRID}"
+            )
+
+
+def check_resume(cfg: AggregateConfig, out: Path) -> None:
+    """Refuse to resume the run in ``out`` under a config that differs in :data:`RUN_IDENTITY`.
+
+    Raises:
+        ValueError: naming every field that differs, with both values.
+    """
+    summary = out / "aggregate.json"
+    if not summary.exists():
+        return
+    try:
+        before = json.loads(summary.read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataFileError(f"{summary}: not a readable aggregation summary ({exc})") from None
+    now = cfg.__dict__
+    differ = [k for k in RUN_IDENTITY if k in before and before[k] != now[k]]
+    if differ:
+        changes = ", ".join(f"{k} {before[k]!r} -> {now[k]!r}" for k in differ)
+        raise ValueError(
+            f"{out}: holds a run with another configuration ({changes}); resume it with the "
+            f"same settings, or give another --out"
+        )
+
+
 class Aggregation:
     """One aggregation run (see the module docstring)."""
 
     def __init__(self, cfg: AggregateConfig, progress: bool = True) -> None:
-        check_family(cfg.scenes)
+        check_config(cfg)
+        check_resume(cfg, Path(cfg.out))
         torch.set_num_threads(1)  # small recurrent nets: threads only contend
         self.cfg = cfg
         self.progress = progress

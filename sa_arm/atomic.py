@@ -69,6 +69,32 @@ def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[
         fsync_path(path.parent)
 
 
+def check_output_path(path: str | os.PathLike[str], flag: str, directory: bool = False) -> Path:
+    """Refuse an output path that cannot be written, before any work is done; returns it.
+
+    A file output must not be an existing directory; a directory output must not be an existing
+    file; the nearest existing ancestor must be a writable directory (missing folders are
+    created on writing).
+
+    Raises:
+        ValueError: naming ``flag`` and the problem.
+    """
+    out = Path(path)
+    if directory and out.exists() and not out.is_dir():
+        raise ValueError(f"{flag} {out}: is a file, expected a directory")
+    if not directory and out.is_dir():
+        raise ValueError(f"{flag} {out}: is a directory, expected a file path")
+    parent = out if directory else out.parent
+    parent = parent.absolute()
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {out}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {out}: cannot write in {parent}")
+    return out
+
+
 @contextlib.contextmanager
 def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
     """Like :func:`replacing` (no copy), but the temporary file is ``<name>.tmp`` inside a

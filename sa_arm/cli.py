@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -305,11 +306,29 @@ def main(argv: list[str] | None = None) -> int:
     return _run(name, commands[name][1], cfg)
 
 
+OUTPUT_FLAGS = ("json", "markdown", "html", "out")
+"""Config fields that name an output; checked before a command runs (:func:`check_outputs`)."""
+DIRECTORY_OUTPUTS = {("aggregate", "out"), ("report", "out")}
+"""(command, field) pairs whose output is a directory."""
+
+
+def check_outputs(name: str, cfg: Any) -> None:
+    """Refuse unwritable output paths of command ``name`` before it computes anything."""
+    from sa_arm.atomic import check_output_path
+
+    for field in OUTPUT_FLAGS:
+        value = getattr(cfg, field, None)
+        if isinstance(value, str | os.PathLike) and str(value):
+            flag = "--" + field.replace("_", "-")
+            check_output_path(value, flag, directory=(name, field) in DIRECTORY_OUTPUTS)
+
+
 def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
     try:
         check_counts(cfg)
+        check_outputs(name, cfg)
         fn(cfg)
-    except (SaArmError, ValueError, FileNotFoundError) as exc:
+    except (SaArmError, ValueError, OSError) as exc:
         print(f"sa-arm {name}: error: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -14,11 +14,12 @@ class SaArmError(Exception):
 class UnknownNameError(SaArmError, ValueError):
     """A name (scene family, mode, participant, split, world) that does not exist."""
 
-    def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
+    def __init__(self, kind: str, name: str, valid: Iterable[str], hint: str = "") -> None:
         self.kind = kind
         self.name = name
         self.valid = sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid names: {', '.join(self.valid)}")
+        message = f"unknown {kind} {name!r}; valid names: {', '.join(self.valid)}"
+        super().__init__(message + (f" ({hint})" if hint else ""))
 
 
 class InvalidCommandError(SaArmError, ValueError):
@@ -76,7 +77,7 @@ COUNT_MINIMUM = {
     "scenes": 1,
     "per_side": 2,
     "max_steps": 1,
-    "threads": 1,
+    "threads": 0,  # 0: leave torch's default
     "workers": 1,
     "episode": 0,
 }

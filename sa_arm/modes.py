@@ -45,6 +45,7 @@ def register_mode(name: str, factory: ModeFactory) -> None:
 
 
 def mode_names() -> list[str]:
+    """The registered mode names, sorted (without the ``@R`` and ``+override`` forms)."""
     _load_builtin_modes()
     return sorted(_MODES)
 
@@ -59,13 +60,28 @@ def _split(name: str) -> tuple[str, str, bool]:
     return (m.group("base") if m else inner), inner, overridden
 
 
+ROUND_MODES = ("learned", "learned-linear")
+"""The modes with aggregation rounds: ``NAME@R`` is the model after round R."""
+MODE_HINT = (
+    "learned@R, learned-linear@R: the model of aggregation round R; any mode may end in +override"
+)
+
+
 def check_mode(name: str) -> str:
     """Return ``name`` if it is a known mode (``learned@R`` counts as ``learned``; any mode
-    may end in ``+override``, :mod:`sa_arm.policy.override`)."""
+    may end in ``+override``, :mod:`sa_arm.policy.override`).
+
+    Raises:
+        UnknownNameError: an unknown mode, or a round (``@R``) of a mode without rounds.
+    """
     _load_builtin_modes()
-    base, _, _ = _split(name)
+    base, inner, _ = _split(name)
     if base not in _MODES:
-        raise UnknownNameError("mode", name, _MODES)
+        raise UnknownNameError("mode", name, _MODES, MODE_HINT)
+    if inner != base and base not in ROUND_MODES:
+        raise UnknownNameError(
+            "mode", name, _MODES, f"only {' and '.join(ROUND_MODES)} have rounds (@R)"
+        )
     return name
 
 
@@ -76,7 +92,10 @@ def parse_modes(modes: str) -> list[str]:
         UnknownNameError: an unknown mode.
         ValueError: no mode, or one given twice (its results would overwrite each other).
     """
-    names = [check_mode(m.strip()) for m in modes.split(",") if m.strip()]
+    parts = [m.strip() for m in modes.split(",")]
+    if any(not m for m in parts) and any(parts):
+        raise ValueError(f"--modes {modes!r}: an empty name between commas")
+    names = [check_mode(m) for m in parts if m]
     if not names:
         raise ValueError("--modes: give at least one mode")
     twice = sorted({m for m in names if names.count(m) > 1})

@@ -123,6 +123,22 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     return obj
 
 
+def make_operator(factory: Callable[[int], Any], seed: int, spec: str) -> Operator:
+    """``factory(seed)``, checked (:func:`checked_operator`).
+
+    Raises:
+        OperatorError: the call failed (names the factory, the seed and the reason), or it
+            returned no Operator.
+    """
+    try:
+        obj = factory(seed)
+    except Exception as exc:
+        raise OperatorError(
+            f"--operator {spec}: factory({seed}) failed: {type(exc).__name__}: {exc}"
+        ) from exc
+    return checked_operator(obj, spec)
+
+
 def checked_operator(obj: object, spec: str) -> Operator:
     """``obj`` if it implements :class:`Operator` (``reset`` and ``act``), else a clear error.
 
@@ -148,7 +164,7 @@ def build_operators(
         batch: OperatorBatch = SimulatedParticipants([participant(s.participant) for s in specs])
     else:
         factory = load_factory(op.factory)
-        batch = BatchOfOperators([checked_operator(factory(seed), op.factory) for seed in seeds])
+        batch = BatchOfOperators([make_operator(factory, seed, op.factory) for seed in seeds])
     if op.corruption:
         batch = corrupt(batch, op.corruption)
     batch.reset(scenes, seeds)

@@ -31,3 +31,8 @@ class NoReset:
 
 def no_reset(seed: int) -> NoReset:
     return NoReset()
+
+
+def no_seed() -> NoReset:
+    """A factory that takes no seed."""
+    return NoReset()

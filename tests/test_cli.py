@@ -134,3 +134,48 @@ def test_a_mode_given_twice_is_refused(tmp_path, capsys, command):
     assert main(argv) == 2
     assert "--modes: 'direct' given more than once" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["evaluate", "--json", "{dir}"], "--json {dir}: is a directory, expected a file path"),
+        (
+            ["evaluate", "--json", "{dir}/ok.json", "--markdown", "{dir}"],
+            "--markdown {dir}: is a directory",
+        ),
+        (["bench", "--json", "{file}/x.json"], "--json {file}/x.json: {file} is a file"),
+        (["report", "--out", "{file}"], "--out {file}: is a file, expected a directory"),
+        (["replay", "{file}", "--html", "{dir}"], "--html {dir}: is a directory"),
+    ],
+)
+def test_unwritable_outputs_are_refused_before_any_work(tmp_path, capsys, argv, message):
+    existing = tmp_path / "old.json"
+    existing.write_text('{"kept": true}')
+    fill = {"dir": str(tmp_path), "file": str(existing)}
+    assert main([a.format(**fill) for a in argv]) == 2
+    assert message.format(**fill) in capsys.readouterr().err
+    assert existing.read_text() == '{"kept": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.json"]
+
+
+@pytest.mark.parametrize(
+    ("modes", "message"),
+    [
+        ("direct@2", "only learned and learned-linear have rounds (@R)"),
+        ("direct,,learned", "an empty name between commas"),
+        ("telepathy", "learned@R, learned-linear@R: the model of aggregation round R"),
+    ],
+)
+def test_mode_lists_are_parsed_strictly(tmp_path, capsys, modes, message):
+    out = tmp_path / "x.json"
+    assert main(["evaluate", "--modes", modes, "--episodes", "1", "--json", str(out)]) == 2
+    assert message in capsys.readouterr().err and not out.exists()
+
+
+def test_view_refuses_a_zero_frame_rate_and_an_unknown_mode_before_serving(capsys):
+    assert main(["view", "--fps", "0", "--hold", "0"]) == 2
+    assert "fps: expected > 0, got 0.0" in capsys.readouterr().err
+    assert main(["view", "--mode", "telepathy", "--hold", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown mode 'telepathy'" in err and "meshcat" not in err

@@ -102,6 +102,16 @@ def test_a_factory_that_returns_no_operator_is_named(factory, message):
         run_rollouts(make_jobs("planar", "direct", specs(2), op), backend="serial", progress=False)
 
 
+def test_a_factory_that_fails_is_named_with_its_seed():
+    from sa_arm.errors import OperatorError
+
+    op = OperatorSpec(factory="_bad_operator:no_seed")
+    jobs = make_jobs("planar", "direct", specs(2), op)
+    seed = jobs[0].episodes[0].seed
+    with pytest.raises(OperatorError, match=rf"_bad_operator:no_seed: factory\({seed}\) failed: "):
+        run_rollouts(jobs, backend="serial", progress=False)
+
+
 def test_unknown_names():
     with pytest.raises(UnknownNameError, match="direct"):
         check_mode("telepathy")

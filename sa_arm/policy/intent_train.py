@@ -91,7 +91,8 @@ class IntentTrainConfig:
         shift: Translate each sequence (gripper, objects, place, obstacles and goal) by an
             offset drawn uniformly from ``[-shift, shift]^2`` per epoch [m] (0: off).
         seed: Seed of the split, initialisation, batches and augmentation.
-        threads: Torch intra-op threads (1: the 2 cores are shared; 2 oversubscribe under load) [-].
+        threads: Torch intra-op threads (1: the 2 cores are shared; 2 oversubscribe under load;
+            0: leave torch's default) [-].
         max_episodes: Use only the first episodes (0: all) (small test runs).
         progress: Show a progress bar.
     """
@@ -294,7 +295,8 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     """
     from tqdm.auto import tqdm
 
-    torch.set_num_threads(cfg.threads)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     gen = np.random.default_rng(cfg.seed)
     tgen = torch.Generator().manual_seed(cfg.seed)

@@ -21,7 +21,7 @@ import numpy as np
 
 from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
-from sa_arm.modes import ModeConfig, build_live_mode
+from sa_arm.modes import ModeConfig, build_live_mode, check_mode
 from sa_arm.operators.base import Operator, OperatorCommand, validate_command
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
@@ -88,9 +88,10 @@ class ScriptedAdapter:
 def make_operator(kind: str, participant: str, seed: int) -> Operator:
     """The operator of a live episode: ``participant``, ``scripted`` or ``module:factory``."""
     if ":" in kind:
-        from sa_arm.rollout import checked_operator, load_factory
+        from sa_arm.rollout import load_factory
+        from sa_arm.rollout import make_operator as from_factory
 
-        return checked_operator(load_factory(kind)(seed), kind)
+        return from_factory(load_factory(kind), seed, kind)
     if kind == "participant":
         from sa_arm.operators.participant import SimulatedParticipant
         from sa_arm.operators.population import participant as lookup
@@ -249,6 +250,9 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
     from sa_arm.viz.server import MeshcatServer
 
     check_family(cfg.scenes)
+    check_mode(cfg.mode)  # before the server starts: a typo costs nothing
+    if not cfg.fps > 0:
+        raise ValueError(f"fps: expected > 0, got {cfg.fps}")
     scene = sample_scene(cfg.scenes, cfg.scene_seed)
     operator = make_operator(cfg.operator, cfg.participant, cfg.seed)
     world = make_world(cfg.world, cfg.max_steps)
