@@ -14,7 +14,7 @@ from sa_arm.errors import SaArmError, check_counts
 
 @dataclass(frozen=True)
 class BenchConfig:
-    """``sa-arm bench``: speed figures (see sa_arm.bench).
+    """``sa-arm bench``: speed figures of every stage, each with a probe measured in the same run.
 
     Attributes:
         json: Output path.

@@ -41,7 +41,7 @@ class TransferConfig:
 
     Attributes:
         json: Output path.
-        markdown: Optional markdown table.
+        markdown: Where the markdown table also goes (``None``: nowhere).
         scenes: Scene family (its shipped evaluation set, mapped onto the table).
         modes: Comma-separated modes.
         episodes: Episodes per mode and world.

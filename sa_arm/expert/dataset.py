@@ -64,7 +64,9 @@ SEED_STRIDE = 1_000_003
 
 @dataclass(frozen=True)
 class ExpertDatasetConfig:
-    """Configuration of :func:`generate_expert_dataset`.
+    """``sa-arm expert``: optimize the Gauss-Newton expert trajectories pi_r imitates.
+
+    (The configuration of :func:`generate_expert_dataset`.)
 
     Attributes:
         scenes: Scene family, ``open`` or ``obstacles``.

@@ -160,7 +160,8 @@ def load_checkpoint(
             f"reads {FORMAT_VERSION}"
         )
     if payload.get("kind") != kind:
-        raise CheckpointError(f"{path}: holds a {payload.get('kind')!r} network, expected {kind!r}")
+        got = payload.get("kind")
+        raise CheckpointError(f"{path}: holds the {got!r} network, expected {kind!r}")
     version = str(payload.get("package_version"))
     if not compatible_version(version, __version__):
         raise CheckpointError(

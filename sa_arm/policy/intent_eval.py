@@ -55,7 +55,8 @@ class IntentEvalConfig:
         participants: Participant split of the evaluation episodes.
         episodes: Evaluation episodes per family.
         seed: Run seed of the evaluation episodes.
-        checkpoints: Intent checkpoints, comma-separated (default: the shipped two).
+        checkpoints: Intent checkpoints, comma-separated (default: the three shipped ones,
+            ``intent.pt``, ``intent_obstacles.pt`` and ``intent_objectwise.pt``).
         window: ``k`` of ``g*`` for every model [steps] (default: each checkpoint's stored one;
             each baseline's chosen on the training-participant episodes).
         fit_episodes: Training-participant episodes ``beta`` is fitted on.

@@ -62,7 +62,10 @@ from sa_arm.worlds.base import Phase
 
 @dataclass(frozen=True)
 class IntentTrainConfig:
-    """Configuration of :func:`train_intent` (defaults reproduce the shipped ``intent.pt``).
+    """``sa-arm train intent``: fit the intent network to direct-control episodes.
+
+    (The configuration of :func:`train_intent`; the defaults reproduce the shipped
+    ``intent.pt``.)
 
     Attributes:
         data: Direct-control episode file (``sa-arm collect --mode direct``).

@@ -32,7 +32,9 @@ from sa_arm.policy.motion import MotionNet, MotionNetConfig, motion_features
 
 @dataclass(frozen=True)
 class MotionTrainConfig:
-    """Configuration of :func:`train_motion`.
+    """``sa-arm train motion``: fit the motion network pi_r to expert trajectories.
+
+    (The configuration of :func:`train_motion`.)
 
     Attributes:
         data: Expert dataset (HDF5, :mod:`sa_arm.expert.dataset`).

@@ -115,9 +115,9 @@ def tracking_evaluation(
         scene_seed = seed * 100_003 + i
         scene = sample_scene(family, scene_seed)
         outcome, records, steps = run_scripted_episode(world, scene)
-        outcomes[outcome.name] = outcomes.get(outcome.name, 0) + 1
+        outcomes[outcome.name.lower()] = outcomes.get(outcome.name.lower(), 0) + 1
         if outcome != Outcome.SUCCESS:
-            failures.append({"family": family, "seed": scene_seed, "outcome": outcome.name})
+            failures.append({"family": family, "seed": scene_seed, "outcome": outcome.name.lower()})
         m = episode_metrics(records)
         issues = [k for k in totals if m[k]]
         if issues:
@@ -125,7 +125,7 @@ def tracking_evaluation(
                 {
                     "family": family,
                     "seed": scene_seed,
-                    "outcome": outcome.name,
+                    "outcome": outcome.name.lower(),
                     **{k: m[k] for k in issues},
                     "ee_max_error_m": m["ee_max_error_m"],
                 }
@@ -142,7 +142,7 @@ def tracking_evaluation(
     return {
         "scenes": int(n_scenes),
         "ee_max_jerk": world.ee_max_jerk,
-        "success_rate": outcomes.get("SUCCESS", 0) / max(n_scenes, 1),
+        "success_rate": outcomes.get("success", 0) / max(n_scenes, 1),
         "outcomes": outcomes,
         "ee_rms_error_m": float(np.sqrt(sq / max(ticks, 1))),
         "ee_rms_error_worst_scene_m": worst_rms,
