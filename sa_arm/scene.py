@@ -410,6 +410,28 @@ def eval_scene_set(family: str) -> list[Scene]:
     return load_scene_set(asset_dir() / "scenes" / f"{family}.json")
 
 
+def evaluation_scenes(family: str, scene_set: str | os.PathLike[str] | None = None) -> list[Scene]:
+    """The scenes an evaluation runs on: ``scene_set`` (a JSON scene set, e.g. written by
+    :func:`save_scene_set`) if given, else the shipped evaluation set of ``family``.
+
+    Raises:
+        SceneError: the file is unreadable, empty, or holds scenes of another family (the
+            default checkpoints are chosen by family, so a mixed set would be mislabelled).
+    """
+    check_family(family)
+    if scene_set is None:
+        return eval_scene_set(family)
+    scenes = load_scene_set(scene_set)
+    if not scenes:
+        raise SceneError(f"{scene_set}: no scenes")
+    other = sorted({s.family for s in scenes} - {family})
+    if other:
+        raise SceneError(
+            f"{scene_set}: holds {', '.join(other)} scenes, the run is --scenes {family}"
+        )
+    return scenes
+
+
 def _pair(value: Any, name: str) -> tuple[float, float]:
     """A finite ``(x, y)`` pair [m] from JSON, or a :class:`SceneError` naming ``name``."""
     items = tuple(float(v) for v in value)

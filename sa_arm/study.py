@@ -31,7 +31,7 @@ from sa_arm.rollout import (
     iter_rollouts,
     make_jobs,
 )
-from sa_arm.scene import Scene, check_family, eval_scene_set, sample_scenes
+from sa_arm.scene import Scene, check_family, evaluation_scenes, sample_scenes
 
 COLLECT_SCENE_SEED = 1
 """Seed of the scenes of collected (training) data; disjoint from the evaluation sets."""
@@ -218,6 +218,9 @@ class EvaluateConfig:
         arm_grown_obstacles: The arm's assistance networks see the obstacles grown by the
             gripper's footprint (``--world arm``; ``--no-arm-grown-obstacles`` shows them the
             real ones, the ablation of ``sa_arm/worlds/arm/README.md``).
+        scene_set: A JSON scene set of the ``--scenes`` family to run on instead of the shipped
+            evaluation set (``sa_arm.scene.save_scene_set(path, sample_scenes(family, n,
+            seed))``), e.g. fresh scenes no choice of the code was made on.
     """
 
     json: str = "results/evaluate.json"
@@ -238,6 +241,7 @@ class EvaluateConfig:
     rescue: bool = True
     arm_jerk: float | None = None
     arm_grown_obstacles: bool = True
+    scene_set: str | None = None
 
 
 def arm_options(
@@ -289,7 +293,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     modes = parse_modes(cfg.modes)
     participants_of(cfg.participants)  # validates the split or participant name
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles, cfg.world)
-    scenes = eval_scene_set(cfg.scenes)
+    scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}
     rows = []
@@ -320,7 +324,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         **cfg.__dict__,
         "modes": modes,
         "sa_arm_version": __version__,
-        "scene_set": cfg.scenes,
+        "scene_set": cfg.scene_set or cfg.scenes,
     }
     return {"results": rows, "paired": paired, "episodes": per_episode(per_mode), "config": config}
 

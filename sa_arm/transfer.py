@@ -31,7 +31,7 @@ from sa_arm.modes import ModeConfig, parse_modes
 from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
-from sa_arm.scene import check_family, eval_scene_set
+from sa_arm.scene import check_family, evaluation_scenes
 from sa_arm.study import arm_options, episode_specs
 
 
@@ -57,6 +57,8 @@ class TransferConfig:
             arm's ``EE_MAX_JERK``); how fast the arm takes up a change of the command.
         arm_grown_obstacles: The arm's assistance networks see the obstacles grown by the
             gripper's footprint; ``--no-arm-grown-obstacles`` shows them the real ones.
+        scene_set: A JSON scene set of the ``--scenes`` family to run on instead of the shipped
+            evaluation set (see ``sa-arm evaluate --scene-set``).
     """
 
     json: str = "results/transfer.json"
@@ -73,6 +75,7 @@ class TransferConfig:
     rescue: bool = True
     arm_jerk: float | None = None
     arm_grown_obstacles: bool = True
+    scene_set: str | None = None
 
 
 def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
@@ -161,7 +164,8 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     modes = parse_modes(cfg.modes)
     participants(cfg.participants)
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
-    specs = episode_specs(eval_scene_set(cfg.scenes), cfg.episodes, cfg.seed, cfg.participants)
+    scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
+    specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
     # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).
     groups = [(mode, world) for mode in modes for world in ("planar", "arm")]

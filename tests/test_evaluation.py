@@ -91,3 +91,23 @@ def test_a_run_of_no_episodes_is_refused_by_the_library_too():
         evaluate(EvaluateConfig(episodes=0), progress=False)
     with pytest.raises(ValueError, match="workers: expected at least 1, got 0"):
         map_jobs(abs, [1, -2], backend="serial", workers=0, progress=False)
+
+
+def test_an_evaluation_runs_on_a_users_scene_set_of_its_family(tmp_path):
+    from sa_arm.errors import SceneError
+    from sa_arm.scene import evaluation_scenes, sample_scenes, save_scene_set
+    from sa_arm.study import EvaluateConfig, evaluate
+
+    mine = tmp_path / "fresh.json"
+    scenes = sample_scenes("obstacles", 2, 20261217)
+    save_scene_set(mine, scenes)
+    assert [s.to_dict() for s in evaluation_scenes("obstacles", mine)] == [
+        s.to_dict() for s in scenes
+    ]
+    cfg = EvaluateConfig(
+        scenes="obstacles", episodes=2, backend="serial", scene_set=str(mine), modes="direct"
+    )
+    r = evaluate(cfg, progress=False)
+    assert r["config"]["scene_set"] == str(mine) and r["results"][0]["episodes"] == 2
+    with pytest.raises(SceneError, match="holds obstacles scenes, the run is --scenes open"):
+        evaluate(EvaluateConfig(scenes="open", episodes=1, scene_set=str(mine)), progress=False)
