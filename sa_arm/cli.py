@@ -138,7 +138,7 @@ def cmd_arm_tracking(cfg: ArmTrackingConfig) -> None:
     from sa_arm.study import arm_options
     from sa_arm.worlds.arm.tracking import tracking_evaluation
 
-    payload = tracking_evaluation(cfg.scenes, cfg.seed, arm_options(cfg.arm_jerk))
+    payload = tracking_evaluation(cfg.scenes, cfg.seed, arm_options(cfg.arm_jerk), progress=True)
     _write(cfg.json, payload)
     _print_json({k: v for k, v in payload.items() if not isinstance(v, list)})
 

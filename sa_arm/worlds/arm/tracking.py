@@ -72,7 +72,10 @@ def episode_metrics(records: np.ndarray) -> dict[str, int | float]:
 
 
 def tracking_evaluation(
-    n_scenes: int = 100, seed: int = 0, world_options: dict[str, Any] | None = None
+    n_scenes: int = 100,
+    seed: int = 0,
+    world_options: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Scripted pick-and-place over ``n_scenes`` scenes, alternating ``obstacles`` and ``open``.
 
@@ -81,6 +84,7 @@ def tracking_evaluation(
             family ``obstacles`` for even ``i``, ``open`` for odd).
         seed: Seed of the scene set.
         world_options: Keyword arguments of :class:`ArmWorld` (e.g. ``ee_max_jerk``).
+        progress: Show a progress bar on stderr (one step per scene, ~4 s each).
 
     Returns:
         ``{"scenes", "ee_max_jerk", "success_rate", "outcomes", "ee_rms_error_m",
@@ -110,7 +114,9 @@ def tracking_evaluation(
     times = []
     failures = []
     flagged = []
-    for i in range(n_scenes):
+    from tqdm.auto import tqdm
+
+    for i in tqdm(range(n_scenes), desc="arm-tracking", disable=not progress, leave=False):
         family = "obstacles" if i % 2 == 0 else "open"
         scene_seed = seed * 100_003 + i
         scene = sample_scene(family, scene_seed)
