@@ -28,7 +28,10 @@ near an obstacle is not blocked: the network then points along or away from it, 
 The values were fixed before the first evaluation with the rescue and not changed after it.
 The rule was revised twice, after looking at deadlocks it had missed: it first asked for a
 still gripper (one slid to and fro under an obstacle), and then started its count again when
-g* changed (one g* flipped while the gripper stayed put).
+g* changed (one g* flipped while the gripper stayed put). Because the rule was written on the
+evaluation scenes, it was then checked, unchanged, on 200 fresh ``obstacles`` scenes (seed
+20261217; README, "Motion deadlock rescue"): ``autonomy`` 96.0 -> 99.5 %, the linear modes
+98.0-98.5 -> 100 %.
 Rows that never block get bit-identical a_r. The hindsight action a_h (the label of the learned
 arbiter and of the oracle rows' alpha) stays the network's own.
 """
