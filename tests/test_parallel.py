@@ -48,9 +48,10 @@ def test_a_script_without_a_main_guard_gets_told_to_add_one(tmp_path) -> None:
         [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
     )
     assert proc.returncode == 1
-    last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("RuntimeError: a worker process died")
-    assert 'put the calls under `if __name__ == "__main__":`' in last
+    # the error is the last traceback line (a resource_tracker warning may follow it)
+    errors = [x for x in proc.stderr.splitlines() if x.startswith("RuntimeError: ")]
+    assert errors[-1].startswith("RuntimeError: a worker process died")
+    assert 'put the calls under `if __name__ == "__main__":`' in errors[-1]
     guarded = tmp_path / "guarded.py"
     guarded.write_text(
         "from sa_arm.parallel import map_jobs\n"
