@@ -80,6 +80,8 @@ COUNT_MINIMUM = {
     "threads": 0,  # 0: leave torch's default
     "workers": 1,
     "episode": 0,
+    "seed": 0,
+    "scene_seed": 0,
 }
 """Smallest value of each count a command takes (an int field of that name in its config)."""
 

@@ -23,6 +23,7 @@ With ``--reuse`` the JSON results already in ``out/`` are read instead of recomp
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -102,12 +103,36 @@ class ReportConfig:
     workers: int | None = None
 
 
-def _cached(path: Path, reuse: bool, make: Any) -> dict[str, Any]:
+def _cached(
+    path: Path, reuse: bool, make: Any, expect: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """``make()``, written to ``path`` as JSON; with ``reuse``, the file's payload instead.
+
+    A reused payload is recomputed if its ``config`` records another value of a key in
+    ``expect`` (e.g. ``--episodes``): ``--reuse`` never mixes runs of other sizes into one
+    report.
+    """
     if reuse and path.exists():
-        return json.loads(path.read_text())
+        payload = json.loads(path.read_text())
+        config = payload.get("config", {}) if isinstance(payload, dict) else {}
+        stale = {
+            k: (config[k], v) for k, v in (expect or {}).items() if k in config and config[k] != v
+        }
+        if not stale:
+            return payload
+        changes = ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in stale.items())
+        print(
+            f"sa-arm report: {path} was made with other settings ({changes}); recomputing",
+            file=sys.stderr,
+        )
     payload = make()
     write_json(path, payload)
     return json.loads(path.read_text())
+
+
+def _run_settings(cfg: ReportConfig) -> dict[str, Any]:
+    """The settings an evaluation of the report was made with (checked on ``--reuse``)."""
+    return {"episodes": cfg.episodes, "seed": cfg.seed}
 
 
 def _evaluate(
@@ -171,13 +196,14 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     modes = ["direct", *SHARED_MODES, "learned", "learned-linear", *CEILING, "autonomy"]
+    run = _run_settings(cfg)
     e1 = {
-        s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes))
+        s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes), run)
         for s in ("open", "obstacles")
     }
     rounds = [f"{m}@{r}" for m in ("learned", "learned-linear") for r in range(cfg.rounds + 1)]
     e2 = _cached(
-        out / "e2_rounds.json", cfg.reuse, lambda: _evaluate(cfg, "open", ["direct", *rounds])
+        out / "e2_rounds.json", cfg.reuse, lambda: _evaluate(cfg, "open", ["direct", *rounds]), run
     )
     figs: dict[str, str] = {}
     figs["fig4"] = str(
@@ -270,7 +296,10 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
                 workers=cfg.workers,
             )
             tr = _cached(
-                out / f"{name}.json", cfg.reuse, lambda t=tcfg: transfer(t, progress=False)
+                out / f"{name}.json",
+                cfg.reuse,
+                lambda t=tcfg: transfer(t, progress=False),
+                {"episodes": cfg.transfer_episodes, "seed": cfg.seed},
             )
             figs[name] = str(transfer_figure(tr, out / "figures" / f"{name}.png"))
             sections += [
@@ -300,6 +329,7 @@ def _rescue_section(cfg: ReportConfig, out: Path, rescued: dict[str, Any]) -> li
         out / "e1_obstacles_no_rescue.json",
         cfg.reuse,
         lambda: _evaluate(cfg, "obstacles", RESCUE_MODES, rescue=False),
+        _run_settings(cfg),
     )
     paired = {
         f"{m}: rescue - no rescue": paired_comparison(
@@ -335,6 +365,7 @@ def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> 
             out / f"robustness_{name}.json",
             cfg.reuse,
             lambda c=c: _evaluate(cfg, "open", ROBUSTNESS_MODES, corruption=c),
+            _run_settings(cfg),
         )
         sections += _against_direct(f"### {c}\n", res, "both corrupted")
     sections += [
@@ -349,6 +380,7 @@ def _robustness_section(cfg: ReportConfig, out: Path, clean: dict[str, Any]) -> 
             out / f"robustness_pursuit_{scenes}.json",
             cfg.reuse,
             lambda s=scenes: _evaluate(cfg, s, ROBUSTNESS_MODES, operator=OTHER_OPERATOR),
+            _run_settings(cfg),
         )
         sections += _against_direct(f"#### {scenes}\n", res, "the same operators")
     return sections
@@ -440,7 +472,12 @@ def _intent_section(cfg: ReportConfig, out: Path) -> list[str]:
         workers=cfg.workers,
         progress=False,
     )
-    payload = _cached(out / "intent.json", cfg.reuse, lambda: evaluate_intent(replace(icfg)))
+    payload = _cached(
+        out / "intent.json",
+        cfg.reuse,
+        lambda: evaluate_intent(replace(icfg)),
+        {"episodes": cfg.episodes},
+    )
     lines = [
         "## Intent inference (held-out participants)\n",
         "| model | scenes | 10 % | 25 % | 50 % | 75 % | 90 % | ECE | last change |",

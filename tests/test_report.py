@@ -86,3 +86,22 @@ def test_a_zero_confidence_interval_prints_as_zero_not_as_missing() -> None:
     # no common pairs, as read back from the report's JSON (NaN written as null)
     none = {"pairs": 0, "difference_mean": None, "difference_ci95": None, "wilcoxon_p": None}
     assert "| none | 0 | - | ± - | - |" in _paired({"none": none})
+
+
+def test_reuse_recomputes_a_payload_made_with_other_settings(tmp_path, capsys) -> None:
+    from sa_arm.report import _cached
+
+    path = tmp_path / "e1_open.json"
+    path.write_text(json.dumps({"config": {"episodes": 4, "seed": 0}, "results": ["old"]}))
+    made = []
+
+    def make():
+        made.append(1)
+        return {"config": {"episodes": 6, "seed": 0}, "results": ["new"]}
+
+    same = _cached(path, True, make, {"episodes": 4, "seed": 0})
+    assert same["results"] == ["old"] and not made
+    fresh = _cached(path, True, make, {"episodes": 6, "seed": 0})
+    assert fresh["results"] == ["new"] and made == [1]
+    assert "made with other settings (episodes 4 -> 6); recomputing" in capsys.readouterr().err
+    assert json.loads(path.read_text())["results"] == ["new"]
