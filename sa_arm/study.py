@@ -274,7 +274,9 @@ def _overrides(intent: str | None, motion: str | None, arbitration: str | None) 
     return {k: v for k, v in given if v}
 
 
-def mode_config(cfg: EvaluateConfig) -> ModeConfig:
+def mode_config(cfg: Any) -> ModeConfig:
+    """The :class:`ModeConfig` of a run config with ``scenes``, ``intent``, ``motion``,
+    ``arbitration`` and ``rescue`` (:class:`EvaluateConfig`, ``TransferConfig``)."""
     return ModeConfig(
         scenes=cfg.scenes,
         checkpoints=_overrides(cfg.intent, cfg.motion, cfg.arbitration),

@@ -27,12 +27,12 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.atomic import write_text
 from sa_arm.evaluation import fmt, mean_ci95, summarize, write_json
-from sa_arm.modes import ModeConfig, parse_modes
+from sa_arm.modes import parse_modes
 from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
 from sa_arm.scene import check_family, evaluation_scenes
-from sa_arm.study import arm_options, episode_specs
+from sa_arm.study import arm_options, episode_specs, mode_config
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,9 @@ class TransferConfig:
             gripper's footprint; ``--no-arm-grown-obstacles`` shows them the real ones.
         scene_set: A JSON scene set of the ``--scenes`` family to run on instead of the shipped
             evaluation set (see ``sa-arm evaluate --scene-set``).
+        intent: Intent checkpoint override (both worlds).
+        motion: Motion checkpoint override (both worlds).
+        arbitration: Arbitration checkpoint override of the learned modes (both worlds).
     """
 
     json: str = "results/transfer.json"
@@ -76,6 +79,9 @@ class TransferConfig:
     arm_jerk: float | None = None
     arm_grown_obstacles: bool = True
     scene_set: str | None = None
+    intent: str | None = None
+    motion: str | None = None
+    arbitration: str | None = None
 
 
 def _time_excl_primitives(attrs: list[dict[str, Any]]) -> dict[int, float]:
@@ -177,7 +183,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
             mode,
             specs,
             OperatorSpec(cfg.operator, cfg.corruption),
-            ModeConfig(cfg.scenes, rescue=cfg.rescue),
+            mode_config(cfg),
             record=False,
             world_options=options if world == "arm" else None,
         )

@@ -120,3 +120,23 @@ def test_the_rescue_switch_reaches_every_job(monkeypatch: pytest.MonkeyPatch, re
     with pytest.raises(_StopError):
         tr.transfer(TransferConfig(json="", modes="direct,learned", episodes=1, rescue=rescue))
     assert seen == [(w, rescue) for _ in range(2) for w in ("planar", "arm")]
+
+
+def test_transfer_passes_checkpoint_overrides_to_both_worlds(tmp_path):
+    import pytest
+
+    from sa_arm.errors import CheckpointError
+    from sa_arm.transfer import TransferConfig, transfer
+
+    missing = tmp_path / "mine.pt"
+    cfg = TransferConfig(
+        json=str(tmp_path / "t.json"),
+        markdown=None,
+        modes="learned",
+        episodes=1,
+        backend="serial",
+        arbitration=str(missing),
+    )
+    with pytest.raises(CheckpointError, match=f"arbitration checkpoint {missing} is missing"):
+        transfer(cfg, progress=False)
+    assert not (tmp_path / "t.json").exists()
