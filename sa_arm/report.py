@@ -33,6 +33,7 @@ import numpy as np
 
 from sa_arm.atomic import write_text
 from sa_arm.evaluation import episode_rows, fmt, markdown_table, paired_comparison, write_json
+from sa_arm.scene import check_family
 
 SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
 CEILING = ("hindsight", "oracle-geometric", "hindsight-linear", "oracle-linear")
@@ -78,7 +79,8 @@ class ReportConfig:
         reuse: Read results already in ``out`` instead of recomputing them.
         transfer: Include the arm transfer section (the slow part).
         transfer_scenes: Scene families of the transfer section, each on its shipped
-            evaluation set (``transfer.json`` for ``open``, ``transfer_<family>.json`` else).
+            evaluation set (``transfer.json`` for ``open``, ``transfer_<family>.json`` else);
+            space- or comma-separated.
         robustness: Include the corrupted-operator section (:data:`CORRUPTIONS`).
         rescue_comparison: Include E1 ``obstacles`` without the motion deadlock rescue
             (:data:`RESCUE_MODES`).
@@ -189,8 +191,31 @@ def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
     return (to_episode(best), best_wrong) if best is not None else (None, 0)
 
 
+def transfer_families(cfg: ReportConfig) -> list[str]:
+    """The transfer section's scene families (``open obstacles`` or ``open,obstacles``)."""
+    names = [x.strip() for item in cfg.transfer_scenes for x in item.split(",") if x.strip()]
+    return [check_family(x) for x in names]
+
+
+def check_report(cfg: ReportConfig) -> None:
+    """Refuse what would fail late, before the first evaluation runs.
+
+    Raises:
+        UnknownNameError: an unknown transfer scene family.
+        CheckpointError: a round of E2 (``--rounds``) has no shipped checkpoint.
+    """
+    from sa_arm.modes import ModeConfig
+    from sa_arm.policy.shared_modes import arbitration_path
+
+    transfer_families(cfg)
+    for mode in ("learned", "learned-linear"):
+        for r in range(cfg.rounds + 1):
+            arbitration_path(ModeConfig("open"), f"{mode}@{r}")
+
+
 def report(cfg: ReportConfig) -> dict[str, Any]:
     """Write ``out/report.md`` and its figures; returns the paths and headline numbers."""
+    check_report(cfg)
     from sa_arm.viz.study_figures import completion_boxplots, rounds_figure, transfer_figure
 
     out = Path(cfg.out)
@@ -284,7 +309,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         from sa_arm.transfer import TransferConfig, advantage_markdown, markdown, transfer
 
         sections.append("## Transfer to the arm\n")
-        for scenes in cfg.transfer_scenes:
+        for scenes in transfer_families(cfg):
             name = "transfer" if scenes == "open" else f"transfer_{scenes}"
             tcfg = TransferConfig(
                 json=str(out / f"{name}.json"),

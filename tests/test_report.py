@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from sa_arm.report import (
     CORRUPTIONS,
     OTHER_OPERATOR,
@@ -105,3 +107,16 @@ def test_reuse_recomputes_a_payload_made_with_other_settings(tmp_path, capsys) -
     assert fresh["results"] == ["new"] and made == [1]
     assert "made with other settings (episodes 4 -> 6); recomputing" in capsys.readouterr().err
     assert json.loads(path.read_text())["results"] == ["new"]
+
+
+def test_report_settings_that_would_fail_late_are_refused_first(tmp_path) -> None:
+    from sa_arm.errors import CheckpointError, UnknownNameError
+    from sa_arm.report import ReportConfig, report, transfer_families
+
+    with pytest.raises(UnknownNameError, match="unknown scene family 'mars'"):
+        report(ReportConfig(out=str(tmp_path / "r"), transfer_scenes=("open,mars",)))
+    with pytest.raises(CheckpointError, match="learned@5: no checkpoint"):
+        report(ReportConfig(out=str(tmp_path / "r"), rounds=7))
+    assert not (tmp_path / "r").exists()
+    both = ReportConfig(transfer_scenes=("open,obstacles",))
+    assert transfer_families(both) == ["open", "obstacles"]
