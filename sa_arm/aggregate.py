@@ -32,6 +32,7 @@ from sa_arm.errors import CheckpointError, DataFileError, UnknownNameError
 from sa_arm.evaluation import summarize, write_json
 from sa_arm.modes import ModeConfig
 from sa_arm.operators.population import participants_of
+from sa_arm.policy.arbiter_files import arbitration_stem
 from sa_arm.policy.arbitration import ArbitrationNet
 from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode, live_a_r
 from sa_arm.policy.arbitration_train import LOSSES, ArbiterTraining, train_arbiter
@@ -40,7 +41,7 @@ from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent import IntentNet
 from sa_arm.policy.motion import MotionPolicy
-from sa_arm.policy.shared_modes import arbitration_stem, motion_encoding
+from sa_arm.policy.shared_modes import motion_encoding
 from sa_arm.rollout import EpisodeSpec, OperatorSpec, episode_seed, iter_rollouts, make_jobs
 from sa_arm.scene import check_family, sample_scenes
 from sa_arm.study import to_episode

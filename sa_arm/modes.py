@@ -104,6 +104,29 @@ def parse_modes(modes: str) -> list[str]:
     return names
 
 
+def preflight_modes(names: list[str], config: ModeConfig) -> None:
+    """Refuse a missing checkpoint of any mode before the first mode's episodes run.
+
+    Only paths are resolved (no network is loaded, so the caller does not import torch): the
+    intent and motion checkpoints if any mode has networks, and the arbiter of every learned
+    mode (``learned@R`` included). Architecture mismatches are found when the mode is built.
+
+    Raises:
+        CheckpointError: naming the first missing checkpoint and how to make it.
+    """
+    from sa_arm.policy.arbiter_files import arbitration_path
+    from sa_arm.policy.defaults import default_checkpoint
+
+    bases = {_split(n)[0]: _split(n)[1] for n in names}
+    if set(bases) - {"direct"}:
+        for network in ("intent", "motion"):
+            default_checkpoint(network, config.scenes, config.checkpoints)
+    for name in names:
+        base, inner, _ = _split(name)
+        if base in ROUND_MODES:
+            arbitration_path(config, inner)
+
+
 def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:
     """Build the assistance policy of mode ``name``."""
     check_mode(name)

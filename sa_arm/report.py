@@ -205,7 +205,7 @@ def check_report(cfg: ReportConfig) -> None:
         CheckpointError: a round of E2 (``--rounds``) has no shipped checkpoint.
     """
     from sa_arm.modes import ModeConfig
-    from sa_arm.policy.shared_modes import arbitration_path
+    from sa_arm.policy.arbiter_files import arbitration_path
 
     transfer_families(cfg)
     for mode in ("learned", "learned-linear"):

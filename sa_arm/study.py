@@ -20,7 +20,7 @@ from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS
 from sa_arm.data import Episode, EpisodeWriter
 from sa_arm.evaluation import paired_comparison, summarize
-from sa_arm.modes import ModeConfig, check_mode, parse_modes
+from sa_arm.modes import ModeConfig, check_mode, parse_modes, preflight_modes
 from sa_arm.operators.population import participants_of
 from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
 from sa_arm.rollout import (
@@ -296,6 +296,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     participants_of(cfg.participants)  # validates the split or participant name
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles, cfg.world)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
+    preflight_modes(modes, mode_config(cfg))
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     per_mode: dict[str, list[dict[str, Any]]] = {}
     rows = []

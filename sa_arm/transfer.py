@@ -27,7 +27,7 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.atomic import write_text
 from sa_arm.evaluation import fmt, mean_ci95, summarize, write_json
-from sa_arm.modes import parse_modes
+from sa_arm.modes import parse_modes, preflight_modes
 from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
@@ -171,6 +171,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     participants(cfg.participants)
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
+    preflight_modes(modes, mode_config(cfg))
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
     # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).

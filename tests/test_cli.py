@@ -179,3 +179,12 @@ def test_view_refuses_a_zero_frame_rate_and_an_unknown_mode_before_serving(capsy
     assert main(["view", "--mode", "telepathy", "--hold", "0"]) == 2
     err = capsys.readouterr().err
     assert "unknown mode 'telepathy'" in err and "meshcat" not in err
+
+
+def test_a_missing_checkpoint_of_a_later_mode_is_refused_before_the_first_runs(tmp_path, capsys):
+    out = tmp_path / "x.json"
+    argv = ["evaluate", "--modes", "direct,learned@9", "--episodes", "2", "--json", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "learned@9: no checkpoint" in err and "arbitration_open_r9.pt" in err
+    assert not out.exists()

@@ -20,23 +20,22 @@ one arbiter, so it is refused with ``learned@R``, which names a round of the shi
 from __future__ import annotations
 
 import logging
-import re
 from typing import Any
 
 from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES
 from sa_arm.errors import CheckpointError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.modes import ModeConfig, register_mode
+from sa_arm.policy.arbiter_files import arbitration_path, mode_blend
 from sa_arm.policy.arbiters import HANDCRAFTED
 from sa_arm.policy.arbitration import ArbitrationNet
 from sa_arm.policy.checkpoint import file_hash
-from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
+from sa_arm.policy.defaults import default_checkpoint
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionPolicy
 from sa_arm.policy.shared import SharedAssistance
 
 log = logging.getLogger(__name__)
-_ROUND = re.compile(r"^(learned(?:-linear)?)@(\d+)$")
 
 
 def motion_encoding() -> list[int]:
@@ -53,38 +52,6 @@ def networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
         default_checkpoint("motion", config.scenes, config.checkpoints)
     )
     return intent, motion
-
-
-def arbitration_stem(scenes: str, blend: str) -> str:
-    """File stem of the shipped arbiters: ``arbitration_<scenes>[_linear]``."""
-    return f"arbitration_{scenes}" + ("_linear" if blend == "linear" else "")
-
-
-def mode_blend(name: str) -> str:
-    """The blend of a learned mode: ``linear`` for ``learned-linear[@R]``, else ``geometric``."""
-    m = _ROUND.match(name)
-    base = m.group(1) if m else name
-    return "linear" if base == "learned-linear" else "geometric"
-
-
-def arbitration_path(config: ModeConfig, name: str) -> Any:
-    """The arbitration checkpoint of ``learned[-linear]`` or ``learned[-linear]@R``."""
-    m = _ROUND.match(name)
-    if config.checkpoints.get("arbitration"):
-        if m:
-            raise CheckpointError(
-                f"mode {name!r} names round {m.group(2)} of the shipped arbiter, and "
-                f"--arbitration {config.checkpoints['arbitration']} names another checkpoint: "
-                f"use mode {m.group(1)!r} with --arbitration, or drop --arbitration"
-            )
-        return default_checkpoint("arbitration", config.scenes, config.checkpoints)
-    stem = arbitration_stem(config.scenes, mode_blend(name))
-    path = checkpoint_dir() / (f"{stem}_r{int(m.group(2))}.pt" if m else f"{stem}.pt")
-    if not path.exists():
-        raise CheckpointError(
-            f"{name}: no checkpoint {path}; run `sa-arm aggregate --install` (see training/)"
-        )
-    return path
 
 
 def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPredictor) -> None:
