@@ -100,3 +100,26 @@ def test_reader_names_what_is_wrong(small, tmp_path):
     junk.write_text("x")
     with pytest.raises(DataFileError, match="HDF5"):
         load_expert_dataset(junk)
+
+
+def test_solver_settings_the_optimizer_cannot_run_with_are_refused_naming_the_flag():
+    import dataclasses
+
+    import pytest
+
+    from sa_arm.expert.optimizer import SolverConfig
+    from sa_arm.expert.problem import ProblemConfig
+
+    assert SolverConfig().check() == SolverConfig()
+    bad = [
+        (
+            SolverConfig(problem=ProblemConfig(horizon=0)),
+            "--solver.problem.horizon: expected at least 1",
+        ),
+        (SolverConfig(problem=ProblemConfig(max_speed=-1.0)), "--solver.problem.max-speed"),
+        (SolverConfig(problem=ProblemConfig(w_clear=float("nan"))), "--solver.problem.w-clear"),
+        (dataclasses.replace(SolverConfig(), damping=0.0), "--solver.damping: expected a finite"),
+    ]
+    for cfg, message in bad:
+        with pytest.raises(ValueError, match=message):
+            cfg.check()

@@ -185,6 +185,7 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
     """
     check_family(cfg.scenes)
     _check_seed(cfg)
+    cfg.solver.check()
     jobs = [
         _Job(
             cfg.scenes,

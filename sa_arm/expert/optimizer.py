@@ -105,6 +105,62 @@ class SolverConfig:
     escalation_factor: float = 10.0
     escalation_rounds: int = 3
 
+    def check(self) -> SolverConfig:
+        """Refuse settings the optimizer cannot run with; returns ``self``.
+
+        Raises:
+            ValueError: naming the flag (``--solver.NAME`` / ``--solver.problem.NAME``), the
+                bound and the value.
+        """
+        p = self.problem
+        positive = {
+            "problem.max-speed": p.max_speed,
+            "problem.max-accel": p.max_accel,
+            "ftol": self.ftol,
+            "xtol": self.xtol,
+            "damping": self.damping,
+            "fallback-max-step": self.fallback_max_step,
+            "escalation-factor": self.escalation_factor,
+        }
+        at_least_one = {
+            "problem.horizon": p.horizon,
+            "max-iterations": self.max_iterations,
+            "line-search-steps": self.line_search_steps,
+            "fallback-iterations": self.fallback_iterations,
+            "fallback-line-search-steps": self.fallback_line_search_steps,
+        }
+        non_negative = {
+            "escalation-rounds": self.escalation_rounds,
+            **{f"problem.{k.replace('_', '-')}": getattr(p, k) for k in _WEIGHTS_AND_MARGINS},
+        }
+        for name, v in positive.items():
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"--solver.{name}: expected a finite value > 0, got {v}")
+        for name, v in at_least_one.items():
+            if v < 1:
+                raise ValueError(f"--solver.{name}: expected at least 1, got {v}")
+        for name, v in non_negative.items():
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"--solver.{name}: expected a finite value >= 0, got {v}")
+        if not 0 < p.limit_slack <= 1:
+            slack = p.limit_slack
+            raise ValueError(f"--solver.problem.limit-slack: expected in (0, 1], got {slack}")
+        return self
+
+
+_WEIGHTS_AND_MARGINS = (
+    "w_acc",
+    "w_goal",
+    "w_limit",
+    "w_accel_limit",
+    "w_clear",
+    "w_prefer",
+    "prefer",
+    "margin",
+    "margin_slack",
+)
+"""Problem fields that must be finite and non-negative."""
+
 
 @dataclass(frozen=True)
 class Violation:

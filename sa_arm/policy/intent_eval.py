@@ -236,6 +236,10 @@ def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
     from sa_arm.operators.population import participants
 
     participants(cfg.participants)  # validates the split name
+    if cfg.window is not None and cfg.window < 1:
+        raise ValueError(
+            f"--window: expected at least 1 step (or none: each model's own), got {cfg.window}"
+        )
     families = [f.strip() for f in cfg.scenes.split(",") if f.strip()]
     rows: list[dict[str, Any]] = []
     paired: list[dict[str, Any]] = []
