@@ -105,7 +105,13 @@ def episode_seed(seed: int, index: int) -> int:
 
 
 def load_factory(spec: str) -> Callable[[int], Operator]:
-    """Import ``module:factory`` (a user's operator model)."""
+    """Import ``module:factory`` (a user's operator model).
+
+    Like ``python -m``, the current directory is put on ``sys.path`` (first, if it is not
+    there yet) so that a module next to the user's script is found; it stays there, since
+    the module may import its neighbours later. Raises ``ValueError`` naming the spec if the
+    module or the name cannot be loaded, or the name is not callable.
+    """
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
         raise ValueError(f"--operator: expected 'module:factory', got {spec!r}")
