@@ -18,8 +18,13 @@ class UnknownNameError(SaArmError, ValueError):
         self.kind = kind
         self.name = name
         self.valid = sorted(valid)
+        self.hint = hint
         message = f"unknown {kind} {name!r}; valid names: {', '.join(self.valid)}"
         super().__init__(message + (f" ({hint})" if hint else ""))
+
+    def __reduce__(self) -> tuple[type, tuple[str, str, list[str], str]]:
+        # so that it crosses a process pool intact (the default pickles only the message)
+        return (type(self), (self.kind, self.name, self.valid, self.hint))
 
 
 class InvalidCommandError(SaArmError, ValueError):

@@ -62,3 +62,19 @@ def test_a_script_without_a_main_guard_gets_told_to_add_one(tmp_path) -> None:
         [sys.executable, str(guarded)], capture_output=True, text=True, timeout=300, cwd=tmp_path
     )
     assert out.returncode == 0 and out.stdout.strip() == "[1, 2, 3]"
+
+
+def test_the_package_errors_cross_a_process_pool_intact() -> None:
+    import pickle
+
+    from sa_arm.data.errors import EpisodeError
+    from sa_arm.errors import CheckpointError, OperatorError, UnknownNameError
+
+    for e in (
+        UnknownNameError("mode", "x", ["b", "a"], "a hint"),
+        OperatorError("o"),
+        CheckpointError("c"),
+        EpisodeError(["no a_u", "time not increasing"], path="f.h5", episode="demo_3"),
+    ):
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is type(e) and str(back) == str(e)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from sa_arm.errors import DataFileError
 
@@ -42,6 +42,16 @@ class EpisodeError(DataFileError):
             p for p in (self.path and f"{self.path}:", episode and f"episode {episode}:") if p
         )
         super().__init__(f"{where or 'episode:'} " + "; ".join(self.problems))
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # so that it crosses a process pool intact (the default pickles only the message)
+        return (_episode_error, (type(self), self.problems, self.path, self.episode))
+
+
+def _episode_error(
+    cls: type[EpisodeError], problems: list[str], path: str | None, episode: str | None
+) -> EpisodeError:
+    return cls(problems, path=path, episode=episode)
 
 
 class EnvArgsMismatchError(DataFileError):
