@@ -174,7 +174,8 @@ def test_round_trip_random_shapes(lengths, extra_shape, extra_dtype, arm, commit
 
 
 _attr_values = st.one_of(
-    st.text(st.characters(blacklist_characters="\x00"), max_size=30),  # NUL is refused
+    # NUL and lone surrogates are refused (test_unstorable_strings_are_refused)
+    st.text(st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)), max_size=30),
     st.integers(-(2**63), 2**63 - 1),
     st.floats(allow_nan=True, allow_infinity=True),
     st.booleans(),
@@ -190,6 +191,16 @@ def test_round_trip_random_extra_attrs(extra: dict) -> None:
         write_episodes(Path(d) / "e.hdf5", [ep], ENV_ARGS, fsync=False)
         with EpisodeFile(Path(d) / "e.hdf5") as f:
             assert f.load(0) == ep
+
+
+def test_unstorable_strings_are_refused_naming_the_attr() -> None:
+    base = make_episode(0, 2)
+    for bad, reason in (
+        ("a\x00b", "contains a NUL character"),
+        ("\ud800", "not encodable as UTF-8"),
+    ):
+        with pytest.raises(EpisodeError, match=f"attr 'note': {reason}"):
+            Episode.from_arrays(base.steps, **{**base.attrs, "note": bad})
 
 
 # --- writer ---------------------------------------------------------------------------------

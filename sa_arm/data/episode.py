@@ -290,6 +290,17 @@ def _attr_problems(attrs: Mapping[str, Any], n: int) -> list[str]:
             )
         if type(v) is str and "\x00" in v:
             problems.append(f"attr {k!r}: contains a NUL character")
+        if type(v) is str and not _utf8(v):
+            problems.append(f"attr {k!r}: not encodable as UTF-8 (a lone surrogate)")
         if type(v) is int and not _INT64.min <= v <= _INT64.max:
             problems.append(f"attr {k!r}: {v} does not fit in int64")
     return problems
+
+
+def _utf8(text: str) -> bool:
+    """Whether ``text`` can be stored as an HDF5 UTF-8 string (no lone surrogates)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
