@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm.operators.participant import SimulatedParticipants
-from sa_arm.operators.population import participants
+from sa_arm.operators.population import participants_of
 from sa_arm.rollout import episode_seed
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import Phase
@@ -52,7 +52,7 @@ class FittsConfig:
         json: Output path.
         repetitions: Reaches per (A, W) condition and participant.
         seed: Run seed.
-        participants: Participant split.
+        participants: Participant split, or one participant's name (e.g. ``H03``).
     """
 
     json: str = "results/fitts.json"
@@ -62,7 +62,7 @@ class FittsConfig:
 
 
 def fitts_study(cfg: FittsConfig) -> dict[str, Any]:
-    people = participants(cfg.participants)
+    people = participants_of(cfg.participants)
     scenes, params, conds, seeds = [], [], [], []
     i = 0
     for a in DISTANCES:

@@ -52,7 +52,7 @@ class IntentEvalConfig:
     Attributes:
         json: Output path (None: do not write).
         scenes: Scene family, or several comma-separated (``open,obstacles``).
-        participants: Participant split of the evaluation episodes.
+        participants: Participant split of the evaluation episodes, or one participant's name.
         episodes: Evaluation episodes per family.
         seed: Run seed of the evaluation episodes.
         checkpoints: Intent checkpoints, comma-separated (default: the three shipped ones,
@@ -233,9 +233,9 @@ def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
         "p_value"}, ...}}, ...], "config": {...}}`` (``first`` is the network).
     """
     from sa_arm.evaluation import write_json
-    from sa_arm.operators.population import participants
+    from sa_arm.operators.population import participants_of
 
-    participants(cfg.participants)  # validates the split name
+    participants_of(cfg.participants)  # validates the split or participant name
     if cfg.window is not None and cfg.window < 1:
         raise ValueError(
             f"--window: expected at least 1 step (or none: each model's own), got {cfg.window}"
