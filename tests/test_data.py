@@ -524,3 +524,15 @@ def test_a_flipped_bit_is_reported_never_read_back_silently(
 
 def test_problem_prints_episode_and_reason() -> None:
     assert str(Problem("demo_3", "bad")) == "demo_3: bad" and str(Problem(None, "x")) == "x"
+
+
+def test_a_writer_left_by_an_error_before_any_episode_leaves_no_file(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    with pytest.raises(RuntimeError), EpisodeWriter(path, ENV_ARGS):
+        raise RuntimeError("the run failed before its first episode")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    # with an episode buffered, the episode is kept
+    with pytest.raises(RuntimeError), EpisodeWriter(path, ENV_ARGS) as w:
+        w.append(make_episode(0, 3))
+        raise RuntimeError("failed after one episode")
+    assert len(EpisodeFile(path)) == 1

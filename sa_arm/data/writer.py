@@ -251,6 +251,16 @@ class EpisodeWriter:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
+        if (
+            exc_type is not None
+            and not self._pending
+            and not self._masks
+            and not self.path.exists()
+        ):
+            # the caller failed before anything was written: leave no empty file behind
+            self._closed = True
+            self._lock.release()
+            return
         self.close()  # buffered episodes are complete; keep them even if the caller failed
 
     def _check_open(self) -> None:
