@@ -41,7 +41,7 @@ from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent import IntentNet
 from sa_arm.policy.motion import MotionPolicy
-from sa_arm.policy.shared_modes import motion_encoding
+from sa_arm.policy.shared_modes import check_recorded_encodings, motion_encoding
 from sa_arm.rollout import EpisodeSpec, OperatorSpec, episode_seed, iter_rollouts, make_jobs
 from sa_arm.scene import check_family, sample_scenes
 from sa_arm.study import to_episode
@@ -144,7 +144,8 @@ def check_config(cfg: AggregateConfig) -> None:
     Raises:
         UnknownNameError: an unknown scene family, blend, loss or participant.
         ValueError: the held-out (or the whole) split as the people to train on.
-        CheckpointError: ``start`` unreadable, or trained for another blend or intent grid.
+        CheckpointError: ``start`` unreadable, or trained for another blend, intent grid or
+            motion obstacle encoding.
     """
     check_family(cfg.scenes)
     if cfg.blend not in BLENDS:
@@ -167,12 +168,7 @@ def check_config(cfg: AggregateConfig) -> None:
                 f"--blend {cfg.blend} (start from an arbiter of the same blend, e.g. "
                 f"assets/checkpoints/{arbitration_stem(cfg.scenes, cfg.blend)}.pt)"
             )
-        grid = trained_with.get("intent_grid")
-        if grid is not None and int(grid) != INTENT_GRID:
-            raise CheckpointError(
-                f"--start {cfg.start}: arbiter trained with a {grid} x {grid} intent grid, "
-                f"this package uses {INTENT_GRID} x {INTENT_GRID}"
-            )
+        check_recorded_encodings(f"--start {cfg.start}", trained_with, INTENT_GRID)
 
 
 def check_resume(cfg: AggregateConfig, out: Path) -> None:

@@ -106,7 +106,7 @@ def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
     the next. Here the archive is always named after the target, and the bytes depend only on
     the contents.
     """
-    box = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    box = temp_path(path)
     box.mkdir()
     try:
         tmp = box / f"{path.name}.tmp"

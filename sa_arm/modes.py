@@ -117,12 +117,11 @@ def preflight_modes(names: list[str], config: ModeConfig) -> None:
     from sa_arm.policy.arbiter_files import arbitration_path
     from sa_arm.policy.defaults import default_checkpoint
 
-    bases = {_split(n)[0]: _split(n)[1] for n in names}
-    if set(bases) - {"direct"}:
+    split = [_split(n) for n in names]
+    if any(base != "direct" for base, _, _ in split):
         for network in ("intent", "motion"):
             default_checkpoint(network, config.scenes, config.checkpoints)
-    for name in names:
-        base, inner, _ = _split(name)
+    for base, inner, _ in split:
         if base in ROUND_MODES:
             arbitration_path(config, inner)
 

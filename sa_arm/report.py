@@ -204,13 +204,15 @@ def check_report(cfg: ReportConfig) -> None:
         UnknownNameError: an unknown transfer scene family.
         CheckpointError: a round of E2 (``--rounds``) has no shipped checkpoint.
     """
-    from sa_arm.modes import ModeConfig
-    from sa_arm.policy.arbiter_files import arbitration_path
+    from sa_arm.modes import ModeConfig, preflight_modes
 
     transfer_families(cfg)
-    for mode in ("learned", "learned-linear"):
-        for r in range(cfg.rounds + 1):
-            arbitration_path(ModeConfig("open"), f"{mode}@{r}")
+    preflight_modes(round_modes(cfg), ModeConfig("open"))
+
+
+def round_modes(cfg: ReportConfig) -> list[str]:
+    """The modes of E2: every shipped round of both learned arbiters, up to ``cfg.rounds``."""
+    return [f"{m}@{r}" for m in ("learned", "learned-linear") for r in range(cfg.rounds + 1)]
 
 
 def report(cfg: ReportConfig) -> dict[str, Any]:
@@ -226,7 +228,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         s: _cached(out / f"e1_{s}.json", cfg.reuse, lambda s=s: _evaluate(cfg, s, modes), run)
         for s in ("open", "obstacles")
     }
-    rounds = [f"{m}@{r}" for m in ("learned", "learned-linear") for r in range(cfg.rounds + 1)]
+    rounds = round_modes(cfg)
     e2 = _cached(
         out / "e2_rounds.json", cfg.reuse, lambda: _evaluate(cfg, "open", ["direct", *rounds]), run
     )

@@ -129,7 +129,7 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     return obj
 
 
-def make_operator(factory: Callable[[int], Any], seed: int, spec: str) -> Operator:
+def operator_from_factory(factory: Callable[[int], Any], seed: int, spec: str) -> Operator:
     """``factory(seed)``, checked (:func:`checked_operator`).
 
     Raises:
@@ -170,7 +170,8 @@ def build_operators(
         batch: OperatorBatch = SimulatedParticipants([participant(s.participant) for s in specs])
     else:
         factory = load_factory(op.factory)
-        batch = BatchOfOperators([make_operator(factory, seed, op.factory) for seed in seeds])
+        ops = [operator_from_factory(factory, seed, op.factory) for seed in seeds]
+        batch = BatchOfOperators(ops)
     if op.corruption:
         batch = corrupt(batch, op.corruption)
     batch.reset(scenes, seeds)

@@ -239,8 +239,11 @@ class EpisodeWriter:
         try:
             self.commit()
         finally:
-            self._closed = True
-            self._lock.release()
+            self._release()
+
+    def _release(self) -> None:
+        self._closed = True
+        self._lock.release()
 
     def __enter__(self) -> EpisodeWriter:
         return self
@@ -251,15 +254,9 @@ class EpisodeWriter:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        if (
-            exc_type is not None
-            and not self._pending
-            and not self._masks
-            and not self.path.exists()
-        ):
-            # the caller failed before anything was written: leave no empty file behind
-            self._closed = True
-            self._lock.release()
+        nothing = not self._pending and not self._masks and not self.path.exists()
+        if exc_type is not None and nothing and not self._closed:
+            self._release()  # the caller failed before anything was written: leave no file
             return
         self.close()  # buffered episodes are complete; keep them even if the caller failed
 

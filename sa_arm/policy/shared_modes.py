@@ -56,11 +56,19 @@ def networks(config: ModeConfig) -> tuple[IntentPredictor, MotionPolicy]:
 
 def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPredictor) -> None:
     """Refuse an arbiter trained with another intent grid or motion obstacle encoding."""
-    grid = trained_with.get("intent_grid")
-    if grid is not None and int(grid) != int(intent.grid):
+    check_recorded_encodings(path, trained_with, int(intent.grid))
+    if intent.grid != INTENT_GRID:
+        raise CheckpointError(f"intent grid {intent.grid} differs from the package's {INTENT_GRID}")
+
+
+def check_recorded_encodings(path: Any, trained_with: dict[str, Any], grid: int) -> None:
+    """Refuse an arbiter whose recorded intent grid is not ``grid``, or whose recorded motion
+    obstacle encoding is not this package's (arbiters that record neither pass)."""
+    recorded = trained_with.get("intent_grid")
+    if recorded is not None and int(recorded) != grid:
         raise CheckpointError(
-            f"{path}: arbiter trained with a {grid} x {grid} intent grid, the intent model in "
-            f"use has {intent.grid} x {intent.grid}"
+            f"{path}: arbiter trained with a {recorded} x {recorded} intent grid, the intent "
+            f"model in use has {grid} x {grid}"
         )
     enc = trained_with.get("motion_encoding")
     if enc is not None and list(enc) != motion_encoding():
@@ -68,8 +76,6 @@ def check_trained_with(path: Any, trained_with: dict[str, Any], intent: IntentPr
             f"{path}: arbiter trained with motion obstacle encoding {enc}, this package uses "
             f"{motion_encoding()}"
         )
-    if intent.grid != INTENT_GRID:
-        raise CheckpointError(f"intent grid {intent.grid} differs from the package's {INTENT_GRID}")
 
 
 _WARNED: set[tuple[str, str, str]] = set()

@@ -88,10 +88,9 @@ class ScriptedAdapter:
 def make_operator(kind: str, participant: str, seed: int) -> Operator:
     """The operator of a live episode: ``participant``, ``scripted`` or ``module:factory``."""
     if ":" in kind:
-        from sa_arm.rollout import load_factory
-        from sa_arm.rollout import make_operator as from_factory
+        from sa_arm.rollout import load_factory, operator_from_factory
 
-        return from_factory(load_factory(kind), seed, kind)
+        return operator_from_factory(load_factory(kind), seed, kind)
     if kind == "participant":
         from sa_arm.operators.participant import SimulatedParticipant
         from sa_arm.operators.population import participant as lookup
