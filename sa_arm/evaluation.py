@@ -39,6 +39,7 @@ import numpy as np
 from scipy import stats
 
 from sa_arm.atomic import write_text
+from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
 
 RESULT_FIELDS = (
     "world",
@@ -123,16 +124,56 @@ def episode_rows(columns: dict[str, list[Any]]) -> list[dict[str, Any]]:
 
 
 def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Paired completion-time difference ``a - b`` [s] on episodes both modes completed.
+    """Paired differences ``a - b`` of completion time [s] and of disagreement angle [deg].
 
     Episodes are paired by their ``index`` attribute (same scene, participant and seed).
-    Returns the mean difference, its 95 % CI half-width, the number of pairs and the Wilcoxon
-    signed-rank p-value.
+    Completion time is paired on the episodes both modes completed: the mean difference, its
+    95 % CI half-width, the number of pairs and the Wilcoxon signed-rank p-value
+    (``difference_mean``, ``difference_ci95``, ``pairs``, ``wilcoxon_p``). The episode-mean
+    disagreement angle between ``a_u`` and ``a_s`` is paired on every episode where both are
+    defined, successful or not, as ``disagreement_`` + the same four names.
     """
-    ta = {x["index"]: x["completion_time"] for x in a if x["success"]}
-    tb = {x["index"]: x["completion_time"] for x in b if x["success"]}
-    common = sorted(set(ta) & set(tb))
-    d = np.array([ta[i] - tb[i] for i in common])
+    time = _paired_field(a, b, "completion_time", successful_only=True)
+    angle = _paired_field(a, b, "disagreement_deg_mean", successful_only=False)
+    return {**time, **{f"disagreement_{k}": v for k, v in angle.items()}}
+
+
+def paired_comparisons(per_mode: dict[str, Sequence[dict[str, Any]]]) -> dict[str, Any]:
+    """The evaluation's paired comparisons (:func:`paired_comparison`).
+
+    Each learned mode against each mode that is not learned (``"LM-vs-MODE"``), and each
+    ``NAME+override`` against ``NAME`` when both ran, in the order of ``per_mode``.
+    """
+    modes = list(per_mode)
+    paired = {}
+    for lm in (m for m in modes if m.startswith("learned")):
+        for mode in modes:
+            if not mode.startswith("learned"):
+                paired[f"{lm}-vs-{mode}"] = paired_comparison(per_mode[lm], per_mode[mode])
+    for mode in modes:  # each NAME+override against NAME, when both ran
+        inner = mode.removesuffix(OVERRIDE_SUFFIX)
+        if inner != mode and inner in per_mode:
+            paired[f"{mode}-vs-{inner}"] = paired_comparison(per_mode[mode], per_mode[inner])
+    return paired
+
+
+def _paired_field(
+    a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]], field: str, successful_only: bool
+) -> dict[str, float]:
+    """Mean, 95 % CI, pairs and Wilcoxon p of ``a[field] - b[field]`` over finite pairs."""
+
+    def values(episodes: Sequence[dict[str, Any]]) -> dict[Any, float]:
+        return {
+            x["index"]: float(x[field])
+            for x in episodes
+            if (x["success"] or not successful_only)
+            and x.get(field) is not None
+            and math.isfinite(x[field])
+        }
+
+    va, vb = values(a), values(b)
+    common = sorted(set(va) & set(vb))
+    d = np.array([va[i] - vb[i] for i in common])
     mean, ci = mean_ci95(d)
     p = float(stats.wilcoxon(d).pvalue) if d.size > 1 and np.any(d != 0) else math.nan
     return {"pairs": int(d.size), "difference_mean": mean, "difference_ci95": ci, "wilcoxon_p": p}

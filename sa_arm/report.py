@@ -32,7 +32,14 @@ from typing import Any
 import numpy as np
 
 from sa_arm.atomic import write_text
-from sa_arm.evaluation import episode_rows, fmt, markdown_table, paired_comparison, write_json
+from sa_arm.evaluation import (
+    episode_rows,
+    fmt,
+    markdown_table,
+    paired_comparison,
+    paired_comparisons,
+    write_json,
+)
 from sa_arm.scene import check_family
 
 SHARED_MODES = ("linear-timid", "linear-aggressive", "margin-gate", "geometric-handcrafted")
@@ -45,6 +52,12 @@ CEILING_NOTE = (
     "taught); `oracle-geometric` / `oracle-linear` assist fully toward the true goal. A "
     "learned mode cannot be expected to beat its blend's oracle rows.\n"
 )
+
+PAIRED_CAPTION = (
+    "completion time on the episodes both completed, disagreement angle on every episode where "
+    "both have one"
+)
+"""What the paired tables (:func:`sa_arm.evaluation.paired_comparison`) pair."""
 
 CORRUPTIONS = ("laggy:0.8", "noisy:0.3")
 """Operator corruptions of the robustness section (:mod:`sa_arm.operators.corruptions`): strong
@@ -253,10 +266,10 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
             f"### {s}\n",
             markdown_table(e1[s]["results"]),
             "\n" + CEILING_NOTE,
-            "\nPaired (oracle row - direct), completion time on episodes both completed:\n",
+            f"\nPaired (oracle row - direct), {PAIRED_CAPTION}:\n",
             _paired(_against(e1[s], CEILING, "direct")),
-            "\nPaired (learned - other), completion time on episodes both completed:\n",
-            _paired(e1[s]["paired"]),
+            f"\nPaired (learned - other), {PAIRED_CAPTION}:\n",
+            _paired(paired_comparisons(_episodes(e1[s]))),
         ]
     if cfg.rescue_comparison:
         sections += _rescue_section(cfg, out, e1["obstacles"])
@@ -300,7 +313,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
             "training participants); the action-loss arbiter is trained through the blend on "
             "|a_s - a_h|^2.\n",
             markdown_table(losses["results"]),
-            "\nPaired (action loss - alpha MSE), completion time on episodes both completed:\n",
+            f"\nPaired (action loss - alpha MSE), {PAIRED_CAPTION}:\n",
             _paired(losses["paired"]),
         ]
     if cfg.robustness:
@@ -340,11 +353,16 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     return {"report": str(out / "report.md"), "figures": figs}
 
 
+def _episodes(result: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    """An evaluation's per-episode lists, one dict per episode, by mode."""
+    return {mode: episode_rows(columns) for mode, columns in result["episodes"].items()}
+
+
 def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[str, Any]:
     """Paired comparisons ``mode - base`` from an evaluation's per-episode lists."""
-    episodes = result["episodes"]
+    episodes = _episodes(result)
     return {
-        f"{m}-vs-{base}": paired_comparison(episode_rows(episodes[m]), episode_rows(episodes[base]))
+        f"{m}-vs-{base}": paired_comparison(episodes[m], episodes[base])
         for m in modes
         if m in episodes and base in episodes
     }
@@ -371,7 +389,7 @@ def _rescue_section(cfg: ReportConfig, out: Path, rescued: dict[str, Any]) -> li
         "as before the rescue. Its timeouts are the network's deadlocks against obstacles "
         "(`stalls`).\n",
         markdown_table(res["results"]),
-        "\nPaired (with the rescue - without it), completion time on episodes both completed:\n",
+        f"\nPaired (with the rescue - without it), {PAIRED_CAPTION}:\n",
         _paired(paired),
     ]
 
@@ -418,20 +436,25 @@ def _against_direct(title: str, res: dict[str, Any], who: str) -> list[str]:
     return [
         title,
         markdown_table(res["results"]),
-        f"\nPaired (mode - direct, {who}), completion time on episodes both completed:\n",
+        f"\nPaired (mode - direct, {who}), {PAIRED_CAPTION}:\n",
         _paired(_against(res, ROBUSTNESS_MODES[1:], "direct")),
     ]
 
 
 def _paired(paired: dict[str, Any]) -> str:
+    """Paired comparisons as a table: completion time, then disagreement angle when present."""
     lines = [
-        "| comparison | pairs | difference [s] | 95 % CI | Wilcoxon p |",
-        "|---|---|---|---|---|",
+        "| comparison | pairs | difference [s] | 95 % CI | Wilcoxon p "
+        "| disagreement difference [deg] | 95 % CI | Wilcoxon p |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, p in paired.items():
         lines.append(
             f"| {name} | {p['pairs']} | {fmt(p['difference_mean'], '+.2f')} | "
-            f"± {fmt(p['difference_ci95'], '.2f')} | {fmt(p['wilcoxon_p'], '.3g')} |"
+            f"± {fmt(p['difference_ci95'], '.2f')} | {fmt(p['wilcoxon_p'], '.3g')} | "
+            f"{fmt(p.get('disagreement_difference_mean'), '+.1f')} | "
+            f"± {fmt(p.get('disagreement_difference_ci95'), '.1f')} | "
+            f"{fmt(p.get('disagreement_wilcoxon_p'), '.3g')} |"
         )
     return "\n".join(lines) + "\n"
 

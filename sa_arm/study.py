@@ -19,10 +19,9 @@ import numpy as np
 from sa_arm import __version__
 from sa_arm.constants import DT, MAX_STEPS
 from sa_arm.data import Episode, EpisodeWriter
-from sa_arm.evaluation import paired_comparison, summarize
+from sa_arm.evaluation import paired_comparisons, summarize
 from sa_arm.modes import ModeConfig, check_mode, parse_modes, preflight_modes
 from sa_arm.operators.population import participants_of
-from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
 from sa_arm.rollout import (
     EpisodeResult,
     EpisodeSpec,
@@ -313,16 +312,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         attrs = [r.attrs for r in iter_rollouts(jobs, cfg.backend, cfg.workers, mode, progress)]
         per_mode[mode] = attrs
         rows.append(summarize(attrs, cfg.world, cfg.scenes, mode))
-    paired = {}
-    learned = [m for m in modes if m.startswith("learned")]
-    for lm in learned:
-        for mode in modes:
-            if not mode.startswith("learned"):
-                paired[f"{lm}-vs-{mode}"] = paired_comparison(per_mode[lm], per_mode[mode])
-    for mode in modes:  # each NAME+override against NAME, when both ran
-        inner = mode.removesuffix(OVERRIDE_SUFFIX)
-        if inner != mode and inner in per_mode:
-            paired[f"{mode}-vs-{inner}"] = paired_comparison(per_mode[mode], per_mode[inner])
+    paired = paired_comparisons(per_mode)
     config = {
         **cfg.__dict__,
         "modes": modes,

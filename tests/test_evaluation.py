@@ -111,3 +111,57 @@ def test_an_evaluation_runs_on_a_users_scene_set_of_its_family(tmp_path):
     assert r["config"]["scene_set"] == str(mine) and r["results"][0]["episodes"] == 2
     with pytest.raises(SceneError, match="holds obstacles scenes, the run is --scenes open"):
         evaluate(EvaluateConfig(scenes="open", episodes=1, scene_set=str(mine)), progress=False)
+
+
+def _pair(index: int, success: bool, time: float, angle: float) -> dict[str, Any]:
+    return {
+        "index": index,
+        "success": success,
+        "completion_time": time,
+        "disagreement_deg_mean": angle,
+    }
+
+
+def test_paired_comparison_pairs_times_on_successes_and_angles_on_every_defined_episode() -> None:
+    from sa_arm.evaluation import paired_comparison
+
+    a = [
+        _pair(0, True, 5.0, 20.0),
+        _pair(1, True, 4.0, 12.0),
+        _pair(2, False, 30.0, 40.0),  # failed: no time, but its angle is paired
+        _pair(3, True, 6.0, math.nan),  # no step where both commands move: no angle
+        _pair(9, True, 1.0, 1.0),  # not run by b: never paired
+    ]
+    b = [
+        _pair(3, True, 5.0, 10.0),
+        _pair(2, True, 6.0, 30.0),
+        _pair(1, True, 4.5, 10.0),
+        _pair(0, True, 4.0, 15.0),
+    ]
+    p = paired_comparison(a, b)
+    # times on indices 0, 1, 3: +1.0, -0.5, +1.0; angles on 0, 1, 2: +5, +2, +10 degrees
+    assert p["pairs"] == 3 and p["difference_mean"] == pytest.approx(0.5)
+    assert p["disagreement_pairs"] == 3
+    assert p["disagreement_difference_mean"] == pytest.approx(17.0 / 3.0)
+    # (5, 2, 10) about their mean 17/3: squared deviations (4 + 121 + 169) / 9 = 98/3
+    sd = math.sqrt((98.0 / 3.0) / 2.0)
+    assert p["disagreement_difference_ci95"] == pytest.approx(4.302652729911275 * sd / math.sqrt(3))
+    # Wilcoxon exact, two-sided, all 3 differences positive: p = 2 / 2^3
+    assert p["disagreement_wilcoxon_p"] == pytest.approx(0.25)
+
+
+def test_paired_comparisons_set_each_learned_mode_against_the_others_and_overrides() -> None:
+    from sa_arm.evaluation import paired_comparisons
+
+    ep = [_pair(0, True, 5.0, 10.0), _pair(1, True, 4.0, 12.0)]
+    modes = ["direct", "learned", "learned+override", "linear-timid", "learned-linear"]
+    names = list(paired_comparisons({m: ep for m in modes}))
+    assert names == [
+        "learned-vs-direct",
+        "learned-vs-linear-timid",
+        "learned+override-vs-direct",
+        "learned+override-vs-linear-timid",
+        "learned-linear-vs-direct",
+        "learned-linear-vs-linear-timid",
+        "learned+override-vs-learned",
+    ]
