@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -138,7 +138,7 @@ def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) 
     return {**time, **{f"disagreement_{k}": v for k, v in angle.items()}}
 
 
-def paired_comparisons(per_mode: dict[str, Sequence[dict[str, Any]]]) -> dict[str, Any]:
+def paired_comparisons(per_mode: Mapping[str, Sequence[dict[str, Any]]]) -> dict[str, Any]:
     """The evaluation's paired comparisons (:func:`paired_comparison`).
 
     Each learned mode against each mode that is not learned (``"LM-vs-MODE"``), and each

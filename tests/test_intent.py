@@ -351,6 +351,9 @@ def test_checkpoint_of_another_grid_or_workspace_is_refused(tmp_path) -> None:
     _random_net().float().save(ok, {"window": 4}, "", name="intent_test")
     pred = IntentPredictor.from_checkpoint(ok)
     assert pred.name == "intent_test" and pred.window == 4
+    assert IntentPredictor.from_checkpoint(ok, window=2).window == 2
+    with pytest.raises(ValueError, match="window: expected at least 1 step, got 0"):
+        IntentPredictor.from_checkpoint(ok, window=0)  # 0 is no step, not "the stored one"
     other_grid = tmp_path / "grid.pt"
     _random_net(grid=20).save(other_grid, {}, "")
     with pytest.raises(CheckpointError, match="20 x 20"):

@@ -102,6 +102,7 @@ def test_one_row_features_are_the_batch_rows_bit_for_bit():
 def test_live_shared_policy_equals_the_differentiable_graph():
     """The stateful numpy loop and the batched torch module are two implementations of one graph."""
     intent, motion, arbiter = small_nets()
+    intent.window = 3  # as stored at training (IntentNet.load); both implementations read it
     live = SharedAssistance(IntentPredictor(intent), MotionPolicy(motion), arbiter)
     specs = episode_specs(sample_scenes("obstacles", 2, 5), 2, 0, "train")
     (ep, _) = run_rollouts(make_jobs("planar", "direct", specs), backend="serial", progress=False)
@@ -121,7 +122,8 @@ def test_live_shared_policy_equals_the_differentiable_graph():
         out = live.step(PlanarView.stack([_view(scene, s, objects, t)]), s["a_u"][t : t + 1])
         alphas.append(out.alpha[0])
         a_s.append(out.a_s[0])
-    graph = SharedPolicy(intent, motion, arbiter, window=live.intent.window)
+    graph = SharedPolicy(intent, motion, arbiter)  # the window stored with the intent network
+    assert graph.window == live.intent.window == 3
     tt = lambda x: torch.as_tensor(np.asarray(x)[None], dtype=torch.float64)  # noqa: E731
     with torch.no_grad():
         res = graph(

@@ -6,7 +6,8 @@
   the direction is assisted. ``alpha = 1`` turns ``a_u`` onto the direction of ``a_r``.
 
 numpy and torch twins; the torch versions are differentiable in ``alpha``, ``a_u`` and ``a_r``
-(the angle uses a smoothed ``atan2`` so the gradient stays finite for zero vectors).
+(the angle is ``atan2`` with degenerate inputs masked, so the gradient stays finite for zero
+vectors).
 Shapes: ``a_u``, ``a_r`` (..., 2) [m/s]; ``alpha`` (...) in [0, 1].
 """
 
@@ -48,8 +49,10 @@ def linear_blend_torch(a_u: torch.Tensor, a_r: torch.Tensor, alpha: torch.Tensor
 def angle_ur_torch(a_u: torch.Tensor, a_r: torch.Tensor) -> torch.Tensor:
     """Signed angle from ``a_u`` to ``a_r`` [rad], with a finite gradient everywhere.
 
-    ``atan2(cross, dot + eps)`` with ``eps`` far below any command scale: identical to the exact
-    angle for non-degenerate inputs, and 0 with a zero gradient where a vector is zero.
+    ``atan2(cross, dot)``, except where both ``|cross|`` and ``|dot|`` are below ``1e-12`` (a
+    vector is zero, or both are vanishingly small): there the angle is 0 with a zero gradient,
+    and the masked ``atan2`` is evaluated at ``(cross, 1)`` so its gradient stays finite.
+    Identical to the exact angle elsewhere.
     """
     cross = a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]
     dot = a_u[..., 0] * a_r[..., 0] + a_u[..., 1] * a_r[..., 1]

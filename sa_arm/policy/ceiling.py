@@ -52,6 +52,9 @@ class CeilingAssistance:
         motion: Motion policy pi_r.
         blend: ``geometric`` or ``linear``.
         perfect_intent: Assist toward the true goal with ``alpha = 1`` (the ``oracle`` modes).
+        rescue: Run pi_r through the motion deadlock rescue
+            (:class:`~sa_arm.policy.motion_rescue.MotionRescue`), as every mode with pi_r does
+            unless ``--no-rescue``.
     """
 
     def __init__(

@@ -79,7 +79,7 @@ def _correct(
     return out
 
 
-def mcnemar_exact(first: np.ndarray, second: np.ndarray) -> dict[str, float]:
+def mcnemar_exact(first: np.ndarray, second: np.ndarray) -> dict[str, float | int]:
     """McNemar's exact test of two predictors' per-episode correctness (same episodes).
 
     Returns:
@@ -96,8 +96,8 @@ def mcnemar_exact(first: np.ndarray, second: np.ndarray) -> dict[str, float]:
     tail = sum(math.comb(m, k) for k in range(min(n10, n01) + 1)) / 2.0**m if m else 0.5
     return {
         "difference": (n10 - n01) / a.size if a.size else 0.0,
-        "first_only": float(n10),
-        "second_only": float(n01),
+        "first_only": n10,
+        "second_only": n01,
         "p_value": min(1.0, 2.0 * tail) if m else 1.0,
     }
 

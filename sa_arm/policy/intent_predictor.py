@@ -116,7 +116,7 @@ class IntentPredictor:
         self.net = net
         self.name = getattr(net, "name", "intent")
         self.grid = net.cfg.grid
-        self.window = int(window or getattr(net, "window", 5) or 5)
+        self.window = int(window if window is not None else getattr(net, "window", None) or 5)
         if self.window < 1:
             raise ValueError(f"window: expected at least 1 step, got {self.window}")
         # the network's own precision (float32 when trained, float64 for exact checks)

@@ -401,7 +401,8 @@ class MotionNet(nn.Module):
 class MotionPolicy:
     """Fast numpy inference of a :class:`MotionNet` (no autograd, no torch call per step).
 
-    ``act`` accepts any leading batch dimensions; one state takes a few microseconds.
+    ``act`` accepts any leading batch dimensions; one state takes about 30 us (``motion.infer_us``
+    of ``sa-arm bench``: 27.8 us median on 2026-12-17).
     """
 
     def __init__(self, net: MotionNet) -> None:

@@ -4,9 +4,11 @@ The motion network imitates a trajectory optimizer. In a few obstacle layouts it
 gripper into an obstacle, or into a concave corner between two, where the clearance shield
 (:mod:`sa_arm.policy.motion_shield`) cancels the inward command. The gripper then stays there
 until the time limit, whoever steers: with the simulated participants, ``autonomy`` (pi_r alone
-toward the true goal) timed out this way in 5 of the 200 ``obstacles`` evaluation scenes
-(77, 112, 123 and 151 in the carry, 134 in the reach). The linear modes stalled in the same
-scenes, and so did the noisily optimal operator of :mod:`sa_arm.operators.pursuit`.
+toward the true goal) timed out this way in 5 of the 200 ``obstacles`` evaluation scenes:
+still in 77, 112, 123 and 151 in the carry, and sliding to and fro along an obstacle in 134 in
+the reach (so the evaluation's still-gripper stall count gives 4). The linear modes stalled in
+these scenes and a few more (``linear-aggressive``: 72, 77, 80, 112, 123, 148 and 151), and so
+did the noisily optimal operator of :mod:`sa_arm.operators.pursuit`.
 
 **Rule**, per episode row. The row is *blocked* when the gripper has made no progress for
 :data:`DETECT_TIME` of reach or carry (its distance to the goal has not fallen below its best

@@ -147,7 +147,8 @@ class SharedPolicy(nn.Module):
         motion: Motion network.
         arbiter: Arbitration network.
         blend: ``geometric`` or ``linear``.
-        window: ``k`` of ``g*`` [steps].
+        window: ``k`` of ``g*`` [steps] (default: the one stored with the intent network at
+            training, else 5).
     """
 
     def __init__(
@@ -156,7 +157,7 @@ class SharedPolicy(nn.Module):
         motion: MotionNet,
         arbiter: ArbitrationNet,
         blend: str = "geometric",
-        window: int = 5,
+        window: int | None = None,
     ) -> None:
         super().__init__()
         self.intent = intent
@@ -164,7 +165,9 @@ class SharedPolicy(nn.Module):
         self.arbiter = arbiter
         self.blend_name = blend
         self._blend = TORCH_BLENDS[blend]
-        self.window = window
+        self.window = int(window if window is not None else getattr(intent, "window", None) or 5)
+        if self.window < 1:
+            raise ValueError(f"window: expected at least 1 step, got {self.window}")
 
     def forward(
         self,
