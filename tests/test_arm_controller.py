@@ -8,7 +8,7 @@ import pytest
 from sa_arm.constants import MAX_ACCEL, MAX_SPEED, WORKSPACE_SIZE
 from sa_arm.errors import InvalidCommandError
 from sa_arm.scene import Disc, Scene, sample_scene
-from sa_arm.worlds.arm.constants import HOVER_HEIGHT, TABLE_TOP_Z, arm_limits
+from sa_arm.worlds.arm.constants import HOVER_HEIGHT, TABLE_TOP_Z, VERTICAL_SPEED, arm_limits
 from sa_arm.worlds.arm.world import ArmWorld
 
 
@@ -107,6 +107,31 @@ def test_blocked_target_flags_ik_failure_and_holds(world: ArmWorld) -> None:
     assert r.view.position[1] < 0.16 - 0.05 - 0.02
 
 
+def test_velocity_mode_returns_the_target_to_the_hover_height(world: ArmWorld) -> None:
+    """An IK failure restarts the target on the commanded frame, height included; velocity mode
+    then brings it back to the hover height within the vertical limits, without overshoot."""
+    world.reset(sample_scene("open", 3))
+    c = world.controller
+    hover = TABLE_TOP_Z + HOVER_HEIGHT
+    for _ in range(20):  # at rest at the hover height
+        world.tick()
+    assert c.target[2] == pytest.approx(hover, abs=1e-9)
+    off = c.target.copy()
+    off[2] = hover + 0.004  # as left by a pull-back to a frame 4 mm high (within IK_FAIL_DISTANCE)
+    c._hold_target(off)
+    z = [c.target[2]]
+    for _ in range(1000):  # 2 s, no planar command
+        c.set_velocity(np.zeros(3))
+        world.tick()
+        z.append(c.target[2])
+    z = np.array(z)
+    vz = np.diff(z) * world.control_rate
+    assert abs(z[-1] - hover) < 1e-4  # back within 0.1 mm (time constant 0.2 s)
+    assert z.min() >= hover - 1e-6  # no overshoot below it
+    assert np.abs(vz).max() <= VERTICAL_SPEED * (1 + 1e-6)
+    assert np.abs(np.diff(vz) * world.control_rate).max() <= MAX_ACCEL * (1 + 1e-3)
+
+
 @pytest.mark.parametrize("jerk", [30.0, 120.0])
 def test_jerk_limit_sets_how_fast_a_reversal_is_taken_up(jerk: float) -> None:
     """A full reversal of the command (+v_max to -v_max) takes the time-optimal jerk-limited
@@ -130,6 +155,15 @@ def test_jerk_limit_sets_how_fast_a_reversal_is_taken_up(jerk: float) -> None:
     expected = 2 * MAX_SPEED / MAX_ACCEL + MAX_ACCEL / jerk
     assert reversed_at == pytest.approx(expected, abs=2.0 / w.control_rate)
     assert np.abs(j).max() <= jerk * (1 + 1e-6)
+
+
+def test_bad_rates_are_named() -> None:
+    for bad in (-500.0, 0.0, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="control_rate"):
+            ArmWorld(control_rate=bad)
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="substeps"):
+            ArmWorld(substeps=bad)
 
 
 def test_bad_jerk_limit_is_named() -> None:

@@ -323,3 +323,41 @@ def test_tracking_evaluation_runs_on_the_arm_it_is_given() -> None:
     assert r["ee_max_jerk"] == 100.0 and r["success_rate"] == 1.0
     assert r["ee_rms_error_m"] < 1e-3
     assert r["joint_limit_violations"] == r["velocity_limit_violations"] == 0
+
+
+def test_diverged_physics_ends_the_episode_with_fault(world: ArmWorld) -> None:
+    """MuJoCo resets a blown-up state to qpos0 inside mj_step (its positions are finite again):
+    the world must still end the episode as FAULT, not carry on from the reset pose."""
+    world.reset(sample_scene("open", 0))
+    world.step(np.zeros(2), False)
+    world.data.qvel[world._dadr] = 1e12
+    r = world.step(np.zeros(2), False)
+    assert r.done and r.outcome == Outcome.FAULT
+    assert "BADQVEL" in r.info["fault"]
+    world.reset(sample_scene("open", 0))  # a new episode starts clean
+    r = world.step(np.zeros(2), False)
+    assert not r.done and "fault" not in r.info
+
+
+def test_a_failed_grasp_closes_the_paddles_for_the_rest_of_the_reach(monkeypatch) -> None:
+    """The paddles open fully to let go of a block they could not hold; the reach must go on
+    with them closed, the hand the networks' grown obstacles assume."""
+    from sa_arm.worlds.arm import primitives
+    from sa_arm.worlds.arm.scripted import ScriptedOperator
+
+    monkeypatch.setattr(primitives, "GAP_TOLERANCE", -1.0)  # verification can never pass
+    scene = sample_scene("open", 0)
+    w = ArmWorld()
+    view = w.reset(scene)
+    op = ScriptedOperator(scene)
+    for _ in range(600):
+        a, press = op.act(view)
+        r = w.step(a, press)
+        view = r.view
+        if r.info["grasp_failed"]:
+            break
+    assert r.info["grasp_failed"] and Phase(int(r.view.phase)) == Phase.REACH
+    for _ in range(10):  # 0.5 s of the reach
+        r = w.step(np.zeros(2), False)
+    assert w.gripper.command == 0.0  # closed
+    np.testing.assert_allclose(w.data.qpos[w.gripper.qadr], 0.0, atol=1e-3)

@@ -12,7 +12,11 @@ kinematics equal Pinocchio's for the same file (see :mod:`sa_arm.worlds.arm.kine
   :data:`~sa_arm.worlds.arm.constants.LEFT_ARM_PARK` (its joint rotations are baked into the
   body frames).
 - Collision geometry: the URDF's own primitives for the right arm (cylinders become capsules of
-  the same radius and extent along the axis; the finger paddles stay boxes). The half-round
+  the same radius and the same extent along the axis where the cylinder is at least as long as
+  its diameter; a shorter one becomes a capsule of half-length 1 mm, so it reaches one radius
+  further than the cylinder's caps: ``right_upper_elbow``, ``right_lower_elbow``,
+  ``right_upper_forearm`` and ``right_lower_forearm`` 107 / 100 / 88 / 100 mm -> 122 mm,
+  ``right_hand_link`` 46.4 -> 82 mm, a conservative cover; the finger paddles stay boxes). The half-round
   finger tips and finger mounts are visual only: with the tips the open gripper would leave
   48 mm between the fingers, less than the largest 50 mm block; the paddles leave 59.7 mm.
   Torso, pedestal and the left arm are visual only (their ``.DAE`` meshes are replaced by boxes
@@ -113,7 +117,8 @@ def _vec(v: np.ndarray | tuple[float, ...]) -> str:
 
 
 def _geom_attrs(geo: Geometry) -> dict[str, str]:
-    """MuJoCo type / size / pose of a URDF primitive (cylinder -> capsule of the same extent)."""
+    """MuJoCo type / size / pose of a URDF primitive (cylinder -> capsule of the same extent, or
+    of half-length 1 mm when the cylinder is shorter than its diameter)."""
     attrs = {"pos": _vec(geo.origin.xyz), "quat": _vec(geo.origin.quaternion)}
     if geo.kind == "box":
         attrs.update(type="box", size=_vec(np.asarray(geo.size) / 2.0))

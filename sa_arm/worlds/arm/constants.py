@@ -130,7 +130,8 @@ TABLE_ORIGIN: tuple[float, float] = (0.42, -0.10)
 """Base-frame (x, y) [m] of the planar workspace origin (0, 0): the rectangle is
 x in [0.42, 0.82], y in [-0.50, -0.10]. Shifted 2 cm forward and 5 cm right of the first guess
 (x in [0.40, 0.80], y in [-0.45, -0.05]), where the near-left corner needed ``right_s0`` at its
-limit; here every joint keeps >= 0.12 rad from its limits on a 6 x 6 x 2 grid."""
+limit; here every joint keeps >= 0.119 rad from its limits on a 6 x 6 x 2 grid (``sa-arm
+arm-reachability --per-side 6``)."""
 TABLE_ROTATION: float = -np.pi / 2
 """Rotation [rad] about base z from planar axes to base axes (planar x -> base -y)."""
 TABLE_TOP_Z: float = -0.115
@@ -188,6 +189,13 @@ VERTICAL_SPEED: float = 0.15
 """Speed limit of the grasp / place descents and lifts [m/s]."""
 VERTICAL_ACCEL: float = 1.0
 """Acceleration limit of the descents and lifts [m/s^2]."""
+HEIGHT_HOLD_TIME: float = 0.2
+"""Time constant [s] with which velocity mode returns the target to the height it entered
+velocity mode at: its vertical velocity is ``(hold height - target height) / HEIGHT_HOLD_TIME``
+within :data:`VERTICAL_SPEED`. Exactly 0 while nothing moves the target vertically; after an IK
+failure restarts the target on the commanded frame, height included, it removes the drift
+(before it, up to 20 mm over 100 assisted ``obstacles`` episodes). Slow against the smoothing's
+own response (``EE_MAX_ACCEL / EE_MAX_JERK`` = 0.067 s), so the height loop does not ring."""
 ALIGN_TOLERANCE: float = 0.003
 """Planar distance [m] from the block centre at which the grasp descent may start."""
 

@@ -4,7 +4,9 @@ One control tick (period ``dt`` [s], 2 ms by default):
 
 1. **Smoothing.** A 3-DoF ruckig generator holds the end-effector *target* (position, velocity,
    acceleration in the base frame). In velocity mode it tracks a commanded end-effector velocity
-   (the planar command, zero vertical velocity: the height is held); in position mode it moves
+   (the planar command; vertically, a return to the height velocity mode began at, with time
+   constant :data:`~sa_arm.worlds.arm.constants.HEIGHT_HOLD_TIME`: the height is held); in
+   position mode it moves
    to a point (the grasp / place primitives), jerk-limited either way.
 2. **Edge stop.** In velocity mode the commanded velocity towards each edge of the table
    rectangle is limited to ``sqrt(2 a d)`` (``d`` the distance to that edge, ``a`` =
@@ -48,6 +50,7 @@ from sa_arm.worlds.arm.constants import (
     EE_MAX_JERK,
     EE_MAX_SPEED,
     EE_ROTATION,
+    HEIGHT_HOLD_TIME,
     IK_COLLISION_TIME_CONSTANT,
     IK_DAMPING,
     IK_DETECTION_DISTANCE,
@@ -195,6 +198,8 @@ class TaskSpaceController:
         self._inp.max_jerk = [self.max_jerk] * 3
         self._velocity_command = np.zeros(3)
         self._velocity_list = [0.0, 0.0, 0.0]
+        self.hold_height = math.nan
+        """Height [m] (base frame) velocity mode holds the target at: where it began."""
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
         self.qd_cmd = np.zeros(7)
         self.target = np.zeros(3)
@@ -210,6 +215,7 @@ class TaskSpaceController:
         self.target = self.frame_position()
         self._hold_target(self.target)
         self.set_velocity(np.zeros(3))
+        self.hold_height = float(self.target[2])
         self.set_held(False)
         self.set_yaw(0.0)
 
@@ -261,7 +267,13 @@ class TaskSpaceController:
 
     # --- commands -------------------------------------------------------------------------------
     def set_velocity(self, velocity: np.ndarray) -> None:
-        """Track an end-effector velocity (3,) [m/s] in the base frame (velocity mode)."""
+        """Track an end-effector velocity (3,) [m/s] in the base frame (velocity mode).
+
+        Entering velocity mode (from position mode) fixes :attr:`hold_height` at the target's
+        height; the vertical velocity returns the target to it (:meth:`_edge_limited`).
+        """
+        if self.position_mode:
+            self.hold_height = float(self.target[2])
         self.position_mode = False
         self._velocity_command = np.asarray(velocity, dtype=float).copy()
         self._velocity_list = [float(x) for x in self._velocity_command]
@@ -298,8 +310,9 @@ class TaskSpaceController:
     # --- one tick ---------------------------------------------------------------------------------
     def _edge_limited(self) -> list[float]:
         """The commanded velocity (3,) [m/s] with its x and y components towards each edge
-        limited to ``sqrt(2 a d)``. In Python floats: the operations of ``np.clip`` (``max``
-        then ``min``, keeping the first operand on ties) on scalars, at a fraction of the cost."""
+        limited to ``sqrt(2 a d)``, and the vertical return to :attr:`hold_height`. In Python
+        floats: the operations of ``np.clip`` (``max`` then ``min``, keeping the first operand
+        on ties) on scalars, at a fraction of the cost."""
         out = list(self._velocity_list)
         gain = 2.0 * EDGE_BRAKE_ACCEL
         for i in (0, 1):
@@ -311,6 +324,10 @@ class TaskSpaceController:
             v = out[i]
             v = v if v > low else low
             out[i] = v if v < high else high
+        dz = self.hold_height - float(self.target[2])
+        if dz != 0.0:  # only after an IK failure moved the target off the hold height
+            vz = out[2] + dz / HEIGHT_HOLD_TIME
+            out[2] = max(-VERTICAL_SPEED, min(VERTICAL_SPEED, vz))
         return out
 
     def _smooth(self) -> bool:

@@ -10,7 +10,9 @@ control returns to the operator (CARRY) or the episode ends (SUCCESS).
   side plus 6 mm a side, descend to
   :data:`~sa_arm.worlds.arm.constants.GRASP_HEIGHT`, close, verify the grasp (both paddles touch
   the block and the gap equals its side), lift back to hover height (turning back to the nominal
-  yaw) and verify the block came along. The grasp is physical: friction between the paddles
+  yaw) and verify the block came along; after a failed grasp (the paddles opened fully to let
+  go) they close again at hover height, so the reach goes on with the closed hand the networks'
+  grown obstacles assume. The grasp is physical: friction between the paddles
   and the block, squeezed with the URDF's 20 N finger effort; no weld is used.
 - Place: descend until the block is 3 mm above the table, open by
   :data:`RELEASE_CLEARANCE` a side (not fully: a block placed against an obstacle would have a
@@ -208,7 +210,9 @@ def grasp(ctx: PrimitiveContext, k: int) -> Primitive:
     yield from _together(_move(ctx, target), _turn(ctx, 0.0))
     lifted = ctx.block_position(k)[2] - rest_z >= LIFTED_HEIGHT
     ctx.result["grasped"] = bool(closed_on_block and lifted)
-    if closed_on_block and not lifted:
+    if not ctx.result["grasped"]:
+        # Back to reach with the paddles closed, as the networks' grown obstacles assume
+        # (hand_footprint without a block); the paddles were opened to let go of the block.
         g.close()
 
 

@@ -33,6 +33,7 @@ networks the real obstacles too.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -79,6 +80,12 @@ INV_KP = 1.0 / np.array(JOINT_KP)
 """Inverse stiffness of the arm position actuators [rad / (N m)]."""
 DROP_HEIGHT = 0.01
 """A held block whose bottom is within this of the table during the carry has been dropped [m]."""
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+"""MuJoCo's warnings for a state it found bad and reset (:meth:`ArmWorld._divergence`)."""
 
 
 def _as_slice(indices: list[int]) -> slice | np.ndarray:
@@ -121,6 +128,10 @@ class ArmWorld:
         ee_max_jerk: float = EE_MAX_JERK,
     ) -> None:
         self.ee_max_jerk = check_jerk(ee_max_jerk, "ee_max_jerk")
+        if not (math.isfinite(control_rate) and control_rate > 0.0):
+            raise ValueError(f"control_rate: expected a positive rate [Hz], got {control_rate}")
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps: expected a whole number >= 1, got {substeps}")
         self.control_rate = float(control_rate)
         self.configuration_space_view = bool(configuration_space_view)
         self.substeps = int(substeps)
@@ -141,6 +152,7 @@ class ArmWorld:
         model.opt.timestep = self.tick_dt / self.substeps
         self.model = model
         self.data = mujoco.MjData(model)
+        self._warnings_seen = [0] * len(_DIVERGENCE_WARNINGS)
         self.ik_model = mujoco.MjModel.from_xml_string(ik_mjcf(scene))
         jids = [model.joint(n).id for n in ARM_JOINTS]
         self._qadr = _as_slice([model.jnt_qposadr[j] for j in jids])
@@ -293,6 +305,27 @@ class ArmWorld:
             self._record(report)
         return report
 
+    def _divergence(self) -> str:
+        """Why the physics diverged since the last check ("" if it did not).
+
+        MuJoCo does not leave a blown-up state in ``data``: on a bad position, velocity or
+        acceleration it warns (``data.warning``) and resets the state to the model's ``qpos0``
+        inside ``mj_step``, so the joint positions are finite again afterwards. A new count of
+        one of these warnings is therefore the divergence; non-finite positions are checked too.
+        """
+        counts = [int(self.data.warning[w].number) for w in _DIVERGENCE_WARNINGS]
+        new = [
+            w.name.removeprefix("mjWARN_")
+            for w, n, seen in zip(_DIVERGENCE_WARNINGS, counts, self._warnings_seen, strict=True)
+            if n > seen
+        ]
+        self._warnings_seen = counts
+        if new:
+            return f"MuJoCo warning {', '.join(new)}: the state was reset"
+        if not np.all(np.isfinite(self.data.qpos)):
+            return "non-finite joint positions"
+        return ""
+
     def _sync_held_proxy(self) -> None:
         """Give the IK's held-block proxy the physical block's pose in the gripper frame."""
         d = self.data
@@ -369,8 +402,9 @@ class ArmWorld:
                 info["target_error_max"] = max(info["target_error_max"], report.target_error)
             info["arm_contacts"] = self.arm_contacts()
             self.steps += 1
-            if not np.all(np.isfinite(self.data.qpos)):
-                info["fault"] = "physics diverged (non-finite joint positions)"
+            diverged = self._divergence()
+            if diverged:
+                info["fault"] = f"physics diverged ({diverged})"
                 self._finish(Outcome.FAULT)
             self._check_drop()
             if not self.done and self.steps >= self.max_steps:
