@@ -220,6 +220,10 @@ class ArmWorld:
         return {-1: grown(None)} | {k: grown(side) for k, side in enumerate(s.object_sides)}
 
     # --- sensing ---------------------------------------------------------------------------------
+    # The Cartesian quantities below (site and body poses, contacts) are MuJoCo's from the start
+    # of the last physics substep: ``mj_step`` computes them before it integrates, so after a
+    # tick they lag the joint state by one substep (1 ms at 500 Hz: 0.35 mm at full speed),
+    # against the 50 ms decision step and the operators' 100-200 ms feedback delay.
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions [rad] and velocities [rad/s], (7,) each (physics)."""
         return self.data.qpos[self._qadr].copy(), self.data.qvel[self._dadr].copy()
