@@ -154,3 +154,25 @@ def test_a_blank_meshcat_page_counts_as_blank(tmp_path) -> None:
         write_html(vis, tmp_path / "blank.html")
     img = screenshot(tmp_path / "blank.html", tmp_path / "blank.png", tmp_path)
     assert scene_fraction(img) < 0.01
+
+
+def test_arm_replay_draws_the_fingers_as_the_simulation_holds_them(arm_file) -> None:
+    """Closed while reaching (the simulation's gripper command is 0 there), open only in the
+    grasp and place phases, and closed on the side of a carried block."""
+    from sa_arm.viz.arm_poser import ArmPoser
+    from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET
+    from sa_arm.worlds.base import Phase
+
+    track = load_track(str(arm_file), 0)
+    poser = ArmPoser(track.scene)
+    seen = set()
+    for t in range(len(track.time)):
+        phase, k = Phase(int(track.phase[t])), int(track.attached[t])
+        q = poser.finger_opening(track, t)
+        if k >= 0:
+            gap = 2 * PAD_INNER_OFFSET + 2 * q  # paddle inner faces 2 q further apart
+            assert gap == pytest.approx(track.scene.object_sides[k])
+        elif phase in (Phase.REACH, Phase.CARRY):
+            assert q == 0.0
+        seen.add(phase)
+    assert Phase.REACH in seen

@@ -1,8 +1,8 @@
 """Pose the arm world's MuJoCo model from a recorded step (for replays).
 
 The physics model of the episode's scene is compiled (it is never stepped); each step sets the
-7 arm joints from ``joint_q``, the fingers (open, or closed on the side of a carried block) and the
-blocks' free joints from the reconstructed object poses (:mod:`sa_arm.viz.track`), and runs
+7 arm joints from ``joint_q``, the fingers (from the phase: :meth:`ArmPoser.finger_opening`)
+and the blocks' free joints from the reconstructed object poses (:mod:`sa_arm.viz.track`), and runs
 ``mj_kinematics``; the viewer then reads ``xpos/xmat`` and ``geom_xpos/geom_xmat`` as in a live
 episode.
 """
@@ -18,6 +18,7 @@ from sa_arm.worlds.arm.constants import ARM_JOINTS, FINGER_JOINTS, finger_limits
 from sa_arm.worlds.arm.gripper import PAD_INNER_OFFSET
 from sa_arm.worlds.arm.scene_mjcf import physics_mjcf
 from sa_arm.worlds.arm.table_frame import planar_to_base
+from sa_arm.worlds.base import Phase
 
 
 class ArmPoser:
@@ -36,10 +37,15 @@ class ArmPoser:
         self._stroke = float(finger_limits().upper[0])
 
     def finger_opening(self, track: Track, t: int) -> float:
-        """Each finger's opening [m]: closed on the block it carries, else fully open."""
+        """Each finger's opening [m], from the phase (episodes do not record the fingers).
+
+        Closed on the block it carries; otherwise open in the grasp and place phases (where
+        the primitives open them) and closed in the reach and carry, as in the simulation.
+        """
         k = int(track.attached[t])
         if k < 0:
-            return self._stroke
+            opened = int(track.phase[t]) in (Phase.GRASP, Phase.PLACE)
+            return self._stroke if opened else 0.0
         side = float(self.scene.object_sides[k])
         return float(np.clip((side - 2 * PAD_INNER_OFFSET) / 2, 0.0, self._stroke))
 

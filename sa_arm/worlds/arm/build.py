@@ -16,9 +16,10 @@ kinematics equal Pinocchio's for the same file (see :mod:`sa_arm.worlds.arm.kine
   its diameter; a shorter one becomes a capsule of half-length 1 mm, so it reaches one radius
   further than the cylinder's caps: ``right_upper_elbow``, ``right_lower_elbow``,
   ``right_upper_forearm`` and ``right_lower_forearm`` 107 / 100 / 88 / 100 mm -> 122 mm,
-  ``right_hand_link`` 46.4 -> 82 mm, a conservative cover; the finger paddles stay boxes). The half-round
-  finger tips and finger mounts are visual only: with the tips the open gripper would leave
-  48 mm between the fingers, less than the largest 50 mm block; the paddles leave 59.7 mm.
+  ``right_hand_link`` 46.4 -> 82 mm, a conservative cover; the finger paddles stay boxes).
+  The half-round finger tips and finger mounts are visual only: with the tips the open
+  gripper would leave 48 mm between the fingers, less than the largest 50 mm block; the
+  paddles leave 59.7 mm.
   Torso, pedestal and the left arm are visual only (their ``.DAE`` meshes are replaced by boxes
   and capsules), since the right arm never reaches them over the table.
 
