@@ -36,7 +36,10 @@ def test_geometric_blend_eq2_keeps_speed_and_rotates_by_alpha_theta():
 
 @pytest.mark.parametrize(
     ("h_deg", "expected"),
-    [(30, 1 / 3), (45, 0.5), (0, 0.0), (90, 1.0), (-20, 0.0), (120, 1.0), (-100, 0.0), (200, 1.0)],
+    [
+        *[(30, 1 / 3), (45, 0.5), (0, 0.0), (90, 1.0), (-20, 0.0), (120, 1.0), (-100, 0.0)],
+        *[(200, 1.0), (91, 1.0), (100, 1.0), (-1, 0.0)],  # 91, 100, -1: just outside the cone
+    ],
 )
 def test_hindsight_alpha_eq3_worked_cases(h_deg, expected):
     # a_u along x, a_r along y: the cone is [0, 90] deg.

@@ -50,7 +50,8 @@ def test_free_space_rest_to_rest_is_a_straight_line_to_the_goal():
     off_line = (r.positions - start) @ np.array([-u[1], u[0]])
     assert np.max(np.abs(off_line)) < 1e-6
     np.testing.assert_allclose(r.positions[-1], goal, atol=1e-12)
-    assert np.linalg.norm(r.velocities[-1]) < 1e-9 or np.allclose(r.positions[-1], goal)
+    # ... at rest: the first-order velocity state has decayed below 1 mm/s by the last step
+    assert np.linalg.norm(r.velocities[-1]) < 1e-3
 
 
 def test_limits_of_the_planar_world_hold():
@@ -105,7 +106,8 @@ def test_a_wall_across_the_workspace_is_reported_not_converged():
     wall[0] = Box((0.2, 0.2), (0.21, 0.02)).encode()
     r = optimize_trajectory([0.2, 0.05], [0.0, 0.0], [0.2, 0.35], wall)
     assert not r.converged
-    assert r.violation.clearance > 0 or "limit" in r.status or "decrease" in r.status
+    # the wall blocks the way: the best trajectory still passes through it
+    assert r.violation.clearance > 0 and "infeasible" in r.status
 
 
 def test_bad_inputs_raise_named_errors():

@@ -44,6 +44,7 @@ def test_layout_and_content(small):
         np.testing.assert_allclose(a["goals"][i], goals[a["goal_index"][i]])
         if a["converged"][i]:
             assert np.min(scene_sdf(a["positions"][i].astype(float), scene.obstacle_array())) > 0
+    assert a["converged"].any()  # the clearance check above ran
 
 
 def test_starts_cover_the_workspace_not_only_home(small):

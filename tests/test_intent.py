@@ -420,3 +420,21 @@ def test_object_lstm_is_permutation_equivariant() -> None:
     np.testing.assert_allclose(outs[1], outs[0][:, perm], rtol=1e-9, atol=1e-15)
     # the object path is what sets the scores apart here (not only the cells under each object)
     assert np.abs(np.log(outs[0] / outs[2])).max() > 0.05
+
+
+@pytest.mark.parametrize("b", [1, 3])  # one row takes the one-episode kernel, more the batch
+def test_live_goal_is_the_argmax_of_the_last_k_scores(b: int) -> None:
+    """g*_t = argmax_i sum_{n=t-k+1}^{t} c_{i,n}, confidence = max_i S_i / sum_i S_i, with the
+    window cut at the episode start; recomputed here from the step's own scores."""
+    k, t = 3, 9
+    pred = IntentPredictor(_random_net(seed=3), window=k)
+    q = _sequence(b, t)
+    pred.reset(b)
+    scores = []
+    for n in range(t):
+        out = _step(pred, q, n, q["objects"])
+        scores.append(out.scores.copy())
+        sums = np.sum(scores[max(0, n - k + 1) :], axis=0)
+        np.testing.assert_array_equal(out.g_star, np.argmax(sums, axis=1))
+        np.testing.assert_allclose(out.confidence, sums.max(1) / sums.sum(1), rtol=1e-6)
+        np.testing.assert_allclose(pred.window_sums, sums, rtol=1e-6)

@@ -29,6 +29,7 @@ def test_aggregated_states_are_relabelled_and_readable(tmp_path):
     ds = load_expert_dataset(out)
     assert len(ds) == summary["trajectories"] > 0
     a = ds.arrays
+    assert a["converged"].any()  # the loop below checks something
     for i in np.where(a["converged"])[0]:
         scene = Scene.from_json(ds.scenes[a["scene_index"][i]])
         # Every relabelled trajectory starts at the visited state and stays out of obstacles.

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sa_arm.constants import DT, MAX_SPEED
+from sa_arm.constants import MAX_SPEED
 from sa_arm.errors import UnknownNameError
 from sa_arm.operators.base import Operator, OperatorCommand
 from sa_arm.operators.corruptions import Laggy, Noisy
@@ -129,7 +129,37 @@ def test_corruptions(cls):
         assert np.all(np.linalg.norm(cmds, axis=-1) <= MAX_SPEED + 1e-12)
     with pytest.raises(ValueError):
         cls(base, 1.5)
-    assert DT > 0
+
+
+@pytest.mark.parametrize(("cls", "p"), [(Laggy, 0.3), (Noisy, 0.3)])
+def test_corruptions_corrupt_the_documented_fraction_of_commands(cls, p):
+    """With probability p per step: laggy repeats its previous output, noisy replaces the
+    command by a random one. An uncorrupted twin of the same people and seeds, shown the same
+    views, gives the person's own command, so the corrupted steps can be counted."""
+    n, steps = 16, 150
+    scenes = sample_scenes("open", n, 2)
+    people = participants("train")[:n]
+    ops, twin = cls(SimulatedParticipants(people), p), SimulatedParticipants(people)
+    ops.reset(scenes, list(range(n)))
+    twin.reset(scenes, list(range(n)))
+    world = PlanarWorldBatch(scenes)
+    view = world.view()
+    corrupted, prev = [], None
+    for _ in range(steps):
+        a, g = ops.act(view)
+        own, _ = twin.act(view)
+        moving = np.linalg.norm(own, axis=-1) > 1e-6
+        if cls is Laggy and prev is not None:
+            # a repeat of the previous output where the person's command changed
+            changed = moving & np.any(own != prev, axis=-1)
+            corrupted += list(np.all(a == prev, axis=-1)[changed])
+        elif cls is Noisy:
+            corrupted += list(np.any(a != own, axis=-1)[moving])
+        prev = a.copy()
+        view, _, _ = world.step(a, g)
+    frac = float(np.mean(corrupted))
+    # binomial sampling error of ~2,000 steps is ~0.01
+    assert len(corrupted) > 1000 and abs(frac - p) < 0.05, (len(corrupted), frac)
 
 
 def test_stacked_corruptions_draw_from_separate_streams():

@@ -47,6 +47,55 @@ def test_ramp_and_handcrafted_rules():
     assert np.all(timid <= aggressive)
 
 
+def test_handcrafted_arbiters_follow_their_documented_formulas():
+    """The ramps and the gate of the arbiters' docstrings, worked by hand: ramp(c; lo, hi) is 0
+    up to lo, 1 from hi, linear between; the margin gate (Javdani et al.'s ADA code) assists
+    fully only when p1 - p2 > 0.4, strictly."""
+    c = np.array([0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.9, 1.0])
+    expected = {
+        "linear-timid": [0, 0, 0, 0, 0, 1 / 3, 0.5, 2 / 3, 1, 1],  # ramp(0.6, 0.9)
+        "linear-aggressive": [0, 0, 0.5, 1, 1, 1, 1, 1, 1, 1],  # ramp(0.3, 0.5)
+        "geometric-handcrafted": [0, 0, 0, 0.25, 0.5, 0.75, 0.875, 1, 1, 1],  # ramp(0.4, 0.8)
+    }
+    for name, alpha in expected.items():
+        np.testing.assert_allclose(HANDCRAFTED[name].alpha(c, np.zeros_like(c)), alpha, atol=1e-12)
+    m = np.array([0.0, 0.39, 0.4, 0.400001, 0.41, 1.0])
+    gate = HANDCRAFTED["margin-gate"].alpha(np.ones(6), m)
+    np.testing.assert_array_equal(gate, [0, 0, 0, 1, 1, 1])
+
+
+def test_handcrafted_assistance_is_full_while_carrying_and_the_ramp_of_confidence_in_reach():
+    """While carrying, the goal is the single place location: confidence and margin are 1, so
+    every hand-crafted arbiter gives alpha 1; in the reach alpha is the ramp of the normalised
+    window score of g* (max_i S_i / sum_i S_i)."""
+    from sa_arm.policy.arbitration_data import object_tracks
+    from sa_arm.scene import Scene
+    from sa_arm.worlds.base import Phase, PlanarView
+
+    intent, motion, _ = small_nets()
+    specs = episode_specs(sample_scenes("open", 1, 5), 1, 0, "train")
+    (ep,) = run_rollouts(make_jobs("planar", "direct", specs), backend="serial", progress=False)
+    scene = Scene.from_json(specs[0].scene_json)
+    s = ep.steps
+    objects = object_tracks(scene.to_dict(), s["position"], s["held"].astype(np.int64))
+    phases = set()
+    for name in ("linear-timid", "margin-gate", "geometric-handcrafted"):
+        live = SharedAssistance(IntentPredictor(intent), MotionPolicy(motion), HANDCRAFTED[name])
+        live.reset(PlanarView.stack([_view(scene, s, objects, 0)]))
+        for t in range(len(s["time"])):
+            out = live.step(PlanarView.stack([_view(scene, s, objects, t)]), s["a_u"][t : t + 1])
+            phase = Phase(int(s["phase"][t]))
+            phases.add(phase)
+            if phase == Phase.CARRY:
+                assert out.alpha[0] == 1.0
+            elif phase == Phase.REACH and name != "margin-gate":
+                w = live.intent.window_sums[0]
+                lo, hi = (0.6, 0.9) if name == "linear-timid" else (0.4, 0.8)
+                conf = w.max() / w.sum()
+                assert out.alpha[0] == pytest.approx(min(1.0, max(0.0, (conf - lo) / (hi - lo))))
+    assert {Phase.REACH, Phase.CARRY} <= phases
+
+
 def test_window_confidence():
     conf, margin = window_confidence(np.array([[3.0, 1.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]))
     np.testing.assert_allclose(conf, [0.75, 0.25])
@@ -300,6 +349,9 @@ def test_aggregation_resumes_a_killed_round_without_loss_or_duplicates(tmp_path,
     # Uninterrupted reference run.
     ref = agg.aggregate(agg.AggregateConfig(out=str(tmp_path / "ref"), **kw), progress=False)
     assert [r["round"] for r in ref["rounds"]] == [0, 1]
+    # Data aggregation: round r trains on the episodes of rounds 0 ... r, not on round r alone.
+    done = agg.Aggregation(agg.AggregateConfig(out=str(tmp_path / "ref"), **kw), progress=False)
+    assert len(done.labelled(0)) == 3 and len(done.labelled(1)) == 6
     # A run "killed" after two episodes of round 1 (the collection stops early) ...
     real_jobs = agg.make_jobs
 
