@@ -113,3 +113,18 @@ def test_linear_hindsight_alpha_is_the_least_squares_blend():
         assert valid and alpha == pytest.approx(expected)
     _, valid = hindsight_alpha_linear(a_u, a_u, np.array([0.0, 1.0]))
     assert not valid
+
+
+@pytest.mark.parametrize("blend", [linear_blend, geometric_blend])
+def test_blends_refuse_an_alpha_outside_0_1_or_a_command_that_is_not_2d(blend):
+    from sa_arm.errors import InvalidCommandError
+
+    a_u, a_r = unit(0), unit(90)
+    for bad in (1.7, -0.1, np.nan, np.array([0.5, np.nan])):
+        with pytest.raises(InvalidCommandError, match="alpha"):
+            blend(np.stack([a_u, a_u]), np.stack([a_r, a_r]), bad)
+    with pytest.raises(InvalidCommandError, match=r"a_r: expected shape \(\.\.\., 2\)"):
+        blend(a_u, np.ones(3), 0.5)
+    with pytest.raises(InvalidCommandError, match="a_u"):
+        blend(np.float64(1.0), a_r, 0.5)
+    np.testing.assert_allclose(blend(a_u, a_r, 0.0), a_u, atol=1e-15)  # the bounds are allowed

@@ -16,13 +16,35 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from sa_arm.errors import InvalidCommandError
+
 _EPS = 1e-12
 
 
+def _checked(
+    a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The blend's inputs as float arrays; commands (..., 2) and alpha in [0, 1], or an error.
+
+    Raises:
+        InvalidCommandError: a command is not (..., 2), or alpha is NaN or outside [0, 1]
+            (naming the input).
+    """
+    u = np.asarray(a_u, dtype=float)
+    r = np.asarray(a_r, dtype=float)
+    a = np.asarray(alpha, dtype=float)
+    for name, x in (("a_u", u), ("a_r", r)):
+        if x.ndim == 0 or x.shape[-1] != 2:
+            raise InvalidCommandError(f"{name}: expected shape (..., 2), got {x.shape}")
+    if a.size and not (float(a.min()) >= 0.0 and float(a.max()) <= 1.0):  # False for NaN
+        raise InvalidCommandError(f"alpha: expected values in [0, 1], got {a.min()} .. {a.max()}")
+    return u, r, a
+
+
 def linear_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Eq. 1 of the paper [m/s]."""
-    alpha = np.asarray(alpha, dtype=float)[..., None]
-    return alpha * np.asarray(a_r) + (1.0 - alpha) * np.asarray(a_u)
+    """Eq. 1 of the paper [m/s] (inputs checked: :func:`_checked`)."""
+    u, r, a = _checked(a_u, a_r, alpha)
+    return a[..., None] * r + (1.0 - a[..., None]) * u
 
 
 def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
@@ -33,9 +55,10 @@ def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
 
 
 def geometric_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Eq. 2 of the paper: ``a_u`` rotated by ``alpha theta_ur`` [m/s]."""
-    a_u = np.asarray(a_u, dtype=float)
-    theta = np.asarray(alpha, dtype=float) * angle_ur(a_u, np.asarray(a_r, dtype=float))
+    """Eq. 2 of the paper: ``a_u`` rotated by ``alpha theta_ur`` [m/s] (inputs checked:
+    :func:`_checked`)."""
+    a_u, a_r, alpha = _checked(a_u, a_r, alpha)
+    theta = alpha * angle_ur(a_u, a_r)
     c, s = np.cos(theta), np.sin(theta)
     return np.stack([c * a_u[..., 0] - s * a_u[..., 1], s * a_u[..., 0] + c * a_u[..., 1]], axis=-1)
 
