@@ -127,3 +127,18 @@ def test_a_checkpoint_s_bytes_depend_only_on_its_contents(tmp_path) -> None:
     assert file_hash(paths[0]) == file_hash(paths[1])
     assert zipfile.ZipFile(paths[0]).namelist()[0] == "motion.pt/data.pkl"
     assert sorted(p.name for p in paths[0].parent.iterdir()) == ["motion.pt"]
+
+
+def test_learned_at_r_names_the_shipped_checkpoint_of_round_r():
+    """``learned@R`` / ``learned-linear@R`` run the arbiter after aggregation round R, shipped
+    as ``arbitration_<scenes>[_linear]_r<R>.pt`` (training/); ``learned`` the final one."""
+    from sa_arm.modes import ModeConfig
+    from sa_arm.policy.arbiter_files import arbitration_path
+
+    for scenes in ("open", "obstacles"):
+        cfg = ModeConfig(scenes=scenes)
+        assert arbitration_path(cfg, "learned").name == f"arbitration_{scenes}.pt"
+        assert arbitration_path(cfg, "learned@2").name == f"arbitration_{scenes}_r2.pt"
+        assert arbitration_path(cfg, "learned-linear@4").name == (
+            f"arbitration_{scenes}_linear_r4.pt"
+        )

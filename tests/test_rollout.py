@@ -122,6 +122,24 @@ def test_unknown_names():
 def test_episode_seed_is_stable():
     assert episode_seed(0, 5) == episode_seed(0, 5) != episode_seed(0, 6)
     assert isinstance(EpisodeSpec(0, "{}", "T01", 1).seed, int)
+    # the documented derivation: numpy's SeedSequence of (seed, i), first word, 31 bits
+    word = np.random.SeedSequence([7, 123]).generate_state(1, dtype=np.uint32)[0]
+    assert episode_seed(7, 123) == int(word) // 2 < 2**31
+
+
+def test_episode_i_is_scene_i_mod_200_and_participant_i_mod_12():
+    """As the README states: the same scenes, people and seeds for every mode."""
+    from sa_arm.scene import evaluation_scenes
+    from sa_arm.study import episode_specs
+
+    scenes = evaluation_scenes("open")
+    assert len(scenes) == 200
+    run = episode_specs(scenes, 430, 3, "heldout")
+    for i in (0, 11, 12, 199, 200, 213, 429):
+        assert run[i].index == i
+        assert run[i].scene_json == scenes[i % 200].to_json()
+        assert run[i].participant == f"H{i % 12 + 1:02d}"
+        assert run[i].seed == episode_seed(3, i)
 
 
 def test_same_operator_plugin_runs_on_the_arm():
