@@ -188,3 +188,33 @@ def test_a_missing_checkpoint_of_a_later_mode_is_refused_before_the_first_runs(t
     err = capsys.readouterr().err
     assert "learned@9: no checkpoint" in err and "arbitration_open_r9.pt" in err
     assert not out.exists()
+
+
+def test_check_kinematics_writes_its_contract(tmp_path):
+    """ARCHITECTURE.md's fields; MuJoCo's kinematics agree with Pinocchio's on the URDF to
+    rounding (both are exact rigid-body kinematics of the same model)."""
+    out = tmp_path / "k.json"
+    assert main(["check-kinematics", "--configurations", "5", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["configurations"] == 5
+    for key in ("max_position_error_m", "max_rotation_error_rad", "max_jacobian_error"):
+        assert 0.0 <= d[key] < 1e-9, (key, d[key])
+
+
+def test_fitts_finds_movement_time_rising_with_the_index_of_difficulty(tmp_path):
+    """Fitts' law (Shannon form, MacKenzie 1992): MT = a + b log2(A/W + 1) with b > 0, which
+    the participant model does not contain. The written fit is the least-squares line through
+    the written conditions, with the index of difficulty recomputed from A and W."""
+    import numpy as np
+
+    out = tmp_path / "f.json"
+    assert main(["fitts", "--json", str(out)]) == 0  # the held-out people, 8 reaches each
+    d = json.loads(out.read_text())
+    ids = np.array([np.log2(c["A_m"] / c["W_m"] + 1) for c in d["conditions"]])
+    mt = np.array([c["MT_mean_s"] for c in d["conditions"]])
+    b, a = np.polyfit(ids, mt, 1)
+    assert d["a_s"] == pytest.approx(a) and d["b_s_per_bit"] == pytest.approx(b)
+    r2 = 1 - np.sum((mt - (a + b * ids)) ** 2) / np.sum((mt - mt.mean()) ** 2)
+    assert d["r2"] == pytest.approx(r2)
+    assert b > 0.2 and r2 > 0.7  # measured: 0.63 s/bit, R^2 0.82 (people: R^2 > 0.9)
+    assert all(c["acquired"] == 1.0 for c in d["conditions"])
