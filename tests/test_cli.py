@@ -120,10 +120,17 @@ def test_counts_out_of_range_are_refused_before_any_work(
 
 
 def test_console_script_runs():
-    r = subprocess.run(
-        [sys.executable, "-m", "sa_arm.cli", "--help"], capture_output=True, text=True
-    )
-    assert r.returncode == 0 and "evaluate" in r.stdout
+    """The installed ``sa-arm`` entry point (pyproject's [project.scripts]), and the module."""
+    import os
+    import shutil
+    import sysconfig
+
+    dirs = [sysconfig.get_path("scripts"), sysconfig.get_path("scripts", f"{os.name}_user")]
+    script = shutil.which("sa-arm", path=os.pathsep.join(dirs)) or shutil.which("sa-arm")
+    assert script is not None, f"the sa-arm console script is not installed (looked in {dirs})"
+    for argv in ([script, "--help"], [sys.executable, "-m", "sa_arm.cli", "--help"]):
+        r = subprocess.run(argv, capture_output=True, text=True)
+        assert r.returncode == 0 and "evaluate" in r.stdout, argv
 
 
 @pytest.mark.parametrize("command", ["evaluate", "transfer"])

@@ -193,9 +193,12 @@ class _AlternatingGoal:
         return out
 
 
-def test_goal_error_counts_wrong_predictions_in_reach_steps_only():
+def test_goal_error_counts_wrong_predictions_in_reach_steps_only(monkeypatch):
+    from sa_arm import modes
     from sa_arm.modes import register_mode
 
+    modes.mode_names()  # the built-in modes are loaded, then the registry is restored after
+    monkeypatch.setattr(modes, "_MODES", dict(modes._MODES))
     register_mode("test-alternating-goal", lambda config, name: _AlternatingGoal())
     res = run_rollouts(
         make_jobs("planar", "test-alternating-goal", specs(3)), backend="serial", progress=False
