@@ -325,9 +325,12 @@ def test_tracking_evaluation_runs_on_the_arm_it_is_given() -> None:
     assert r["joint_limit_violations"] == r["velocity_limit_violations"] == 0
 
 
-def test_diverged_physics_ends_the_episode_with_fault(world: ArmWorld) -> None:
+def test_diverged_physics_ends_the_episode_with_fault(
+    world: ArmWorld, tmp_path, monkeypatch
+) -> None:
     """MuJoCo resets a blown-up state to qpos0 inside mj_step (its positions are finite again):
     the world must still end the episode as FAULT, not carry on from the reset pose."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs the warning to MUJOCO_LOG.TXT in the cwd
     world.reset(sample_scene("open", 0))
     world.step(np.zeros(2), False)
     world.data.qvel[world._dadr] = 1e12
