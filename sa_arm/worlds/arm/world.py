@@ -11,7 +11,8 @@ to ``MAX_SPEED``, flagged ``clipped``) is the end-effector velocity in the table
 height; in GRASP and PLACE the primitives of :mod:`sa_arm.worlds.arm.primitives` run and the
 command is ignored. Physics that diverges ends the episode with FAULT (``info["fault"]``).
 A grasp that fails verification reopens, lifts and returns to REACH
-(``info["grasp_failed"]``); a held block that slips out during the carry ends the episode DROPPED.
+(``info["grasp_failed"]``); a held block that slips out during the carry ends the episode DROPPED,
+and so does a place that leaves the block off the table or outside the place location.
 
 The view is planar: the gripper frame and the blocks projected onto the table through the rigid
 map of :mod:`sa_arm.worlds.arm.table_frame`.
@@ -465,15 +466,34 @@ class ArmWorld:
                 self.phase = Phase.REACH
                 self.held = -1
         elif self.phase == Phase.PLACE:
+            k = self.held
             self.controller.set_held(False)
             self.held = -1
-            self._finish(Outcome.SUCCESS)
+            self._finish(Outcome.SUCCESS if self._placed(k) else Outcome.DROPPED)
+
+    def _placed(self, k: int) -> bool:
+        """Block ``k`` came to rest on the table inside the place location (after the place
+        primitive): its centre within the place radius, its bottom within
+        :data:`DROP_HEIGHT` of the table (not on another block or an obstacle)."""
+        assert self.scene is not None
+        centre = self.block_positions()[k]
+        on_table = centre[2] - BLOCK_HEIGHT / 2 - TABLE_TOP_Z < DROP_HEIGHT
+        inside = in_place_zone(
+            base_to_planar(centre[:2]), self.scene.place, self.scene.place_radius
+        )
+        return bool(on_table and inside)
 
     def _check_drop(self) -> None:
+        """DROPPED when the held block left the gripper during the carry: it is down on the
+        table (bottom within :data:`DROP_HEIGHT`), or its centre is outside the paddles (more
+        than half its side from the gripper axis in the plane, e.g. caught on an obstacle)."""
         if self.phase != Phase.CARRY or self.held < 0:
             return
-        bottom = self.block_positions()[self.held, 2] - BLOCK_HEIGHT / 2
-        if bottom - TABLE_TOP_Z < DROP_HEIGHT:
+        assert self.scene is not None
+        centre = self.block_positions()[self.held]
+        bottom = centre[2] - BLOCK_HEIGHT / 2
+        off_axis = np.hypot(*(centre[:2] - self.ee_position()[:2]))
+        if bottom - TABLE_TOP_Z < DROP_HEIGHT or off_axis > self.scene.object_sides[self.held] / 2:
             self._finish(Outcome.DROPPED)
 
     def _finish(self, outcome: Outcome) -> None:
