@@ -399,7 +399,9 @@ def test_a_block_that_leaves_the_paddles_in_the_carry_is_dropped(world: ArmWorld
     assert r.done and r.outcome == Outcome.DROPPED
 
 
-def test_a_place_that_leaves_the_block_outside_the_place_location_is_dropped(world) -> None:
+def test_a_place_that_leaves_the_block_away_from_the_gripper_is_dropped(world) -> None:
+    """Where is the press's (the planar world's rule); the physics must then set the block down
+    under the gripper, on the table."""
     from sa_arm.worlds.arm.table_frame import planar_to_base
 
     scene = sample_scene("open", 17)

@@ -12,7 +12,7 @@ height; in GRASP and PLACE the primitives of :mod:`sa_arm.worlds.arm.primitives`
 command is ignored. Physics that diverges ends the episode with FAULT (``info["fault"]``).
 A grasp that fails verification reopens, lifts and returns to REACH
 (``info["grasp_failed"]``); a held block that slips out during the carry ends the episode DROPPED,
-and so does a place that leaves the block off the table or outside the place location.
+and so does a place that leaves the block off the table or away from under the gripper.
 
 The view is planar: the gripper frame and the blocks projected onto the table through the rigid
 map of :mod:`sa_arm.worlds.arm.table_frame`.
@@ -472,16 +472,19 @@ class ArmWorld:
             self._finish(Outcome.SUCCESS if self._placed(k) else Outcome.DROPPED)
 
     def _placed(self, k: int) -> bool:
-        """Block ``k`` came to rest on the table inside the place location (after the place
-        primitive): its centre within the place radius, its bottom within
-        :data:`DROP_HEIGHT` of the table (not on another block or an obstacle)."""
+        """Block ``k`` was set down where the press put it (after the place primitive).
+
+        Where is the planar world's rule (the press inside the place radius, checked before the
+        primitive starts), so both worlds score the same task. This checks that the physics
+        did it: the block rests on the table (bottom within :data:`DROP_HEIGHT`, not on another
+        block or an obstacle) under the gripper (centre within half its side of the gripper
+        axis in the plane, as in the carry).
+        """
         assert self.scene is not None
         centre = self.block_positions()[k]
         on_table = centre[2] - BLOCK_HEIGHT / 2 - TABLE_TOP_Z < DROP_HEIGHT
-        inside = in_place_zone(
-            base_to_planar(centre[:2]), self.scene.place, self.scene.place_radius
-        )
-        return bool(on_table and inside)
+        off_axis = np.hypot(*(centre[:2] - self.ee_position()[:2]))
+        return bool(on_table and off_axis <= self.scene.object_sides[k] / 2)
 
     def _check_drop(self) -> None:
         """DROPPED when the held block left the gripper during the carry: it is down on the
