@@ -366,18 +366,6 @@ def test_a_failed_grasp_closes_the_paddles_for_the_rest_of_the_reach(monkeypatch
     np.testing.assert_allclose(w.data.qpos[w.gripper.qadr], 0.0, atol=1e-3)
 
 
-def _carry(world: ArmWorld, scene: Scene) -> None:
-    """Grasp the target and return in CARRY."""
-    world.reset(scene)
-    _drive_to(world, scene.target_position)
-    r = world.step(np.zeros(2), True)
-    for _ in range(80):
-        if int(r.view.phase) == Phase.CARRY:
-            return
-        r = world.step(np.zeros(2), False)
-    raise AssertionError("the grasp did not reach CARRY")
-
-
 def _move_block(world: ArmWorld, k: int, xyz: np.ndarray) -> None:
     """Put block ``k`` at ``xyz`` (base frame) at rest, as if it had slipped away."""
     adr = world.model.jnt_qposadr[world.model.body_jntadr[world._block_body[k]]]
@@ -391,7 +379,8 @@ def test_a_block_that_leaves_the_paddles_in_the_carry_is_dropped(world: ArmWorld
     from sa_arm.worlds.arm.constants import BLOCK_HEIGHT, TABLE_TOP_Z
 
     scene = sample_scene("open", 17)
-    _carry(world, scene)
+    world.reset(scene)
+    _grasp_target(world, scene)
     k = scene.target
     behind = world.ee_position()[:2] + np.array([0.0, scene.object_sides[k]])  # a side away
     _move_block(world, k, np.array([*behind, TABLE_TOP_Z + BLOCK_HEIGHT / 2 + 0.05]))
@@ -405,7 +394,8 @@ def test_a_place_that_leaves_the_block_away_from_the_gripper_is_dropped(world) -
     from sa_arm.worlds.arm.table_frame import planar_to_base
 
     scene = sample_scene("open", 17)
-    _carry(world, scene)
+    world.reset(scene)
+    _grasp_target(world, scene)
     _drive_to(world, scene.place, steps=60)
     r = world.step(np.zeros(2), True)
     assert int(r.view.phase) == Phase.PLACE

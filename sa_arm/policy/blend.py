@@ -43,8 +43,13 @@ def _checked(
 
 def linear_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Eq. 1 of the paper [m/s] (inputs checked: :func:`_checked`)."""
-    u, r, a = _checked(a_u, a_r, alpha)
-    return a[..., None] * r + (1.0 - a[..., None]) * u
+    return _linear(*_checked(a_u, a_r, alpha))
+
+
+def _linear(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Eq. 1 on float arrays, unchecked."""
+    a = alpha[..., None]
+    return a * a_r + (1.0 - a) * a_u
 
 
 def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
@@ -57,7 +62,11 @@ def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
 def geometric_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Eq. 2 of the paper: ``a_u`` rotated by ``alpha theta_ur`` [m/s] (inputs checked:
     :func:`_checked`)."""
-    a_u, a_r, alpha = _checked(a_u, a_r, alpha)
+    return _geometric(*_checked(a_u, a_r, alpha))
+
+
+def _geometric(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Eq. 2 on float arrays, unchecked."""
     theta = alpha * angle_ur(a_u, a_r)
     c, s = np.cos(theta), np.sin(theta)
     return np.stack([c * a_u[..., 0] - s * a_u[..., 1], s * a_u[..., 0] + c * a_u[..., 1]], axis=-1)
@@ -93,5 +102,8 @@ def geometric_blend_torch(
     return torch.stack([c * a_u[..., 0] - s * a_u[..., 1], s * a_u[..., 0] + c * a_u[..., 1]], -1)
 
 
-BLENDS = {"linear": linear_blend, "geometric": geometric_blend}
+BLENDS = {"linear": _linear, "geometric": _geometric}
+"""The blends of the live loop, by name: the unchecked kernels, since the loop hands them float
+arrays of commands and an alpha it has already clipped to [0, 1] (non-finite rows fall back to
+direct control first). Outside it, call :func:`linear_blend` / :func:`geometric_blend`."""
 TORCH_BLENDS = {"linear": linear_blend_torch, "geometric": geometric_blend_torch}

@@ -480,11 +480,15 @@ class ArmWorld:
         block or an obstacle) under the gripper (centre within half its side of the gripper
         axis in the plane, as in the carry).
         """
-        assert self.scene is not None
         centre = self.block_positions()[k]
         on_table = centre[2] - BLOCK_HEIGHT / 2 - TABLE_TOP_Z < DROP_HEIGHT
+        return bool(on_table and self._under_gripper(k, centre))
+
+    def _under_gripper(self, k: int, centre: np.ndarray) -> bool:
+        """Block ``k``'s centre (base frame) lies within half its side of the gripper axis."""
+        assert self.scene is not None
         off_axis = np.hypot(*(centre[:2] - self.ee_position()[:2]))
-        return bool(on_table and off_axis <= self.scene.object_sides[k] / 2)
+        return bool(off_axis <= self.scene.object_sides[k] / 2)
 
     def _check_drop(self) -> None:
         """DROPPED when the held block left the gripper during the carry: it is down on the
@@ -492,11 +496,9 @@ class ArmWorld:
         than half its side from the gripper axis in the plane, e.g. caught on an obstacle)."""
         if self.phase != Phase.CARRY or self.held < 0:
             return
-        assert self.scene is not None
         centre = self.block_positions()[self.held]
         bottom = centre[2] - BLOCK_HEIGHT / 2
-        off_axis = np.hypot(*(centre[:2] - self.ee_position()[:2]))
-        if bottom - TABLE_TOP_Z < DROP_HEIGHT or off_axis > self.scene.object_sides[self.held] / 2:
+        if bottom - TABLE_TOP_Z < DROP_HEIGHT or not self._under_gripper(self.held, centre):
             self._finish(Outcome.DROPPED)
 
     def _finish(self, outcome: Outcome) -> None:
