@@ -195,6 +195,34 @@ def test_gym_env_refuses_malformed_actions_without_stepping(action, message):
     np.testing.assert_array_equal(after[:2], obs[:2])
 
 
+def test_gym_env_pays_the_success_reward_once_and_warns_on_steps_after_the_end():
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401  (registers the environments)
+
+    scene = simple_scene(target=1)
+    env = gym.make("sa_arm/PlanarPickPlace-v0").unwrapped
+    obs, _ = env.reset(options={"scene": scene})
+    rewards = []
+    for _ in range(600):  # press on arrival at the object, then at the place location
+        phase = Phase(int(obs[5]))
+        goal = scene.objects[1] if phase == Phase.REACH else scene.place
+        cmd = np.clip((goal - obs[:2]) * 4.0, -0.2, 0.2)
+        arrived = np.linalg.norm(goal - obs[:2]) < 1e-3 and phase in (Phase.REACH, Phase.CARRY)
+        obs, reward, terminated, truncated, info = env.step(np.array([*cmd, float(arrived)]))
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    assert info["outcome"] == "success" and terminated and not truncated
+    assert rewards[-1] == 1.0 and sum(rewards) == 1.0
+    with pytest.warns(UserWarning, match=r"step\(\) called after the episode ended"):
+        again = env.step(np.array([0.2, 0.2, 1.0]))
+    np.testing.assert_array_equal(again[0], obs)  # the world did not move
+    assert again[1:4] == (0.0, True, False) and again[4]["outcome"] == "success"
+    obs, _ = env.reset(options={"scene": scene})  # a new episode pays again
+    assert env.step(np.zeros(3))[1] == 0.0
+
+
 def _carry_then_place():
     """Two rows: B grasps at once, carries toward a nearby place location and presses there
     while still moving; A presses grasp on its own object on that same step (``delay_a``)."""

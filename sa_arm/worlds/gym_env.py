@@ -4,7 +4,10 @@
 Action: ``Box(3)`` = ``[vx, vy, grasp]`` with velocities in m/s and grasp pressed when > 0.5.
 Observation: the planar view flattened (see :func:`flatten_view`). Reward: 1 on success, else 0.
 ``reset(seed=...)`` samples a scene of the configured family from that seed, unless a scene is
-passed in ``options={"scene": Scene}``.
+passed in ``options={"scene": Scene}``. A ``step`` after the episode ended (before the next
+``reset``) leaves the world as it is, warns once per episode, as gymnasium's own environments do,
+and returns the final observation with reward 0 and the same end flags: the success reward is
+paid once.
 """
 
 from __future__ import annotations
@@ -63,6 +66,9 @@ class PickPlaceEnv(gym.Env):
         high = np.array([MAX_SPEED, MAX_SPEED, 1.0], dtype=np.float32)
         self.action_space = gym.spaces.Box(-high, high, dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        self._ended: tuple[np.ndarray, bool, bool, dict[str, Any]] | None = None
+        """After the end of an episode: its final observation, flags and info."""
+        self._warned = False
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -74,22 +80,39 @@ class PickPlaceEnv(gym.Env):
         if not isinstance(scene, Scene):
             raise TypeError(f"options['scene']: expected a Scene, got {type(scene).__name__}")
         view = self.world.reset(scene)
+        self._ended = None
+        self._warned = False
         return flatten_view(view), {"scene": scene}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply ``[vx, vy, grasp]`` (m/s, m/s, pressed when > 0.5) for one step.
+
+        After the episode ended: the final observation again, reward 0, the same end flags and
+        info, and a warning (once per episode) to call ``reset``.
 
         Raises:
             InvalidCommandError: an action of another shape than (3,), not numeric, or with
                 NaN or inf in it.
         """
         action = check_finite_vector(action, "action [vx, vy, grasp]", (3,))
+        if self._ended is not None:
+            if not self._warned:
+                gym.logger.warn(
+                    "step() called after the episode ended (terminated or truncated); call "
+                    "reset() first. Returning the final observation with reward 0."
+                )
+                self._warned = True
+            obs, terminated, truncated, info = self._ended
+            return obs.copy(), 0.0, terminated, truncated, dict(info)
         result = self.world.step(action[:2], bool(action[2] > 0.5))
         success = result.outcome == Outcome.SUCCESS
         truncated = result.outcome == Outcome.TIMEOUT
         terminated = result.done and not truncated
         info = {"outcome": result.outcome.name.lower(), **result.info}
-        return flatten_view(result.view), float(success), terminated, truncated, info
+        obs = flatten_view(result.view)
+        if result.done:
+            self._ended = (obs.copy(), terminated, truncated, dict(info))
+        return obs, float(success), terminated, truncated, info
 
 
 def register() -> None:
