@@ -133,8 +133,8 @@ def paired_comparison(a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) 
     disagreement angle between ``a_u`` and ``a_s`` is paired on every episode where both are
     defined, successful or not, as ``disagreement_`` + the same four names.
     """
-    time = _paired_field(a, b, "completion_time", successful_only=True)
-    angle = _paired_field(a, b, "disagreement_deg_mean", successful_only=False)
+    time = paired_field(a, b, "completion_time", successful_only=True)
+    angle = paired_field(a, b, "disagreement_deg_mean", successful_only=False)
     return {**time, **{f"disagreement_{k}": v for k, v in angle.items()}}
 
 
@@ -157,7 +157,7 @@ def paired_comparisons(per_mode: Mapping[str, Sequence[dict[str, Any]]]) -> dict
     return paired
 
 
-def _paired_field(
+def paired_field(
     a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]], field: str, successful_only: bool
 ) -> dict[str, float]:
     """Mean, 95 % CI, pairs and Wilcoxon p of ``a[field] - b[field]`` over finite pairs."""

@@ -6,8 +6,10 @@ Contents (held-out participants throughout; shipped default checkpoints unless o
   ``obstacles``, intent trained on ``open`` only; tables, paired comparisons, Fig. 4 box plots;
   ``obstacles`` again without the motion deadlock rescue (:data:`RESCUE_MODES`).
 - E2: completion time of the learned arbiter after each aggregation round (Fig. 5).
-- E3: one episode where the intent prediction is wrong for a while: trajectory with
-  a_u / a_r / a_s, and alpha, confidence and grasp over time (Fig. 3).
+- E3 (Fig. 3): the arbiters after round 1 and after the last round (30 and 120 shared-control
+  episodes) on the same ``open`` episodes: alpha while ``g*`` is wrong and while it is right,
+  and the episode with the longest wrong prediction under both, its trajectory with
+  a_u / a_r / a_s and alpha, grabbed state, confidence and the timid baseline over time.
 - Fig. 2: intent heatmaps over an episode, and the motion policy's quiver with and without
   obstacles.
 - Training loss: the paper's hindsight-alpha MSE against the action-space loss through the
@@ -23,6 +25,7 @@ With ``--reuse`` the JSON results already in ``out/`` are read instead of recomp
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -38,6 +41,7 @@ from sa_arm.evaluation import (
     markdown_table,
     paired_comparison,
     paired_comparisons,
+    paired_field,
     write_json,
 )
 from sa_arm.scene import check_family
@@ -175,8 +179,29 @@ def _evaluate(
     return evaluate(ecfg, progress=False)
 
 
-def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
-    """A successful episode where ``g*`` disagrees with the target longest during the reach."""
+E3_EPISODES = 40
+"""Held-out episodes per arbiter in E3 (the episode of the figure is one of them)."""
+
+
+def wrong_prediction_study(scenes: str, modes: Sequence[str], n: int, seed: int) -> dict[str, Any]:
+    """E3 (the paper's Fig. 3): the same ``n`` held-out episodes under each learned arbiter in
+    ``modes`` (e.g. ``learned@1`` and ``learned@4``: trained on 30 and on 120 shared-control
+    episodes), and how much authority each takes while ``g*`` is wrong.
+
+    Per mode, over the reach steps of all ``n`` episodes: the fraction whose ``g*`` is not the
+    hidden target, mean alpha on those steps and on the others. The figure's episode is the one
+    where ``g*`` is wrong longest during the reach under the first mode, among the episodes
+    every mode completes.
+
+    Returns:
+        ``{"scenes", "episodes", "window", "modes": {mode: {"wrong_fraction",
+        "alpha_wrong_mean", "alpha_right_mean", "wrong_steps", "reach_steps", "success_rate"}},
+        "index": chosen episode index or None, "wrong_steps": {mode: int} of that episode,
+        "wrong_by_episode": {mode: {index: int}}, "alpha_wrong_paired": {"later - first":
+        paired difference of the episode-mean alpha while g* is wrong, on the episodes where
+        both have such steps (:func:`~sa_arm.evaluation.paired_field`)}, "figure_episodes":
+        [(mode, Episode)]}``.
+    """
     from sa_arm.modes import ModeConfig
     from sa_arm.policy.defaults import default_checkpoint
     from sa_arm.policy.intent import IntentNet, predict_goal
@@ -186,22 +211,98 @@ def wrong_prediction_episode(scenes: str, mode: str, n: int, seed: int) -> Any:
 
     window = IntentNet.load(default_checkpoint("intent", scenes)).window
     specs = episode_specs(eval_scene_set(scenes), n, seed, "heldout")
-    results = run_rollouts(
-        make_jobs("planar", mode, specs, mode_config=ModeConfig(scenes)),
-        backend="serial",
-        progress=False,
-    )
-    best, best_wrong = None, -1
-    for r in results:
-        s = r.steps
-        if not r.attrs["success"] or "intent_scores" not in s:
-            continue
-        g, _ = predict_goal(s["intent_scores"], window)
-        reach = s["phase"] == 0
-        wrong = int(np.sum(reach & (g != s["goal_index"])))
-        if wrong > best_wrong:
-            best, best_wrong = r, wrong
-    return (to_episode(best), best_wrong) if best is not None else (None, 0)
+    runs: dict[str, dict[int, Any]] = {}
+    wrong_by: dict[str, dict[int, int]] = {}
+    per_episode: dict[str, list[dict[str, Any]]] = {}
+    stats: dict[str, dict[str, float]] = {}
+    for mode in modes:
+        results = run_rollouts(
+            make_jobs("planar", mode, specs, mode_config=ModeConfig(scenes)),
+            backend="serial",
+            progress=False,
+        )
+        runs[mode] = {int(r.attrs["index"]): r for r in results}
+        wrong_by[mode] = {}
+        per_episode[mode] = []
+        a_wrong, a_right = [], []
+        for i, r in runs[mode].items():
+            st = r.steps
+            g, _ = predict_goal(st["intent_scores"], window)
+            reach = st["phase"] == 0
+            wrong = reach & (g != st["goal_index"])
+            wrong_by[mode][i] = int(wrong.sum())
+            per_episode[mode].append(
+                {
+                    "index": i,
+                    "success": bool(r.attrs["success"]),
+                    "alpha_wrong": float(st["alpha"][wrong].mean()) if wrong.any() else math.nan,
+                }
+            )
+            a_wrong.append(st["alpha"][wrong])
+            a_right.append(st["alpha"][reach & ~wrong])
+        aw, ar = np.concatenate(a_wrong), np.concatenate(a_right)
+        stats[mode] = {
+            "reach_steps": int(aw.size + ar.size),
+            "wrong_steps": int(aw.size),
+            "wrong_fraction": aw.size / max(aw.size + ar.size, 1),
+            "alpha_wrong_mean": float(aw.mean()) if aw.size else float("nan"),
+            "alpha_right_mean": float(ar.mean()) if ar.size else float("nan"),
+            "success_rate": float(np.mean([r.attrs["success"] for r in runs[mode].values()])),
+        }
+    first = modes[0]
+    paired = {
+        f"{m} - {first}": paired_field(per_episode[m], per_episode[first], "alpha_wrong", False)
+        for m in modes[1:]
+    }
+    both = [i for i in runs[first] if all(runs[m][i].attrs["success"] for m in modes)]
+    index = max(both, key=lambda i: wrong_by[first][i], default=None)
+    return {
+        "scenes": scenes,
+        "episodes": n,
+        "window": window,
+        "modes": stats,
+        "index": index,
+        "wrong_steps": {m: wrong_by[m][index] for m in modes} if index is not None else {},
+        "wrong_by_episode": wrong_by,
+        "alpha_wrong_paired": paired,
+        "figure_episodes": [(m, to_episode(runs[m][index])) for m in modes]
+        if index is not None
+        else [],
+    }
+
+
+def e3_note(study: dict[str, Any]) -> str:
+    """E3's markdown: the per-arbiter table and the figure's episode."""
+    lines = [
+        f"The same {study['episodes']} held-out `{study['scenes']}` episodes under each arbiter "
+        "(`learned@R`: the model after aggregation round R, trained on 30 x R shared-control "
+        "episodes); over their reach steps, how often `g*` is not the hidden target and how "
+        "much authority the arbiter takes then (as in the paper's Fig. 3, where the later "
+        "model gives control back while the prediction is wrong).\n",
+        "| arbiter | success | reach steps | g* wrong | alpha while g* wrong "
+        "| alpha while g* right |",
+        "|---|---|---|---|---|---|",
+    ]
+    for mode, st in study["modes"].items():
+        lines.append(
+            f"| {mode} | {st['success_rate']:.1%} | {st['reach_steps']} | "
+            f"{st['wrong_fraction']:.1%} | {fmt(st['alpha_wrong_mean'], '.3f')} | "
+            f"{fmt(st['alpha_right_mean'], '.3f')} |"
+        )
+    for name, p in study["alpha_wrong_paired"].items():
+        lines.append(
+            f"\nPaired by episode, mean alpha while `g*` is wrong, {name}: "
+            f"{fmt(p['difference_mean'], '+.3f')} ± {fmt(p['difference_ci95'], '.3f')} "
+            f"({p['pairs']} episodes, Wilcoxon p {fmt(p['wilcoxon_p'], '.3g')})."
+        )
+    if study["index"] is not None:
+        wrong = ", ".join(f"{m} {w}" for m, w in study["wrong_steps"].items())
+        lines.append(
+            f"\nFigure: episode {study['index']} (the longest wrong prediction under "
+            f"{next(iter(study['modes']))} among episodes every arbiter completes); reach steps "
+            f"with `g*` wrong: {wrong}. Same person, scene and seed in each row.\n"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def transfer_families(cfg: ReportConfig) -> list[str]:
@@ -279,12 +380,10 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         markdown_table(e2["results"]),
         f"\n![Fig. 5]({Path(figs['fig5']).relative_to(out)})\n",
     ]
+    if "fig3_note" in figs:
+        sections += ["## E3: a wrong prediction\n", figs["fig3_note"]]
     if "fig3" in figs:
-        sections += [
-            "## E3: a wrong prediction\n",
-            figs.get("fig3_note", ""),
-            f"\n![Fig. 3]({Path(figs['fig3']).relative_to(out)})\n",
-        ]
+        sections.append(f"\n![Fig. 3]({Path(figs['fig3']).relative_to(out)})\n")
     for key, title in (
         ("fig2_heatmaps", "Fig. 2 (top): intent heatmaps"),
         ("fig2_quiver", "Fig. 2 (bottom): the motion policy"),
@@ -489,23 +588,22 @@ def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
         )
     except Exception as exc:
         figs["fig2_quiver_error"] = repr(exc)
-    from sa_arm.viz.figures import plot_episode
+    from sa_arm.viz.figures import plot_episodes
 
-    for mode in ("learned", "geometric-handcrafted"):
-        ep, wrong = wrong_prediction_episode("obstacles", mode, 40, cfg.seed)
-        if ep is not None and wrong > 0:
-            figs["fig3"] = str(
-                plot_episode(
-                    ep,
-                    out / "figures" / "fig3_wrong_prediction.png",
-                    title=f"{mode}: g* wrong for {wrong} reach steps",
-                )
+    rounds = (1, cfg.rounds) if cfg.rounds > 1 else (cfg.rounds,)
+    study = wrong_prediction_study("open", [f"learned@{r}" for r in rounds], E3_EPISODES, cfg.seed)
+    if study["figure_episodes"]:
+        figs["fig3"] = str(
+            plot_episodes(
+                [
+                    (f"{m}: g* wrong for {study['wrong_steps'][m]} reach steps", ep)
+                    for m, ep in study["figure_episodes"]
+                ],
+                out / "figures" / "fig3_wrong_prediction.png",
+                window=study["window"],
             )
-            figs["fig3_note"] = (
-                f"Mode `{mode}`, obstacles; the prediction was wrong for "
-                f"{wrong} steps of the reach.\n"
-            )
-            break
+        )
+    figs["fig3_note"] = e3_note(study)
     return figs
 
 

@@ -120,3 +120,21 @@ def test_report_settings_that_would_fail_late_are_refused_first(tmp_path) -> Non
     assert not (tmp_path / "r").exists()
     both = ReportConfig(transfer_scenes=("open,obstacles",))
     assert transfer_families(both) == ["open", "obstacles"]
+
+
+def test_e3_runs_every_round_on_the_same_episodes_and_shows_the_longest_wrong_one() -> None:
+    from sa_arm.report import e3_note, wrong_prediction_study
+
+    study = wrong_prediction_study("open", ["learned@1", "learned@4"], 3, 0)
+    (m1, ep1), (m4, ep4) = study["figure_episodes"]
+    assert (m1, m4) == ("learned@1", "learned@4")
+    for key in ("scene", "participant", "seed", "index"):
+        assert ep1.attrs[key] == ep4.attrs[key]  # the same episode spec
+    assert ep1.attrs["index"] == study["index"]
+    first = study["wrong_by_episode"]["learned@1"]
+    assert study["wrong_steps"]["learned@1"] == max(first.values())  # every one succeeds here
+    for st in study["modes"].values():
+        assert 0 <= st["wrong_steps"] <= st["reach_steps"] and st["success_rate"] == 1.0
+        assert 0.0 <= st["alpha_right_mean"] <= 1.0
+    note = e3_note(study)
+    assert "| learned@1 |" in note and "| learned@4 |" in note
