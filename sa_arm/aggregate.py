@@ -6,6 +6,9 @@ round ``r - 1`` and the training participants, labels every step of every episod
 far with the hindsight alpha (:mod:`sa_arm.policy.arbitration_data`), and retrains, warm-started
 from round ``r - 1`` (DAgger: the training states are those the learned arbiter itself
 produces). After four rounds the models have seen 30, 60, 90 and 120 shared-control episodes.
+The direct-control episodes of round 0 stay in every round's training set: "every episode
+collected so far" includes them. The paper counts only the shared-control episodes and does not
+say whether it kept its 100 direct ones; we keep them, as DAgger keeps its initial data.
 
 Everything lives in ``out/``: ``episodes.h5`` (append-safe; every episode has a key
 ``direct/<i>`` or ``round<r>/<i>``), ``round_<r>.pt`` for every round, and ``aggregate.json``. A

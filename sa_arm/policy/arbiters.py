@@ -10,9 +10,11 @@ window scores ``p1 - p2``.
   linear blend with ``alpha = ramp(confidence; 0.3, 0.5)``.
 - ``margin-gate`` (the rule of Javdani et al.'s ADA code: assist fully toward the best goal only
   when ``p1 - p2 > 0.4``): linear blend with ``alpha = 1[margin > 0.4]``.
-- ``geometric-handcrafted`` (the paper's first study: "calculate a confidence value from intent
-  prediction and map it to an arbitration function similar to [Dragan]"): geometric blend
-  (Eq. 2) with ``alpha = ramp(confidence; 0.4, 0.8)``.
+- ``geometric-handcrafted`` (our reading of the paper's first study: "calculate a confidence
+  value from intent prediction and map it to an arbitration function similar to [Dragan]"):
+  geometric blend (Eq. 2) with ``alpha = ramp(confidence; 0.4, 0.8)``. The paper does not name
+  that study's blend; Eq. 2 is the blend it introduces, and its Fig. 3 baseline is the *timid*
+  rule, which ``linear-timid`` is. E1 runs all four, so either reading is covered.
 
 ``ramp(c; lo, hi) = clip((c - lo) / (hi - lo), 0, 1)``. The thresholds are ours, fixed before any
 evaluation; the papers give the shapes, not these numbers for this task.

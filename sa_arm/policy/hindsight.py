@@ -8,9 +8,20 @@ geometric blending (Eq. 2) must rotate ``a_u`` by for ``a_s`` to point along ``a
     alpha = 0                            if a_h is outside, nearer the a_u edge,
     alpha = 1                            if a_h is outside, nearer the a_r edge,
 
-with ``theta_uh = acos(a_u^ . a_h^)`` and ``theta_ur = acos(a_u^ . a_r^)`` (the paper's two
-clipped cases are the two outside cases). Inside the cone the signed angles give the same ratio;
-they also tell the side.
+with ``theta_uh = acos(a_u^ . a_h^)`` and ``theta_ur = acos(a_u^ . a_r^)``. Inside the cone the
+signed angles give the same ratio; they also tell the side.
+
+The paper's two clipped cases are ``theta_uh = theta_rh - theta_ur`` (``a_u`` lies between
+``a_h`` and ``a_r``: alpha 0) and ``theta_uh = theta_ur + theta_rh`` (``a_r`` lies between: alpha
+1), with the text "we clip alpha when a_h is outside of this range". One outside case fits
+neither equation: ``a_h`` in the opposite cone (the three unsigned angles sum to 2 pi). Read
+literally it falls to the ratio, which can exceed 1 or land anywhere in [0, 1] (``a_u`` at 0 deg,
+``a_r`` at 150, ``a_h`` at 260: 0.667, though turning ``a_u`` toward ``a_r`` only moves it away
+from ``a_h``). Here it is clipped like the others, to the nearer edge: the alpha in [0, 1] whose
+``a_s`` points closest to ``a_h``. In practice the case does not occur: none of the 14,200
+labelled steps of the 220 episodes of an `open` aggregation run (``sa-arm report``'s
+``loss_runs/aggregate_open_action_geometric``, relabelled with the shipped networks, 2026-12-18)
+has ``a_h`` in the opposite cone, and the literal reading gives the same alpha on every one.
 
 Degenerate steps get no target (``valid`` is False) rather than an invented one, and are masked
 from the loss: a zero ``a_u``, ``a_r`` or ``a_h`` (no direction), and ``a_u`` parallel to ``a_r``

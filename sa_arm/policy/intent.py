@@ -63,7 +63,8 @@ decoder and ``global_scene = False`` (the global LSTM reads the motion, the hold
 the obstacles, and sets the place weight and the free-form part). On 1,000 held-out episodes it
 lifts top-1 accuracy at 25 % of the reach from 74.0 to 81.5 % and at 50 % from 88.1 to 91.4 %,
 but it lowers shared-control performance, so the defaults (and ``intent.pt``, used by every
-shared-control mode) stay the paper's single-LSTM model (``training/intent.md``). Checkpoints
+shared-control mode) stay the single-LSTM model: the paper's LSTM + transposed-convolution
+architecture, with this module's inputs and raster skip (above; ``training/intent.md``). Checkpoints
 without these fields load as that model.
 
 **Read-out** (:func:`read_scores`): ``c_i = sum_{cells under object i} p(cell)``, the cells
