@@ -70,7 +70,7 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
-from sa_arm.worlds.arm.edge_stop import must_brake
+from sa_arm.worlds.arm.edge_stop import must_brake, stop_distance
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
@@ -139,6 +139,15 @@ class TaskSpaceController:
         self.model = ik_model
         self.max_jerk = check_jerk(max_jerk)
         self.dt = float(dt)
+        fast = EE_MAX_SPEED + EE_MAX_ACCEL * self.dt
+        self._edge_reach = (
+            stop_distance(fast, EE_MAX_ACCEL, EDGE_BRAKE_ACCEL, self.max_jerk)
+            + 2.0 * fast * self.dt
+            + 0.01
+        )
+        """Distance to an edge [m] beyond which no stop must begin yet (:func:`~sa_arm.worlds.
+        arm.edge_stop.must_brake` is False): the stop from above full speed and acceleration,
+        two ticks of travel and 1 cm."""
         self.lo = np.asarray(bounds[0], dtype=float)
         self.hi = np.asarray(bounds[1], dtype=float)
         self._lo = [float(x) for x in self.lo]
@@ -337,14 +346,17 @@ class TaskSpaceController:
         and :data:`EDGE_BRAKE_ACCEL`, every axis unsynchronised while one axis stops."""
         inp = self._inp
         edge = list(self._edge)
+        target = self.target  # (the ruckig input's current position)
         for i in (0, 1):
             c = self._velocity_list[i]
             side = 1 if c > 0.0 else -1 if c < 0.0 else 0
             if edge[i] != 0 and side != edge[i]:
                 edge[i] = 0
             if edge[i] == 0 and side != 0:
-                p = inp.current_position[i]
+                p = float(target[i])
                 d = self._hi[i] - p if side > 0 else p - self._lo[i]
+                if d > self._edge_reach:  # (most ticks: too far for any stop to matter)
+                    continue
                 v = side * inp.current_velocity[i]
                 a = side * inp.current_acceleration[i]
                 if must_brake(d, v, a, self.dt, EE_MAX_ACCEL, EDGE_BRAKE_ACCEL, self.max_jerk):
