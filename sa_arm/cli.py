@@ -160,7 +160,7 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
 
 
 def cmd_transfer(cfg: Any) -> None:
-    from sa_arm.transfer import advantage_markdown, markdown, transfer
+    from sa_arm.transfer_eval import advantage_markdown, markdown, transfer
 
     payload = transfer(cfg)
     paired = payload["advantage_over_direct_paired"]
@@ -223,7 +223,7 @@ def cmd_evaluate_intent(cfg: Any) -> None:
 
 
 def cmd_aggregate(cfg: Any) -> None:
-    from sa_arm.aggregate import aggregate
+    from sa_arm.aggregation import aggregate
 
     summary = aggregate(cfg)
     for r in summary["rounds"]:
@@ -257,13 +257,13 @@ class TrainHelp:
 
 
 def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
-    from sa_arm.aggregate import AggregateConfig
+    from sa_arm.aggregation import AggregateConfig
     from sa_arm.expert.dataset import ExpertDatasetConfig
     from sa_arm.fitts import FittsConfig
     from sa_arm.policy.intent_eval import IntentEvalConfig
     from sa_arm.report import ReportConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
-    from sa_arm.transfer import TransferConfig
+    from sa_arm.transfer_eval import TransferConfig
     from sa_arm.viz.live import ViewConfig
     from sa_arm.viz.replay import ReplayConfig
 

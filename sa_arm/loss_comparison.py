@@ -31,10 +31,10 @@ def action_loss_runs(
 ) -> dict[str, Path]:
     """Run (or resume) the ``loss="action"`` aggregations; returns blend -> final checkpoint.
 
-    ``recipe``: further :class:`~sa_arm.aggregate.AggregateConfig` fields (default: the shipped
+    ``recipe``: further :class:`~sa_arm.aggregation.AggregateConfig` fields (default: the shipped
     arbiters' recipe; tests pass smaller ones).
     """
-    from sa_arm.aggregate import AggregateConfig, Aggregation
+    from sa_arm.aggregation import AggregateConfig, Aggregation
 
     finals = {}
     for blend in BLEND_MODES:

@@ -420,7 +420,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
     intent = _intent_section(cfg, out)
     sections += intent
     if cfg.transfer:
-        from sa_arm.transfer import TransferConfig, advantage_markdown, markdown, transfer
+        from sa_arm.transfer_eval import TransferConfig, advantage_markdown, markdown, transfer
 
         sections.append("## Transfer to the arm\n")
         for scenes in transfer_families(cfg):

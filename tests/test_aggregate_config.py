@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from sa_arm.aggregate import AggregateConfig, Aggregation
+from sa_arm.aggregation import AggregateConfig, Aggregation
 from sa_arm.errors import CheckpointError, UnknownNameError
 from sa_arm.policy.defaults import checkpoint_dir
 

@@ -11,3 +11,21 @@ def test_every_exported_name_resolves_and_dir_lists_the_lazy_ones() -> None:
         assert getattr(sa_arm, name) is not None, name
         assert name in listed, name
     assert {"ArmWorld", "evaluate", "EpisodeFile"} <= set(listed)
+
+
+def test_re_exported_functions_are_the_functions_not_modules() -> None:
+    """``from sa_arm import TransferConfig, transfer`` (the README's form) gives the function:
+    no re-exported name may be shadowed by a submodule of the same name."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    submodules = {m.name for m in pkgutil.iter_modules(sa_arm.__path__)}
+    assert not submodules & set(sa_arm._LAZY), "a lazy name collides with a submodule"
+    from sa_arm import AggregateConfig, TransferConfig, aggregate, transfer
+
+    for module in ("sa_arm.transfer_eval", "sa_arm.aggregation", "sa_arm.cli", "sa_arm.report"):
+        importlib.import_module(module)  # importing the submodules does not shadow them either
+    for fn in (transfer, aggregate, sa_arm.transfer, sa_arm.aggregate, sa_arm.evaluate):
+        assert inspect.isfunction(fn), fn
+    assert inspect.isclass(TransferConfig) and inspect.isclass(AggregateConfig)

@@ -332,7 +332,7 @@ def _tiny_checkpoints(tmp_path):
 
 
 def test_aggregation_resumes_a_killed_round_without_loss_or_duplicates(tmp_path, monkeypatch):
-    import sa_arm.aggregate as agg
+    import sa_arm.aggregation as agg
     from sa_arm.data import EpisodeFile
 
     ip, mp = _tiny_checkpoints(tmp_path)
@@ -405,7 +405,7 @@ def test_live_loop_falls_back_to_direct_control_without_a_checkpoint(tmp_path, c
 def test_install_copy_killed_midway_leaves_the_shipped_checkpoint_whole(tmp_path, monkeypatch):
     import shutil
 
-    import sa_arm.aggregate as agg
+    import sa_arm.aggregation as agg
 
     shipped = tmp_path / "arbitration_open.pt"
     shipped.write_bytes(b"old checkpoint")

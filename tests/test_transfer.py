@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from sa_arm.study import EvaluateConfig, evaluate
-from sa_arm.transfer import TransferConfig, transfer
+from sa_arm.transfer_eval import TransferConfig, transfer
 
 EPISODES = 2
 
@@ -102,8 +102,8 @@ def test_paired_advantage_is_the_mean_difference_on_common_episodes(
 
 @pytest.mark.parametrize("rescue", [True, False])
 def test_the_rescue_switch_reaches_every_job(monkeypatch: pytest.MonkeyPatch, rescue: bool) -> None:
-    import sa_arm.transfer as tr
-    from sa_arm.transfer import TransferConfig
+    import sa_arm.transfer_eval as tr
+    from sa_arm.transfer_eval import TransferConfig
 
     seen = []
 
@@ -126,7 +126,7 @@ def test_transfer_passes_checkpoint_overrides_to_both_worlds(tmp_path):
     import pytest
 
     from sa_arm.errors import CheckpointError
-    from sa_arm.transfer import TransferConfig, transfer
+    from sa_arm.transfer_eval import TransferConfig, transfer
 
     missing = tmp_path / "mine.pt"
     cfg = TransferConfig(
