@@ -222,6 +222,7 @@ class Aggregation:
             "purpose": "hindsight data aggregation",
         }
         self._labels: dict[str, LabelledEpisode] = {}
+        self._previous: dict[int, dict[str, Any]] = {}
         self.summary: dict[str, Any] = {
             "config": cfg.__dict__,
             "rounds": [],
@@ -325,9 +326,20 @@ class Aggregation:
         report.pop("history", None)
         return report
 
+    def _resumed(self, r: int, n: int) -> dict[str, Any]:
+        """The summary entry of finished round ``r`` (``n`` episodes) on resume: its episode
+        figures recomputed from ``episodes.h5``, its training report and time from the
+        previous summary when it has them."""
+        entry: dict[str, Any] = dict(self._previous.get(r, {}))
+        entry.update(round=r, resumed=True)
+        if n > 0:
+            entry["collected"] = self._round_stats(r, n)
+        return entry
+
     def run(self) -> dict[str, Any]:
         cfg = self.cfg
         t_all = time.perf_counter()
+        self._previous = _previous_rounds(self.out / "aggregate.json")
         if cfg.start is None:
             entry: dict[str, Any] = {"round": 0}
             if not self.checkpoint(0).exists():
@@ -336,15 +348,14 @@ class Aggregation:
                 entry["training"] = self.train(0, None, cfg.pretrain_epochs)
                 entry["seconds"] = time.perf_counter() - t0
             else:
-                entry["resumed"] = True
+                entry = self._resumed(0, cfg.pretrain_episodes)
             self.summary["rounds"].append(entry)
         elif not self.checkpoint(0).exists():
             _copy_atomic(Path(cfg.start), self.checkpoint(0))
         for r in range(1, cfg.rounds + 1):
             entry = {"round": r}
             if self.checkpoint(r).exists():
-                entry["resumed"] = True
-                self.summary["rounds"].append(entry)
+                self.summary["rounds"].append(self._resumed(r, cfg.episodes_per_round))
                 continue
             t0 = time.perf_counter()
             entry["collected"] = self.collect(r, cfg.episodes_per_round)
@@ -362,11 +373,22 @@ class Aggregation:
     def install(self) -> list[str]:
         """Copy round checkpoints to ``assets/checkpoints`` as the shipped defaults.
 
-        Each copy goes to a temporary file next to its target and is renamed onto it, so a
-        run killed while installing leaves every shipped checkpoint whole (old or new).
+        The installed set is this run's, and only this run's: ``<stem>.pt`` (the last round)
+        and ``<stem>_r<R>.pt`` for its rounds 0 ... R. Installed rounds beyond R (from a longer
+        earlier run) are removed, so ``learned@R`` never mixes two runs. Every file replaced or
+        removed is first copied to ``assets/checkpoints/replaced/<stem>-<UTC time>/``. Each copy
+        goes to a temporary file next to its target and is renamed onto it, so a run killed
+        while installing leaves every checkpoint whole (old or new) and the old ones saved.
         """
         dest = checkpoint_dir()
         stem = arbitration_stem(self.cfg.scenes, self.cfg.blend)
+        old = sorted(p for p in dest.glob(f"{stem}*.pt") if _is_installed_name(p.name, stem))
+        if old:
+            backup = dest / "replaced" / f"{stem}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+            backup.mkdir(parents=True, exist_ok=True)
+            for p in old:
+                _copy_atomic(p, backup / p.name)
+            self.summary["replaced_backup"] = str(backup)
         written = []
         for r in range(self.cfg.rounds + 1):
             src = self.checkpoint(r)
@@ -377,8 +399,29 @@ class Aggregation:
         final = self.checkpoint(self.cfg.rounds)
         _copy_atomic(final, dest / f"{stem}.pt")
         written.append(str(dest / f"{stem}.pt"))
+        removed = [p for p in old if str(p) not in written]
+        for p in removed:
+            p.unlink()
         self.summary["installed"] = written
+        self.summary["removed"] = [str(p) for p in removed]
         return written
+
+
+def _is_installed_name(name: str, stem: str) -> bool:
+    """``<stem>.pt`` or ``<stem>_r<int>.pt`` (not another stem that starts with this one)."""
+    if name == f"{stem}.pt":
+        return True
+    rest = name.removeprefix(f"{stem}_r").removesuffix(".pt")
+    return name.startswith(f"{stem}_r") and name.endswith(".pt") and rest.isdigit()
+
+
+def _previous_rounds(path: Path) -> dict[int, dict[str, Any]]:
+    """Round entries of an earlier summary by round number ({} without a readable one)."""
+    try:
+        rounds = json.loads(path.read_text())["rounds"]
+        return {int(e["round"]): e for e in rounds if isinstance(e, dict)}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
 
 
 def aggregate(cfg: AggregateConfig, progress: bool = True) -> dict[str, Any]:

@@ -234,6 +234,12 @@ def cmd_aggregate(cfg: Any) -> None:
             f"{col.get('completion_time_mean', float('nan')):.2f} s, "
             f"{r.get('seconds', 0.0):.1f} s{' (resumed)' if r.get('resumed') else ''}"
         )
+    for path in summary.get("installed", []):
+        print(f"installed {path}", file=sys.stderr)
+    for path in summary.get("removed", []):
+        print(f"removed {path} (a round beyond this run's)", file=sys.stderr)
+    if "replaced_backup" in summary:
+        print(f"the checkpoints it replaced are in {summary['replaced_backup']}", file=sys.stderr)
     print(f"wrote {cfg.out}/aggregate.json", file=sys.stderr)
 
 

@@ -74,7 +74,12 @@ def mean_ci95(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
 def summarize(
     attrs: Sequence[dict[str, Any]], world: str, scenes: str, mode: str
 ) -> dict[str, Any]:
-    """One results row of the ``sa-arm evaluate`` JSON contract from episode attributes."""
+    """One results row of the ``sa-arm evaluate`` JSON contract from episode attributes.
+
+    Beyond the contract's fields: ``primitive_time_mean``, the time of the grasp and place
+    primitives [s] (the arm's vertical descents and lifts; the planar world's grasp and release
+    holds), and ``completion_time_excl_primitives_mean``, completion time without them [s],
+    both over successful episodes."""
     success = np.array([bool(a["success"]) for a in attrs])
     ok = [a for a, s in zip(attrs, success) if s]
     ct_mean, ct_ci = mean_ci95([a["completion_time"] for a in ok])
@@ -95,6 +100,10 @@ def summarize(
         "completion_time_p90": float(np.percentile([a["completion_time"] for a in ok], 90))
         if ok
         else math.nan,
+        "completion_time_excl_primitives_mean": _nanmean(
+            [a.get("completion_time_planar", math.nan) for a in ok]
+        ),
+        "primitive_time_mean": _nanmean([a.get("primitive_time", math.nan) for a in ok]),
         "path_length_mean": float(np.mean([a["path_length"] for a in ok])) if ok else math.nan,
         "disagreement_deg_mean": _nanmean([a["disagreement_deg_mean"] for a in attrs]),
         "alpha_mean": float(np.mean([a["alpha_mean"] for a in attrs])),

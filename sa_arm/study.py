@@ -126,6 +126,28 @@ def set_participant_masks(writer: EpisodeWriter) -> dict[str, list[str]]:
     return by_person
 
 
+def check_same_run(cfg: CollectConfig, specs: Sequence[EpisodeSpec], done: set[str]) -> None:
+    """Refuse to append to a file that holds another run: another mode, or the same episode
+    indices collected with another ``--seed`` (a file is one run, which a rerun resumes).
+
+    Raises:
+        ValueError: naming the file, what it holds and the flag.
+    """
+    modes = sorted({k.split("/")[0] for k in done} - {cfg.mode})
+    if modes:
+        raise ValueError(
+            f"{cfg.out}: holds {', '.join(modes)} episodes; --mode {cfg.mode} would mix modes in "
+            "one file (give another --out)"
+        )
+    seeds = {int(k.split("/")[1]): int(k.split("/")[2]) for k in done if k.count("/") == 2}
+    other = [s.index for s in specs if s.index in seeds and seeds[s.index] != s.seed]
+    if other:
+        raise ValueError(
+            f"{cfg.out}: episode {other[0]} (and {len(other) - 1} more) was collected with "
+            f"another --seed than {cfg.seed}; resume with that seed, or give another --out"
+        )
+
+
 def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     """Run and record ``cfg.episodes`` episodes; returns a summary.
 
@@ -149,6 +171,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     with EpisodeWriter(cfg.out, env_args) as writer:
         done = writer.existing_keys("key")
+        check_same_run(cfg, specs, done)
         # Jobs are cut from the whole run, so a resumed run computes the same batches as an
         # uninterrupted one; only the missing episodes are written.
         jobs = make_jobs(

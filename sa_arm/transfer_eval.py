@@ -136,14 +136,6 @@ def transfer_row(
 ) -> dict[str, Any]:
     p_row = summarize(planar, "planar", scenes, mode)
     a_row = summarize(arm, "arm", scenes, mode)
-    for row, attrs in ((p_row, planar), (a_row, arm)):
-        ok = [a for a in attrs if a["success"]]
-        row["completion_time_excl_primitives_mean"] = (
-            float(np.mean([a["completion_time_planar"] for a in ok])) if ok else math.nan
-        )
-        row["primitive_time_mean"] = (
-            float(np.mean([a["primitive_time"] for a in ok])) if ok else math.nan
-        )
     a_row.update(arm_tracking(arm))
     tp, ta = _time_excl_primitives(planar), _time_excl_primitives(arm)
     common = sorted(set(tp) & set(ta))

@@ -8,7 +8,7 @@ from sa_arm.cli import main
 from sa_arm.data import EpisodeFile
 
 
-def test_collect_and_evaluate_smoke(tmp_path):
+def test_collect_and_evaluate_smoke(tmp_path, capsys):
     out = tmp_path / "d.h5"
     assert main(["collect", "--episodes", "6", "--out", str(out), "--backend", "serial"]) == 0
     f = EpisodeFile(out)
@@ -18,6 +18,16 @@ def test_collect_and_evaluate_smoke(tmp_path):
     # Resume: nothing duplicated.
     assert main(["collect", "--episodes", "8", "--out", str(out), "--backend", "serial"]) == 0
     assert len(EpisodeFile(out)) == 8
+    # A file is one run: another mode or seed is refused, and the file is left as it was.
+    before = out.read_bytes()
+    for flags, message in (
+        (["--mode", "linear-aggressive"], "holds direct episodes; --mode linear-aggressive"),
+        (["--seed", "5"], "collected with another --seed than 5"),
+    ):
+        argv = ["collect", "--episodes", "8", "--out", str(out), "--backend", "serial", *flags]
+        assert main(argv) == 2
+        assert message in capsys.readouterr().err
+        assert out.read_bytes() == before
     js = tmp_path / "e.json"
     code = main(
         [

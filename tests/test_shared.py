@@ -384,6 +384,45 @@ def test_aggregation_resumes_a_killed_round_without_loss_or_duplicates(tmp_path,
                 ep.steps["position"], by_key[ep.attrs["key"]].steps["position"]
             )
     assert (tmp_path / "run" / "round_1.pt").exists()
+    # Resuming a finished run keeps every round's episode figures (recomputed from the file).
+    again = agg.aggregate(agg.AggregateConfig(out=str(tmp_path / "ref"), **kw), progress=False)
+    for before, after in zip(ref["rounds"], again["rounds"], strict=True):
+        assert after["resumed"] and after["collected"] == before["collected"]
+        assert after["training"] == before["training"]  # from the earlier summary
+
+
+def test_install_replaces_the_whole_installed_set_and_keeps_the_old_one(tmp_path, monkeypatch):
+    import sa_arm.aggregation as agg
+
+    dest = tmp_path / "checkpoints"
+    dest.mkdir()
+    old = {f"arbitration_open_r{r}.pt": f"old {r}".encode() for r in range(5)}
+    old["arbitration_open.pt"] = b"old final"
+    other = {"arbitration_open_linear_r3.pt": b"linear", "arbitration_obstacles.pt": b"obst"}
+    for name, data in {**old, **other}.items():
+        (dest / name).write_bytes(data)
+    monkeypatch.setattr(agg, "checkpoint_dir", lambda: dest)
+    run = agg.Aggregation.__new__(agg.Aggregation)  # install() needs the config, out, summary
+    run.cfg = agg.AggregateConfig(out=str(tmp_path / "run"), scenes="open", rounds=1)
+    run.out = tmp_path / "run"
+    run.out.mkdir()
+    run.summary = {}
+    for r in (0, 1):
+        (run.out / f"round_{r}.pt").write_bytes(f"new {r}".encode())
+    run.install()
+    names = sorted(p.name for p in dest.glob("*.pt"))
+    assert names == sorted(
+        ["arbitration_open.pt", "arbitration_open_r0.pt", "arbitration_open_r1.pt", *other]
+    )  # rounds 2-4 of the longer earlier run are gone: learned@4 cannot mix two runs
+    assert (dest / "arbitration_open.pt").read_bytes() == b"new 1"
+    assert (dest / "arbitration_open_r0.pt").read_bytes() == b"new 0"
+    for name, data in other.items():
+        assert (dest / name).read_bytes() == data
+    backup = Path(run.summary["replaced_backup"])
+    assert {p.name: p.read_bytes() for p in backup.iterdir()} == old  # nothing lost
+    assert sorted(Path(p).name for p in run.summary["removed"]) == [
+        f"arbitration_open_r{r}.pt" for r in (2, 3, 4)
+    ]
 
 
 def test_live_loop_falls_back_to_direct_control_without_a_checkpoint(tmp_path, caplog):

@@ -164,3 +164,15 @@ def load_sequences(path: str | os.PathLike[str]) -> IntentSequences:
     steps = [{k: fields[k][i] for k in STEP_KEYS} for i in range(len(attrs))]
     people = [a.get("participant", "") for a in attrs]
     return from_episodes(steps, [a["scene"] for a in attrs], people)
+
+
+def episode_modes(path: str | os.PathLike[str]) -> dict[str, int]:
+    """How many episodes of each mode an episode file holds (``mode`` attribute)."""
+    from sa_arm.data import EpisodeFile
+
+    counts: dict[str, int] = {}
+    with EpisodeFile(path) as f:
+        for i in range(len(f)):
+            mode = str(f.episode_attrs(i).get("mode", "?"))
+            counts[mode] = counts.get(mode, 0) + 1
+    return counts

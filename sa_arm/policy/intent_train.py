@@ -46,7 +46,7 @@ import numpy as np
 import torch
 
 from sa_arm.constants import WORKSPACE_SIZE
-from sa_arm.errors import CheckpointError
+from sa_arm.errors import CheckpointError, DataFileError
 from sa_arm.policy.checkpoint import file_hash
 from sa_arm.policy.intent import (
     N_OBJECTS,
@@ -55,7 +55,12 @@ from sa_arm.policy.intent import (
     intent_features,
     read_scores,
 )
-from sa_arm.policy.intent_data import IntentSequences, concat_sequences, load_sequences
+from sa_arm.policy.intent_data import (
+    IntentSequences,
+    concat_sequences,
+    episode_modes,
+    load_sequences,
+)
 from sa_arm.policy.intent_metrics import intent_metrics
 from sa_arm.worlds.base import Phase
 
@@ -304,6 +309,13 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     gen = np.random.default_rng(cfg.seed)
     tgen = torch.Generator().manual_seed(cfg.seed)
     t0 = time.perf_counter()
+    modes = episode_modes(cfg.data)
+    if set(modes) != {"direct"}:
+        raise DataFileError(
+            f"--data {cfg.data}: holds {', '.join(f'{n} {m}' for m, n in sorted(modes.items()))} "
+            "episodes; the intent network trains on direct control (give shared-control "
+            "episode files as --assisted)"
+        )
     seqs = load_sequences(cfg.data)
     if cfg.max_episodes:
         seqs = seqs.subset(np.arange(min(cfg.max_episodes, len(seqs))))
