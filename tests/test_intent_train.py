@@ -230,7 +230,7 @@ def test_assisted_episodes_join_training_and_init_warm_starts(
     from sa_arm.errors import DataFileError
 
     # shared-control episodes as --data (not --assisted) are refused, naming their mode
-    with pytest.raises(DataFileError, match="5 linear-aggressive episodes.*--assisted"):
+    with pytest.raises(DataFileError, match=r"5 linear-aggressive episodes.*--assisted"):
         train_intent(dataclasses.replace(base, data=assisted, out=str(tmp_path / "y.pt")))
     assert not (tmp_path / "y.pt").exists()
 
