@@ -160,12 +160,13 @@ def cmd_check_kinematics(cfg: CheckKinematicsConfig) -> None:
 
 
 def cmd_transfer(cfg: Any) -> None:
-    from sa_arm.transfer_eval import advantage_markdown, markdown, transfer
+    from sa_arm.transfer_eval import advantage_markdown, markdown, markdown_path, transfer
 
     payload = transfer(cfg)
     paired = payload["advantage_over_direct_paired"]
     print(markdown(payload["results"]) + advantage_markdown(paired))
-    print(f"wrote {cfg.json}" + (f" and {cfg.markdown}" if cfg.markdown else ""))
+    md = markdown_path(cfg)
+    print(f"wrote {cfg.json}" + (f" and {md}" if md else ""))
 
 
 def cmd_view(cfg: Any) -> None:
@@ -329,13 +330,57 @@ def check_outputs(name: str, cfg: Any) -> None:
             check_output_path(value, flag, directory=(name, field) in DIRECTORY_OUTPUTS)
 
 
+TRACEBACK_ENV = "SA_ARM_TRACEBACK"
+"""Set (to anything) to get the full traceback instead of the one-line error."""
+
+
+def _user_frame(exc: BaseException) -> str:
+    """``file:line in function`` of the innermost frame of ``exc`` outside sa_arm, the
+    standard library and installed packages: where a plug-in (an operator model) raised it;
+    "" if there is none. A worker process's traceback comes as the text of ``__cause__``."""
+    import re
+    import sysconfig
+    import traceback
+
+    skip = [os.path.dirname(os.path.abspath(__file__))]
+    skip += [sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")]
+    frames = [(f.filename, f.lineno, f.name) for f in traceback.extract_tb(exc.__traceback__)]
+    cause = exc.__cause__
+    if cause is not None and type(cause).__name__ == "_RemoteTraceback":
+        text = str(cause)
+        frames += [
+            (m[0], int(m[1]), m[2])
+            for m in re.findall(r'File "([^"]+)", line (\d+), in (\S+)', text)
+        ]
+    for filename, line, function in reversed(frames):
+        path = os.path.abspath(filename)
+        if not any(path.startswith(d) for d in skip if d) and not filename.startswith("<"):
+            return f"{os.path.relpath(path)}:{line} in {function}"
+    return ""
+
+
 def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
     try:
         check_counts(cfg)
         check_outputs(name, cfg)
         fn(cfg)
+    except KeyboardInterrupt:
+        print(
+            f"sa-arm {name}: interrupted; files already written are whole, and the commands "
+            "that resume (collect, aggregate, report --reuse) go on from them",
+            file=sys.stderr,
+        )
+        return 130
     except (SaArmError, ValueError, OSError) as exc:
-        print(f"sa-arm {name}: error: {exc}", file=sys.stderr)
+        if os.environ.get(TRACEBACK_ENV):
+            raise
+        where = _user_frame(exc)
+        origin = f" (raised at {where})" if where else ""
+        print(
+            f"sa-arm {name}: error: {exc}{origin}"
+            + (f"; set {TRACEBACK_ENV}=1 for the traceback" if where else ""),
+            file=sys.stderr,
+        )
         return 2
     return 0
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,8 @@ class TransferConfig:
 
     Attributes:
         json: Output path.
-        markdown: Where the markdown table also goes (``None``: nowhere).
+        markdown: Where the markdown table also goes: ``""`` (the default) beside ``json``
+            with the suffix ``.md``; ``None``: nowhere.
         scenes: Scene family (its shipped evaluation set, mapped onto the table).
         modes: Comma-separated modes.
         episodes: Episodes per mode and world.
@@ -65,7 +67,7 @@ class TransferConfig:
     """
 
     json: str = "results/transfer.json"
-    markdown: str | None = "results/transfer.md"
+    markdown: str | None = ""
     scenes: str = "open"
     modes: str = "direct,linear-aggressive,learned,learned-linear"
     episodes: int = 40
@@ -207,9 +209,18 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
         "config": {**cfg.__dict__, "modes": modes, "sa_arm_version": __version__},
     }
     write_json(cfg.json, payload)
-    if cfg.markdown:
-        write_text(cfg.markdown, markdown(rows) + advantage_markdown(paired))
+    md = markdown_path(cfg)
+    if md:
+        write_text(md, markdown(rows) + advantage_markdown(paired))
     return payload
+
+
+def markdown_path(cfg: TransferConfig) -> str | None:
+    """Where ``cfg``'s markdown table goes: ``cfg.markdown``, or beside ``cfg.json`` (``.md``)
+    when it is ``""``; None for nowhere."""
+    if cfg.markdown is None:
+        return None
+    return cfg.markdown or str(Path(cfg.json).with_suffix(".md"))
 
 
 def advantage_markdown(paired: dict[str, dict[str, dict[str, float]]]) -> str:

@@ -36,3 +36,17 @@ def no_reset(seed: int) -> NoReset:
 def no_seed() -> NoReset:
     """A factory that takes no seed."""
     return NoReset()
+
+
+class Raises:
+    """An operator with a bug: ``act`` raises."""
+
+    def reset(self, scene):
+        pass
+
+    def act(self, view):
+        raise ValueError("a bug in the plug-in")
+
+
+def raises(seed: int) -> Raises:
+    return Raises()

@@ -235,3 +235,38 @@ def test_fitts_finds_movement_time_rising_with_the_index_of_difficulty(tmp_path)
     assert d["r2"] == pytest.approx(r2)
     assert b > 0.2 and r2 > 0.7  # measured: 0.63 s/bit, R^2 0.82 (people: R^2 > 0.9)
     assert all(c["acquired"] == 1.0 for c in d["conditions"])
+
+
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_an_error_in_a_plug_in_operator_names_where_it_was_raised(
+    tmp_path, capsys, monkeypatch, backend
+):
+    argv = ["evaluate", "--operator", "_bad_operator:raises", "--modes", "direct"]
+    argv += ["--episodes", "2", "--json", str(tmp_path / "e.json"), "--backend", backend]
+    monkeypatch.delenv("SA_ARM_TRACEBACK", raising=False)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error: a bug in the plug-in (raised at " in err and "_bad_operator.py:" in err
+    assert " in act); set SA_ARM_TRACEBACK=1 for the traceback" in err
+    monkeypatch.setenv("SA_ARM_TRACEBACK", "1")
+    with pytest.raises(ValueError, match="a bug in the plug-in"):
+        main(argv)
+
+
+def test_errors_raised_by_sa_arm_itself_carry_no_location(tmp_path, capsys):
+    assert main(["evaluate", "--episodes", "0", "--json", str(tmp_path / "e.json")]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "raised at" not in err
+
+
+def test_ctrl_c_exits_130_with_one_line(capsys):
+    from types import SimpleNamespace
+
+    from sa_arm.cli import _run
+
+    def interrupted(cfg):
+        raise KeyboardInterrupt
+
+    assert _run("evaluate", interrupted, SimpleNamespace()) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("sa-arm evaluate: interrupted;") and err.count("\n") == 1

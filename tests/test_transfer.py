@@ -140,3 +140,11 @@ def test_transfer_passes_checkpoint_overrides_to_both_worlds(tmp_path):
     with pytest.raises(CheckpointError, match=f"arbitration checkpoint {missing} is missing"):
         transfer(cfg, progress=False)
     assert not (tmp_path / "t.json").exists()
+
+
+def test_the_markdown_goes_beside_the_json_unless_given_or_turned_off() -> None:
+    from sa_arm.transfer_eval import markdown_path
+
+    assert markdown_path(TransferConfig(json="/x/run.json")) == "/x/run.md"
+    assert markdown_path(TransferConfig(json="/x/run.json", markdown="/y/t.md")) == "/y/t.md"
+    assert markdown_path(TransferConfig(json="/x/run.json", markdown=None)) is None
