@@ -89,7 +89,7 @@ class ReportConfig:
 
     Attributes:
         out: Report folder.
-        episodes: Episodes per mode in the planar evaluations (the issue asks >= 200).
+        episodes: Episodes per mode in the planar evaluations (the paper's protocol here: >= 200).
         transfer_episodes: Episodes per mode and world in the transfer section.
         rounds: Aggregation rounds shown in E2 (learned@0 ... learned@rounds).
         seed: Run seed.

@@ -1,6 +1,6 @@
 """Run episodes of a shared-control mode with a population of operators in a world.
 
-One shared-control step (ARCHITECTURE.md): the operator sees the world and returns ``a_u`` and a
+One shared-control step: the operator sees the world and returns ``a_u`` and a
 grasp press; the mode's assistance turns ``a_u`` into ``a_s``; the world steps with ``a_s``.
 Every field of every step is recorded.
 

@@ -214,8 +214,8 @@ class EvaluateConfig:
     """``sa-arm evaluate``: compare shared-control modes on the same episodes.
 
     Attributes:
-        json: Where ``sa-arm evaluate`` writes the results (the JSON contract of
-            ARCHITECTURE.md). The library function :func:`evaluate` returns the payload and
+        json: Where ``sa-arm evaluate`` writes the results (the JSON contract in the README,
+            "Commands"). The library function :func:`evaluate` returns the payload and
             writes nothing; save it with :func:`sa_arm.evaluation.write_json`.
         world: ``planar`` or ``arm``.
         scenes: Scene family; the shipped evaluation set of that family is used.

@@ -66,7 +66,7 @@ SEED_STRIDE = 1_000_003
 class ExpertDatasetConfig:
     """``sa-arm expert``: optimize the Gauss-Newton expert trajectories pi_r imitates.
 
-    (The configuration of :func:`generate_expert_dataset`.)
+    In Python: generate_expert_dataset(config).
 
     Attributes:
         scenes: Scene family, ``open`` or ``obstacles``.

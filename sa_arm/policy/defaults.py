@@ -41,6 +41,8 @@ def default_checkpoint(network: str, scenes: str, overrides: dict[str, str] | No
             raise CheckpointError(f"no default checkpoint for network {network!r}")
         path = checkpoint_dir() / DEFAULTS[network].get(scenes, DEFAULTS[network]["open"])
     if not path.exists():
+        if overrides and overrides.get(network):
+            raise CheckpointError(f"--{network} {path}: no such checkpoint file")
         raise CheckpointError(
             f"{network} checkpoint {path} is missing; train it with the recipe in training/ "
             f"or pass --{network} PATH"

@@ -240,7 +240,13 @@ def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
         raise ValueError(
             f"--window: expected at least 1 step (or none: each model's own), got {cfg.window}"
         )
-    families = [f.strip() for f in cfg.scenes.split(",") if f.strip()]
+    from sa_arm.scene import check_family
+
+    families = [check_family(f.strip()) for f in cfg.scenes.split(",") if f.strip()]
+    if not families:
+        raise ValueError(f"--scenes: expected one or more scene families, got {cfg.scenes!r}")
+    for path in cfg.checkpoints.split(",") if cfg.checkpoints else []:
+        IntentPredictor.from_checkpoint(path.strip(), cfg.window)  # refused before any rollout
     rows: list[dict[str, Any]] = []
     paired: list[dict[str, Any]] = []
     for fam in families:

@@ -69,8 +69,7 @@ from sa_arm.worlds.base import Phase
 class IntentTrainConfig:
     """``sa-arm train intent``: fit the intent network to direct-control episodes.
 
-    (The configuration of :func:`train_intent`; the defaults reproduce the shipped
-    ``intent.pt``.)
+    The defaults reproduce the shipped intent.pt. In Python: train_intent(config).
 
     Attributes:
         data: Direct-control episode file (``sa-arm collect --mode direct``).

@@ -34,7 +34,7 @@ from sa_arm.policy.motion import MotionNet, MotionNetConfig, motion_features
 class MotionTrainConfig:
     """``sa-arm train motion``: fit the motion network pi_r to expert trajectories.
 
-    (The configuration of :func:`train_motion`.)
+    In Python: train_motion(config).
 
     Attributes:
         data: Expert dataset (HDF5, :mod:`sa_arm.expert.dataset`).
