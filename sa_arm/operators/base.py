@@ -123,8 +123,13 @@ class BatchOfOperators:
         vel = np.zeros((n, 2))
         grasp = np.zeros(n, dtype=bool)
         for i, op in enumerate(self.operators):
-            cmd = op.act(view.row(i))
-            checked = validate_command(cmd[0], cmd[1], field=f"a_u (operator of row {i})")
+            row = view.row(i)
+            cmd = op.act(row)
+            try:
+                checked = validate_command(cmd[0], cmd[1], field="a_u")
+            except InvalidCommandError as exc:
+                where = f"{type(op).__name__}.act, batch row {i}, t = {float(row.time):.2f} s"
+                raise InvalidCommandError(f"{exc} (returned by {where})") from None
             vel[i] = checked.velocity
             grasp[i] = checked.grasp
         return vel, grasp
