@@ -60,6 +60,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     primitive_time = 0.0
     ik_failures = 0
     clipped = 0
+    edge_clamps = 0
     info: dict[str, Any] = {}
     while not row.done[0]:
         a_u, press = operators.act(batch_view)
@@ -80,6 +81,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
         primitive_time += float(info.get("primitive_time", 0.0))
         ik_failures += bool(info.get("ik_failed", False))
         clipped += bool(info.get("clipped", False))
+        edge_clamps += bool(info.get("edge_stop", False))
         row.done[0] = result.done
         row.outcome[0] = int(result.outcome)
         row.contact[0] = bool(info.get("arm_contacts", 0))
@@ -114,6 +116,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
             "primitive_time": primitive_time,
             "ik_failure_steps": ik_failures,
             "clipped_steps": clipped,
+            "edge_clamp_steps": edge_clamps,
             "completion_time_planar": res.attrs["completion_time"] - primitive_time,
         }
     )

@@ -117,7 +117,8 @@ def paired_advantage(
 
 
 def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
-    """Tracking and limit figures of arm episodes."""
+    """Tracking and limit figures of arm episodes (``edge_clamp_steps``: decision steps in
+    which the table-edge clamp, the edge stop's safety net, acted)."""
     moving = sum(a.get("moving_ticks", 0) for a in attrs)
     sq = sum(a.get("ee_sq_error_sum", 0.0) for a in attrs)
     return {
@@ -130,6 +131,7 @@ def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
         "velocity_limit_violations": int(sum(a.get("velocity_limit_violations", 0) for a in attrs)),
         "penetration_ticks": int(sum(a.get("penetration_ticks", 0) for a in attrs)),
         "ik_failure_steps": int(sum(a.get("ik_failure_steps", 0) for a in attrs)),
+        "edge_clamp_steps": int(sum(a.get("edge_clamp_steps", 0) for a in attrs)),
     }
 
 

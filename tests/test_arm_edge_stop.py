@@ -78,7 +78,18 @@ PLANS = {
         ((S, 0.0), 25),
         ((-S, 0.0), 600),
     ],
+    # the command leaves the edge (to zero, or away) while the target still moves toward it,
+    # and the other axis speeds up: time-synchronised tracking would stretch the stop past it
+    **{
+        f"toward, then {name} at {ticks} ticks": [((-S, 0.0), ticks), ((vx, S), 400)]
+        for name, vx in (("along the edge", 0.0), ("away", 0.3 * S))
+        for ticks in (150, 170, 190, 210)
+    },
 }
+
+
+ENDS_ON_THE_EDGE = [name for name, steps in PLANS.items() if len(steps) != 2]
+"""Plans whose last command ends at rest on every edge it points at (the others end inside)."""
 
 
 @pytest.mark.parametrize("plan", list(PLANS))
@@ -105,6 +116,8 @@ def test_target_driven_into_the_edge_stops_on_it_within_ruckigs_limits(
     assert np.abs(v).max() <= S * (1 + 1e-9)
     assert np.abs(a).max() <= EE_MAX_ACCEL * (1 + 1e-6)  # ruckig's limits are per axis
     assert np.abs(jerk).max() <= EE_MAX_JERK * (1 + 1e-6)
+    if plan not in ENDS_ON_THE_EDGE:
+        return
     (vx, vy), _ = PLANS[plan][-1]
     for i, c_i in enumerate((vx, vy)):  # at rest on each edge the last command points at
         if c_i:

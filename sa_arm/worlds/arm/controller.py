@@ -342,34 +342,50 @@ class TaskSpaceController:
     # --- one tick ---------------------------------------------------------------------------------
     def _edge_stop(self) -> None:
         """Enter or leave each planar axis's edge stop (module docstring, step 2) and set the
-        ruckig input for it: position interface toward the edge at up to the commanded speed
-        and :data:`EDGE_BRAKE_ACCEL`, every axis unsynchronised while one axis stops."""
+        ruckig input for it.
+
+        An axis stops at the edge its command points at, or, with the command at zero or away
+        from it, at the edge it is still moving toward (the velocity interface, time-synchronised
+        with the other axes, may stretch that axis's stop beyond the edge). It stops through the
+        position interface, goal the edge, within :data:`EDGE_BRAKE_ACCEL`, at up to the
+        commanded speed, every axis unsynchronised while one stops. It leaves when the command
+        no longer points at that edge and the axis no longer moves toward it.
+        """
         inp = self._inp
         edge = list(self._edge)
         target = self.target  # (the ruckig input's current position)
+        velocity: list[float] | None = None
         for i in (0, 1):
             c = self._velocity_list[i]
             side = 1 if c > 0.0 else -1 if c < 0.0 else 0
+            p = float(target[i])
             if edge[i] != 0 and side != edge[i]:
-                edge[i] = 0
-            if edge[i] == 0 and side != 0:
-                p = float(target[i])
-                d = self._hi[i] - p if side > 0 else p - self._lo[i]
-                if d > self._edge_reach:  # (most ticks: too far for any stop to matter)
-                    continue
-                v = side * inp.current_velocity[i]
-                a = side * inp.current_acceleration[i]
+                velocity = velocity or inp.current_velocity
+                if edge[i] * velocity[i] <= 0.0:  # at rest, or already moving away
+                    edge[i] = 0
+            if edge[i] != 0:
+                continue
+            d_lo, d_hi = p - self._lo[i], self._hi[i] - p
+            if min(d_lo, d_hi) > self._edge_reach:  # (most ticks: too far for any stop)
+                continue
+            velocity = velocity or inp.current_velocity
+            moving = 1 if velocity[i] > 0.0 else -1 if velocity[i] < 0.0 else 0
+            for s in {side, moving} - {0}:
+                d = d_hi if s > 0 else d_lo
+                v = s * velocity[i]
+                a = s * inp.current_acceleration[i]
                 if must_brake(d, v, a, self.dt, EE_MAX_ACCEL, EDGE_BRAKE_ACCEL, self.max_jerk):
-                    edge[i] = side
+                    edge[i] = s
+                    break
         if edge == [0, 0]:
             self._track_velocity()  # (a no-op unless an axis's stop just ended)
             return
         self._edge = edge
-        position, velocity = ruckig.ControlInterface.Position, ruckig.ControlInterface.Velocity
+        position, tracking = ruckig.ControlInterface.Position, ruckig.ControlInterface.Velocity
         inp.per_dof_control_interface = [
-            position if edge[0] else velocity,
-            position if edge[1] else velocity,
-            velocity,
+            position if edge[0] else tracking,
+            position if edge[1] else tracking,
+            tracking,
         ]
         inp.per_dof_synchronization = [ruckig.Synchronization.No] * 3
         bounds = (self._lo, self._hi)
@@ -378,12 +394,12 @@ class TaskSpaceController:
             bounds[edge[1] > 0][1] if edge[1] else 0.0,
             0.0,
         ]
-        speed = [min(abs(self._velocity_list[i]), EE_MAX_SPEED) for i in (0, 1)]
-        inp.max_velocity = [
-            speed[0] if edge[0] else EE_MAX_SPEED,
-            speed[1] if edge[1] else EE_MAX_SPEED,
-            VERTICAL_SPEED,
+        cmd = self._velocity_list
+        speed = [
+            min(abs(cmd[i]), EE_MAX_SPEED) if edge[i] * cmd[i] > 0.0 else EE_MAX_SPEED
+            for i in (0, 1)
         ]
+        inp.max_velocity = [speed[0], speed[1], VERTICAL_SPEED]
         inp.max_acceleration = [
             EDGE_BRAKE_ACCEL if edge[0] else EE_MAX_ACCEL,
             EDGE_BRAKE_ACCEL if edge[1] else EE_MAX_ACCEL,
