@@ -137,7 +137,7 @@ def test_transfer_passes_checkpoint_overrides_to_both_worlds(tmp_path):
         backend="serial",
         arbitration=str(missing),
     )
-    with pytest.raises(CheckpointError, match=f"arbitration checkpoint {missing} is missing"):
+    with pytest.raises(CheckpointError, match=f"--arbitration {missing}: no such checkpoint file"):
         transfer(cfg, progress=False)
     assert not (tmp_path / "t.json").exists()
 
