@@ -76,9 +76,14 @@ from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
-EDGE_TOLERANCE = 1e-9
-"""Overshoot of the table-rectangle edge [m] below which a clamp is rounding, not an edge stop
-the smoothing missed (:attr:`TickReport.edge_stop`)."""
+EDGE_TOLERANCE = 1e-6
+"""Overshoot of the table-rectangle edge [m] below which a clamp is the residue of a stop that
+ended on the edge, not a stop the smoothing missed (:attr:`TickReport.edge_stop`). Measured
+residues: ~1e-17 m (rounding) and 2-4e-9 m (an axis held at its edge while the other moves: 4
+of the 11 reported ticks of 100 held-out ``obstacles`` episodes of ``learned`` before this
+tolerance; the other 7 followed IK failures that restarted the target on a commanded frame 3-4
+mm outside the rectangle, where the collision limit had pushed it). A missed stop overshot by
+~1e-4 m per tick (0.05 m/s)."""
 
 GRIPPER_GEOMS = (
     "r_gripper_l_finger_pad",
@@ -456,7 +461,7 @@ class TaskSpaceController:
             inp.current_acceleration = acc.tolist()
         self.target_velocity = vel
         self.target = p
-        # A stop that ends on the edge lands within rounding of it (~1e-17 m): clamped, not
+        # A stop that ends on the edge lands within EDGE_TOLERANCE of it: clamped, not
         # reported; the report is for a target the edge stop did not bring to rest.
         return clamped and abs(cx - x) + abs(cy - y) > EDGE_TOLERANCE
 
