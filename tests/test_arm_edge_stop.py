@@ -88,6 +88,10 @@ PLANS = {
 }
 
 
+PLANS["to the edge, then along it with a 1e-17 m/s part toward it"] = [
+    ((0.0, -S), 1500),
+    ((0.3 * S, -1e-17), 300),
+]
 ENDS_ON_THE_EDGE = [name for name, steps in PLANS.items() if len(steps) != 2]
 """Plans whose last command ends at rest on every edge it points at (the others end inside)."""
 
@@ -123,3 +127,26 @@ def test_target_driven_into_the_edge_stops_on_it_within_ruckigs_limits(
         if c_i:
             edge = lo[i] if c_i < 0 else hi[i]
             assert p[-1, i] == pytest.approx(edge, abs=1e-9) and abs(v[-1, i]) < 1e-9
+
+
+def test_a_target_restarted_outside_the_rectangle_returns_to_the_edge(world: ArmWorld) -> None:
+    """After an IK failure the target restarts on the commanded frame, which the collision
+    limit may have pushed a few mm outside the rectangle; a command along that edge (with a
+    1e-17 m/s part toward it, which ruckig refuses as a speed limit) must neither raise nor
+    hold the target still."""
+    world.reset(sample_scene("open", 4))
+    c = world.controller
+    lo = np.array(c._lo)
+    c.set_velocity(np.array([0.0, -S, 0.0]))
+    for _ in range(1500):  # to rest on the lower y edge
+        world.tick()
+    start = c.target.copy()
+    start[1] = lo[1] - 0.0048
+    c._hold_target(start)
+    c.set_velocity(np.array([-0.18, -1e-17, 0.0]))
+    xs = []
+    for _ in range(50):
+        world.tick()
+        xs.append(c.target[0])
+    assert c.target[1] == pytest.approx(lo[1], abs=1e-9)  # back on the edge
+    assert xs[-1] < xs[0] - 0.001  # and moving along it

@@ -76,6 +76,10 @@ from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
+EDGE_MIN_SPEED = 1e-3
+"""Command component [m/s] below which it does not point at an edge (the edge stop's
+position interface moves at up to the commanded speed; ruckig refuses a speed limit near 0,
+e.g. the 1e-17 m/s of a command along the edge)."""
 EDGE_TOLERANCE = 1e-6
 """Overshoot of the table-rectangle edge [m] below which a clamp is the residue of a stop that
 ended on the edge, not a stop the smoothing missed (:attr:`TickReport.edge_stop`). Measured
@@ -362,7 +366,7 @@ class TaskSpaceController:
         velocity: list[float] | None = None
         for i in (0, 1):
             c = self._velocity_list[i]
-            side = 1 if c > 0.0 else -1 if c < 0.0 else 0
+            side = 1 if c > EDGE_MIN_SPEED else -1 if c < -EDGE_MIN_SPEED else 0
             p = float(target[i])
             if edge[i] != 0 and side != edge[i]:
                 velocity = velocity or inp.current_velocity
@@ -401,7 +405,7 @@ class TaskSpaceController:
         ]
         cmd = self._velocity_list
         speed = [
-            min(abs(cmd[i]), EE_MAX_SPEED) if edge[i] * cmd[i] > 0.0 else EE_MAX_SPEED
+            min(abs(cmd[i]), EE_MAX_SPEED) if edge[i] * cmd[i] > EDGE_MIN_SPEED else EE_MAX_SPEED
             for i in (0, 1)
         ]
         inp.max_velocity = [speed[0], speed[1], VERTICAL_SPEED]
@@ -437,7 +441,10 @@ class TaskSpaceController:
                 ]
             inp.target_velocity = velocity
             inp.target_acceleration = [0.0, 0.0, 0.0]
-        result = self._otg.update(inp, out)
+        try:
+            result = self._otg.update(inp, out)
+        except ruckig.RuckigError:  # (raised, rather than returned, for some invalid inputs)
+            result = ruckig.Result.ErrorInvalidInput
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             self._hold_target(self.target)  # invalid input: hold still
             return False
