@@ -118,7 +118,8 @@ def paired_advantage(
 
 def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
     """Tracking and limit figures of arm episodes (``edge_clamp_steps``: decision steps in
-    which the table-edge clamp, the edge stop's safety net, acted)."""
+    which the smoothed target was clamped at the table-rectangle edge, a one-tick stop of the
+    velocity it still had there; ``TickReport.edge_stop``)."""
     moving = sum(a.get("moving_ticks", 0) for a in attrs)
     sq = sum(a.get("ee_sq_error_sum", 0.0) for a in attrs)
     return {

@@ -183,8 +183,8 @@ EE_MAX_ACCEL: float = MAX_ACCEL
 EE_MAX_JERK: float = 30.0
 """Jerk limit of the smoothed end-effector target [m/s^3]."""
 EDGE_BRAKE_ACCEL: float = 0.5 * MAX_ACCEL
-"""Deceleration of the jerk-limited stop of the target at the table-rectangle edge [m/s^2]
-(half the acceleration limit: a gentle stop; :mod:`sa_arm.worlds.arm.edge_stop`)."""
+"""Deceleration used to stop the target at the table-rectangle edge [m/s^2] (half the
+acceleration limit, leaving room for the jerk-limited ramp)."""
 VERTICAL_SPEED: float = 0.15
 """Speed limit of the grasp / place descents and lifts [m/s]."""
 VERTICAL_ACCEL: float = 1.0

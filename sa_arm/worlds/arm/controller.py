@@ -8,12 +8,10 @@ One control tick (period ``dt`` [s], 2 ms by default):
    constant :data:`~sa_arm.worlds.arm.constants.HEIGHT_HOLD_TIME`: the height is held); in
    position mode it moves
    to a point (the grasp / place primitives), jerk-limited either way.
-2. **Edge stop.** In velocity mode a planar axis whose command points at an edge of the table
-   rectangle switches to ruckig's position interface, with the edge as its goal, as soon as a
-   stop at :data:`~sa_arm.worlds.arm.constants.EDGE_BRAKE_ACCEL` must begin
-   (:mod:`sa_arm.worlds.arm.edge_stop`), and stays there while the command points at that edge:
-   the target comes to rest on the edge within its acceleration and jerk limits. The target is
-   finally clamped to the rectangle, a safety net that no longer acts on a target inside it.
+2. **Edge stop.** In velocity mode the commanded velocity towards each edge of the table
+   rectangle is limited to ``sqrt(2 a d)`` (``d`` the distance to that edge, ``a`` =
+   :data:`~sa_arm.worlds.arm.constants.EDGE_BRAKE_ACCEL`), so the target brakes to a stop at the
+   edge; the target is finally clamped to the rectangle.
 3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
    pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
    ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
@@ -70,24 +68,10 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
-from sa_arm.worlds.arm.edge_stop import must_brake, stop_distance
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
-
-EDGE_MIN_SPEED = 1e-3
-"""Command component [m/s] below which it does not point at an edge (the edge stop's
-position interface moves at up to the commanded speed; ruckig refuses a speed limit near 0,
-e.g. the 1e-17 m/s of a command along the edge)."""
-EDGE_TOLERANCE = 1e-6
-"""Overshoot of the table-rectangle edge [m] below which a clamp is the residue of a stop that
-ended on the edge, not a stop the smoothing missed (:attr:`TickReport.edge_stop`). Measured
-residues: ~1e-17 m (rounding) and 2-4e-9 m (an axis held at its edge while the other moves: 4
-of the 11 reported ticks of 100 held-out ``obstacles`` episodes of ``learned`` before this
-tolerance; the other 7 followed IK failures that restarted the target on a commanded frame 3-4
-mm outside the rectangle, where the collision limit had pushed it). A missed stop overshot by
-~1e-4 m per tick (0.05 m/s)."""
 
 GRIPPER_GEOMS = (
     "r_gripper_l_finger_pad",
@@ -115,8 +99,7 @@ class TickReport:
         no_solution: ``mink.NoSolutionFound`` was raised.
         effort_relaxed: No step within the actuators' effort exists, so the step without that
             limit was kept (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
-        edge_stop: The target was clamped at the table-rectangle edge (the safety net: the edge
-            stop brings a target inside the rectangle to rest on the edge without it).
+        edge_stop: The target was clamped at the table-rectangle edge.
         target_error: Distance from the commanded frame to the smoothed target [m].
     """
 
@@ -148,15 +131,6 @@ class TaskSpaceController:
         self.model = ik_model
         self.max_jerk = check_jerk(max_jerk)
         self.dt = float(dt)
-        fast = EE_MAX_SPEED + EE_MAX_ACCEL * self.dt
-        self._edge_reach = (
-            stop_distance(fast, EE_MAX_ACCEL, EDGE_BRAKE_ACCEL, self.max_jerk)
-            + 2.0 * fast * self.dt
-            + 0.01
-        )
-        """Distance to an edge [m] beyond which no stop must begin yet (:func:`~sa_arm.worlds.
-        arm.edge_stop.must_brake` is False): the stop from above full speed and acceleration,
-        two ticks of travel and 1 cm."""
         self.lo = np.asarray(bounds[0], dtype=float)
         self.hi = np.asarray(bounds[1], dtype=float)
         self._lo = [float(x) for x in self.lo]
@@ -224,8 +198,6 @@ class TaskSpaceController:
         self._inp.max_jerk = [self.max_jerk] * 3
         self._velocity_command = np.zeros(3)
         self._velocity_list = [0.0, 0.0, 0.0]
-        self._edge = [0, 0]
-        """Per planar axis: the edge its stop is at (+1 upper, -1 lower) or 0 (tracking)."""
         self.hold_height = math.nan
         """Height [m] (base frame) velocity mode holds the target at: where it began."""
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
@@ -287,7 +259,6 @@ class TaskSpaceController:
         self.model.geom_pos[self._pads[1]] = self._pad_closed[1] - self._finger_axis * q
 
     def _hold_target(self, position: np.ndarray) -> None:
-        self._track_velocity()
         self._inp.current_position = [float(x) for x in position]
         self._inp.current_velocity = [0.0, 0.0, 0.0]
         self._inp.current_acceleration = [0.0, 0.0, 0.0]
@@ -299,7 +270,7 @@ class TaskSpaceController:
         """Track an end-effector velocity (3,) [m/s] in the base frame (velocity mode).
 
         Entering velocity mode (from position mode) fixes :attr:`hold_height` at the target's
-        height; the vertical velocity returns the target to it (:meth:`_commanded_velocity`).
+        height; the vertical velocity returns the target to it (:meth:`_edge_limited`).
         """
         if self.position_mode:
             self.hold_height = float(self.target[2])
@@ -310,17 +281,6 @@ class TaskSpaceController:
         self._inp.max_velocity = [EE_MAX_SPEED, EE_MAX_SPEED, VERTICAL_SPEED]
         self._inp.max_acceleration = [EE_MAX_ACCEL] * 3
 
-    def _track_velocity(self) -> None:
-        """Leave any edge stop: every axis tracks its velocity command again (the edge stop
-        carries over a new velocity command; a hold or a position move ends it)."""
-        if self._edge[0] or self._edge[1]:
-            self._edge = [0, 0]
-            inp = self._inp
-            inp.per_dof_control_interface = None
-            inp.per_dof_synchronization = None
-            inp.max_velocity = [EE_MAX_SPEED, EE_MAX_SPEED, VERTICAL_SPEED]
-            inp.max_acceleration = [EE_MAX_ACCEL] * 3
-
     def set_position(self, position: np.ndarray, speed: float | None = None) -> None:
         """Move the target to ``position`` (3,) [m] and stop there (position mode).
 
@@ -329,7 +289,6 @@ class TaskSpaceController:
             speed: Speed limit per axis [m/s] (default: planar limit in x, y and the vertical
                 limit in z).
         """
-        self._track_velocity()
         self.position_mode = True
         self._inp.control_interface = ruckig.ControlInterface.Position
         vxy = EE_MAX_SPEED if speed is None else speed
@@ -349,77 +308,22 @@ class TaskSpaceController:
         )
 
     # --- one tick ---------------------------------------------------------------------------------
-    def _edge_stop(self) -> None:
-        """Enter or leave each planar axis's edge stop (module docstring, step 2) and set the
-        ruckig input for it.
-
-        An axis stops at the edge its command points at, or, with the command at zero or away
-        from it, at the edge it is still moving toward (the velocity interface, time-synchronised
-        with the other axes, may stretch that axis's stop beyond the edge). It stops through the
-        position interface, goal the edge, within :data:`EDGE_BRAKE_ACCEL`, at up to the
-        commanded speed, every axis unsynchronised while one stops. It leaves when the command
-        no longer points at that edge and the axis no longer moves toward it.
-        """
-        inp = self._inp
-        edge = list(self._edge)
-        target = self.target  # (the ruckig input's current position)
-        velocity: list[float] | None = None
-        for i in (0, 1):
-            c = self._velocity_list[i]
-            side = 1 if c > EDGE_MIN_SPEED else -1 if c < -EDGE_MIN_SPEED else 0
-            p = float(target[i])
-            if edge[i] != 0 and side != edge[i]:
-                velocity = velocity or inp.current_velocity
-                if edge[i] * velocity[i] <= 0.0:  # at rest, or already moving away
-                    edge[i] = 0
-            if edge[i] != 0:
-                continue
-            d_lo, d_hi = p - self._lo[i], self._hi[i] - p
-            if min(d_lo, d_hi) > self._edge_reach:  # (most ticks: too far for any stop)
-                continue
-            velocity = velocity or inp.current_velocity
-            moving = 1 if velocity[i] > 0.0 else -1 if velocity[i] < 0.0 else 0
-            for s in {side, moving} - {0}:
-                d = d_hi if s > 0 else d_lo
-                v = s * velocity[i]
-                a = s * inp.current_acceleration[i]
-                if must_brake(d, v, a, self.dt, EE_MAX_ACCEL, EDGE_BRAKE_ACCEL, self.max_jerk):
-                    edge[i] = s
-                    break
-        if edge == [0, 0]:
-            self._track_velocity()  # (a no-op unless an axis's stop just ended)
-            return
-        self._edge = edge
-        position, tracking = ruckig.ControlInterface.Position, ruckig.ControlInterface.Velocity
-        inp.per_dof_control_interface = [
-            position if edge[0] else tracking,
-            position if edge[1] else tracking,
-            tracking,
-        ]
-        inp.per_dof_synchronization = [ruckig.Synchronization.No] * 3
-        bounds = (self._lo, self._hi)
-        inp.target_position = [
-            bounds[edge[0] > 0][0] if edge[0] else 0.0,
-            bounds[edge[1] > 0][1] if edge[1] else 0.0,
-            0.0,
-        ]
-        cmd = self._velocity_list
-        speed = [
-            min(abs(cmd[i]), EE_MAX_SPEED) if edge[i] * cmd[i] > EDGE_MIN_SPEED else EE_MAX_SPEED
-            for i in (0, 1)
-        ]
-        inp.max_velocity = [speed[0], speed[1], VERTICAL_SPEED]
-        inp.max_acceleration = [
-            EDGE_BRAKE_ACCEL if edge[0] else EE_MAX_ACCEL,
-            EDGE_BRAKE_ACCEL if edge[1] else EE_MAX_ACCEL,
-            EE_MAX_ACCEL,
-        ]
-
-    def _commanded_velocity(self) -> list[float]:
-        """The commanded velocity (3,) [m/s], with the vertical return to
-        :attr:`hold_height`. In Python floats: the operations of ``np.clip`` on scalars, at a
-        fraction of the cost."""
+    def _edge_limited(self) -> list[float]:
+        """The commanded velocity (3,) [m/s] with its x and y components towards each edge
+        limited to ``sqrt(2 a d)``, and the vertical return to :attr:`hold_height`. In Python
+        floats: the operations of ``np.clip`` (``max`` then ``min``, keeping the first operand
+        on ties) on scalars, at a fraction of the cost."""
         out = list(self._velocity_list)
+        gain = 2.0 * EDGE_BRAKE_ACCEL
+        for i in (0, 1):
+            p = float(self.target[i])
+            d_lo = p - self._lo[i]
+            d_hi = self._hi[i] - p
+            low = -math.sqrt(gain * (d_lo if d_lo >= 0.0 else 0.0))
+            high = math.sqrt(gain * (d_hi if d_hi >= 0.0 else 0.0))
+            v = out[i]
+            v = v if v > low else low
+            out[i] = v if v < high else high
         dz = self.hold_height - float(self.target[2])
         if dz != 0.0:  # only after an IK failure moved the target off the hold height
             vz = out[2] + dz / HEIGHT_HOLD_TIME
@@ -430,21 +334,9 @@ class TaskSpaceController:
         """Advance the ruckig target by one tick; returns whether it hit the rectangle edge."""
         inp, out = self._inp, self._out
         if not self.position_mode:
-            velocity = self._commanded_velocity()
-            self._edge_stop()
-            edge = self._edge
-            if edge[0] or edge[1]:  # an axis stopping at its edge ends there at rest
-                velocity = [
-                    0.0 if edge[0] else velocity[0],
-                    0.0 if edge[1] else velocity[1],
-                    velocity[2],
-                ]
-            inp.target_velocity = velocity
+            inp.target_velocity = self._edge_limited()
             inp.target_acceleration = [0.0, 0.0, 0.0]
-        try:
-            result = self._otg.update(inp, out)
-        except ruckig.RuckigError:  # (raised, rather than returned, for some invalid inputs)
-            result = ruckig.Result.ErrorInvalidInput
+        result = self._otg.update(inp, out)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             self._hold_target(self.target)  # invalid input: hold still
             return False
@@ -457,8 +349,8 @@ class TaskSpaceController:
         cy = cy if cy < self._hi[1] else self._hi[1]
         p = np.array((cx, cy, new[2]))
         vel = np.array(out.new_velocity)
-        clamped = cx != x or cy != y
-        if clamped:
+        edge = cx != x or cy != y
+        if edge:
             acc = np.array(out.new_acceleration)
             hit = [cx != x, cy != y, False]
             vel[hit] = 0.0
@@ -468,9 +360,7 @@ class TaskSpaceController:
             inp.current_acceleration = acc.tolist()
         self.target_velocity = vel
         self.target = p
-        # A stop that ends on the edge lands within EDGE_TOLERANCE of it: clamped, not
-        # reported; the report is for a target the edge stop did not bring to rest.
-        return clamped and abs(cx - x) + abs(cy - y) > EDGE_TOLERANCE
+        return edge
 
     def set_dynamics(self, mass: np.ndarray, bias: np.ndarray) -> None:
         """The arm's joint-space inertia (7, 7) [kg m^2] and bias less passive forces (7,)
