@@ -19,6 +19,7 @@ killed run resumes: finished rounds are skipped, a round's missing episodes are 
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import time
 from dataclasses import dataclass
@@ -353,10 +354,10 @@ class Aggregation:
         elif not self.checkpoint(0).exists():
             _copy_atomic(Path(cfg.start), self.checkpoint(0))
         for r in range(1, cfg.rounds + 1):
-            entry = {"round": r}
             if self.checkpoint(r).exists():
                 self.summary["rounds"].append(self._resumed(r, cfg.episodes_per_round))
                 continue
+            entry = {"round": r}
             t0 = time.perf_counter()
             entry["collected"] = self.collect(r, cfg.episodes_per_round)
             warm, _ = ArbitrationNet.load(self.checkpoint(r - 1))
@@ -409,10 +410,7 @@ class Aggregation:
 
 def _is_installed_name(name: str, stem: str) -> bool:
     """``<stem>.pt`` or ``<stem>_r<int>.pt`` (not another stem that starts with this one)."""
-    if name == f"{stem}.pt":
-        return True
-    rest = name.removeprefix(f"{stem}_r").removesuffix(".pt")
-    return name.startswith(f"{stem}_r") and name.endswith(".pt") and rest.isdigit()
+    return re.fullmatch(rf"{re.escape(stem)}(_r\d+)?\.pt", name) is not None
 
 
 def _previous_rounds(path: Path) -> dict[int, dict[str, Any]]:

@@ -62,9 +62,9 @@ def participants_of(split_or_name: str) -> list[ParticipantParams]:
     """A split's participants, or a single participant given by name (e.g. ``H03``)."""
     if split_or_name in SPLITS:
         return participants(split_or_name)
-    people = {p.name for p in participants("all")}
-    if split_or_name not in people:
+    try:
+        return [participant(split_or_name)]
+    except UnknownNameError as exc:
         raise UnknownNameError(
-            "participant", split_or_name, people, hint=f"or a split: {', '.join(SPLITS)}"
-        )
-    return [participant(split_or_name)]
+            "participant", split_or_name, exc.valid, hint=f"or a split: {', '.join(SPLITS)}"
+        ) from None
