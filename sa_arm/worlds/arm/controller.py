@@ -10,8 +10,11 @@ One control tick (period ``dt`` [s], 2 ms by default):
    to a point (the grasp / place primitives), jerk-limited either way.
 2. **Edge stop.** In velocity mode the commanded velocity towards each edge of the table
    rectangle is limited to ``sqrt(2 a d)`` (``d`` the distance to that edge, ``a`` =
-   :data:`~sa_arm.worlds.arm.constants.EDGE_BRAKE_ACCEL`), so the target brakes to a stop at the
-   edge; the target is finally clamped to the rectangle.
+   :data:`~sa_arm.worlds.arm.constants.EDGE_BRAKE_ACCEL`), and an axis whose jerk-limited stop
+   must begin is braked: its velocity target towards the edge is zero and it leaves ruckig's
+   time synchronisation (:mod:`sa_arm.worlds.arm.edge_stop`), so it comes to rest on or before
+   the edge within the acceleration and jerk limits. The target is finally clamped to the
+   rectangle, a safety net that is counted (:attr:`TickReport.edge_stop`).
 3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
    pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
    ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
@@ -68,6 +71,7 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
+from sa_arm.worlds.arm.edge_stop import must_brake
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
@@ -198,6 +202,10 @@ class TaskSpaceController:
         self._inp.max_jerk = [self.max_jerk] * 3
         self._velocity_command = np.zeros(3)
         self._velocity_list = [0.0, 0.0, 0.0]
+        # Farther than this [m] from an edge no stop towards it can be due (must_brake at
+        # full speed and acceleration).
+        self._brake_reach = self._brake_horizon()
+        self._braking: tuple[bool, bool] = (False, False)
         self.hold_height = math.nan
         """Height [m] (base frame) velocity mode holds the target at: where it began."""
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
@@ -290,6 +298,7 @@ class TaskSpaceController:
                 limit in z).
         """
         self.position_mode = True
+        self._set_braking((False, False))
         self._inp.control_interface = ruckig.ControlInterface.Position
         vxy = EE_MAX_SPEED if speed is None else speed
         vz = VERTICAL_SPEED if speed is None else min(speed, VERTICAL_SPEED)
@@ -308,22 +317,61 @@ class TaskSpaceController:
         )
 
     # --- one tick ---------------------------------------------------------------------------------
+    def _brake_horizon(self) -> float:
+        """Distance [m] beyond which :func:`must_brake` is false at any speed up to the limit."""
+        d = 0.01
+        while must_brake(d, EE_MAX_SPEED, EE_MAX_ACCEL, self.dt, EE_MAX_ACCEL, self.max_jerk):
+            d *= 1.25
+        return d
+
+    def _set_braking(self, braking: tuple[bool, bool]) -> None:
+        """Take the braked axes out of ruckig's time synchronisation (the others keep it), so
+        each braked axis follows its own time-optimal stop."""
+        if braking == self._braking:
+            return
+        self._braking = braking
+        if braking == (False, False):
+            self._inp.per_dof_synchronization = None
+        else:
+            free, timed = ruckig.Synchronization.No, ruckig.Synchronization.Time
+            self._inp.per_dof_synchronization = [
+                free if braking[0] else timed,
+                free if braking[1] else timed,
+                timed,
+            ]
+
     def _edge_limited(self) -> list[float]:
         """The commanded velocity (3,) [m/s] with its x and y components towards each edge
-        limited to ``sqrt(2 a d)``, and the vertical return to :attr:`hold_height`. In Python
-        floats: the operations of ``np.clip`` (``max`` then ``min``, keeping the first operand
-        on ties) on scalars, at a fraction of the cost."""
+        limited to ``sqrt(2 a d)``, and zero towards an edge whose stop must begin
+        (:func:`~sa_arm.worlds.arm.edge_stop.must_brake`, from the target's velocity and
+        acceleration; the braked axes are set apart in ruckig), and the vertical return to
+        :attr:`hold_height`. In Python floats: the operations of ``np.clip`` (``max`` then
+        ``min``, keeping the first operand on ties) on scalars, at a fraction of the cost."""
         out = list(self._velocity_list)
         gain = 2.0 * EDGE_BRAKE_ACCEL
+        inp = self._inp
+        braking = [False, False]
         for i in (0, 1):
             p = float(self.target[i])
             d_lo = p - self._lo[i]
             d_hi = self._hi[i] - p
             low = -math.sqrt(gain * (d_lo if d_lo >= 0.0 else 0.0))
             high = math.sqrt(gain * (d_hi if d_hi >= 0.0 else 0.0))
+            reach = self._brake_reach
+            if d_hi < reach or d_lo < reach:
+                v = float(inp.current_velocity[i])
+                a = float(inp.current_acceleration[i])
+                A, J = EE_MAX_ACCEL, self.max_jerk
+                if d_hi < reach and must_brake(d_hi, v, a, self.dt, A, J):
+                    high = 0.0
+                    braking[i] = True
+                if d_lo < reach and must_brake(d_lo, -v, -a, self.dt, A, J):
+                    low = 0.0
+                    braking[i] = True
             v = out[i]
             v = v if v > low else low
             out[i] = v if v < high else high
+        self._set_braking((braking[0], braking[1]))
         dz = self.hold_height - float(self.target[2])
         if dz != 0.0:  # only after an IK failure moved the target off the hold height
             vz = out[2] + dz / HEIGHT_HOLD_TIME

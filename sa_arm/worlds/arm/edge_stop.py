@@ -1,0 +1,68 @@
+"""Jerk-limited stop of the smoothed target at the table-rectangle edge.
+
+The velocity command towards an edge is limited to ``sqrt(2 a d)`` (``d`` the distance to the
+edge), but ruckig's jerk-limited response lags a command that falls with the distance, so on
+its own the target can still reach the edge at a few cm/s and be clamped there in one tick (a
+step of ~25 m/s^2 in its acceleration). The controller therefore also *brakes* an axis: once
+the time-optimal stop of that axis, started one tick from now in the worst case, would end at
+the edge, the axis's velocity target towards that edge is set to zero and the axis leaves
+ruckig's time synchronisation, so ruckig's own profile for it is that stop
+(:func:`stop_distance`) and ends at rest on or before the edge. A command *away* from the edge
+is never changed, so a target at rest on the edge leaves it as soon as it is commanded away.
+
+Every stop here is along one axis, with the axis's acceleration and jerk limits ``A`` [m/s^2]
+and ``J`` [m/s^3] (ruckig's limits of the smoothed target).
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def stop_distance(v: float, a: float, max_accel: float, max_jerk: float) -> float:
+    """Distance [m] travelled forward by the time-optimal jerk-limited stop from ``(v, a)``.
+
+    ``v`` [m/s] and ``a`` [m/s^2] are the velocity and acceleration along the direction of
+    travel (``v >= 0``; ``|a| <= max_accel``). The stop ends at zero velocity and acceleration:
+    jerk ``-J`` until the acceleration is ``-a_p``, ``-a_p`` held, then jerk ``+J`` back to
+    zero, with ``a_p = min(A, sqrt(J v + a^2 / 2))`` (the velocity change of the three phases
+    must be ``-v``). When ``v < a^2 / (2 J)`` with ``a < 0`` the axis is already braking harder
+    than needed: jerk ``+J`` alone brings it to rest before the acceleration is zero, and the
+    distance returned is the bound ``v |a| / J`` of that short stop.
+
+    Returns 0 for ``v <= 0`` with ``a <= 0``.
+    """
+    A, J = float(max_accel), float(max_jerk)
+    if v <= 0.0 and a <= 0.0:
+        return 0.0
+    v = max(v, 0.0)
+    if a < 0.0 and v < a * a / (2.0 * J):
+        return v * (-a) / J
+    ap = min(A, math.sqrt(J * v + 0.5 * a * a))
+    t1 = (a + ap) / J  # jerk -J: a -> -ap
+    s1 = v * t1 + 0.5 * a * t1 * t1 - J * t1**3 / 6.0
+    v1 = v + a * t1 - 0.5 * J * t1 * t1
+    t3 = ap / J  # jerk +J: -ap -> 0
+    v2 = 0.5 * J * t3 * t3  # the velocity phase 3 removes
+    t2 = max(0.0, (v1 - v2) / ap) if ap > 0.0 else 0.0
+    s2 = v1 * t2 - 0.5 * ap * t2 * t2
+    s3 = v2 * t3 - 0.5 * ap * t3 * t3 + J * t3**3 / 6.0
+    return s1 + s2 + s3
+
+
+def must_brake(
+    gap: float, v: float, a: float, dt: float, max_accel: float, max_jerk: float
+) -> bool:
+    """Whether an axis ``gap`` [m] from an edge must start its stop on this tick.
+
+    ``v`` [m/s] and ``a`` [m/s^2] are the target's velocity and acceleration towards that
+    edge. The stop must begin now if, after one more tick of the worst case (jerk ``+J`` for
+    ``dt`` [s], acceleration capped at ``A``), the stop from there would no longer fit in the
+    gap: then waiting one tick could overshoot, and braking now cannot (the stop distance grows
+    with ``v`` and ``a``).
+    """
+    J = float(max_jerk)
+    a1 = min(a + J * dt, float(max_accel))
+    v1 = v + a * dt + 0.5 * J * dt * dt
+    ds = v * dt + 0.5 * a * dt * dt + J * dt**3 / 6.0
+    return ds + stop_distance(v1, a1, max_accel, max_jerk) >= gap
