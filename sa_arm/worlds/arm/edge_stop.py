@@ -27,8 +27,12 @@ def stop_distance(v: float, a: float, max_accel: float, max_jerk: float) -> floa
     jerk ``-J`` until the acceleration is ``-a_p``, ``-a_p`` held, then jerk ``+J`` back to
     zero, with ``a_p = min(A, sqrt(J v + a^2 / 2))`` (the velocity change of the three phases
     must be ``-v``). When ``v < a^2 / (2 J)`` with ``a < 0`` the axis is already braking harder
-    than needed: jerk ``+J`` alone brings it to rest before the acceleration is zero, and the
-    distance returned is the bound ``v |a| / J`` of that short stop.
+    than needed: under jerk ``+J``, the fastest rise of the acceleration, the velocity reaches
+    zero at ``t = (-a - sqrt(a^2 - 2 J v)) / J``, before the acceleration does, and the distance
+    returned is the one travelled until then, ``v t + a t^2 / 2 + J t^3 / 6``. That is the
+    furthest any admissible motion goes forward (no acceleration rises faster); ruckig's stop
+    then comes back slightly to end at rest. Both cases agree on their boundary, and the
+    distance grows with ``v`` and with ``a``.
 
     Returns 0 for ``v <= 0`` with ``a <= 0``.
     """
@@ -37,7 +41,8 @@ def stop_distance(v: float, a: float, max_accel: float, max_jerk: float) -> floa
         return 0.0
     v = max(v, 0.0)
     if a < 0.0 and v < a * a / (2.0 * J):
-        return v * (-a) / J
+        t = (-a - math.sqrt(a * a - 2.0 * J * v)) / J
+        return v * t + 0.5 * a * t * t + J * t**3 / 6.0
     ap = min(A, math.sqrt(J * v + 0.5 * a * a))
     t1 = (a + ap) / J  # jerk -J: a -> -ap
     s1 = v * t1 + 0.5 * a * t1 * t1 - J * t1**3 / 6.0

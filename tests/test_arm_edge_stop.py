@@ -1,0 +1,197 @@
+"""The arm's edge stop: the jerk-limited stop distance against ruckig's own profiles, the
+one-tick-ahead braking rule against exact constant-jerk kinematics, and the controller driving
+its target into the table rectangle's edges within ruckig's limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import ruckig
+
+from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.constants import EE_MAX_ACCEL, EE_MAX_JERK, EE_MAX_SPEED
+from sa_arm.worlds.arm.edge_stop import must_brake, stop_distance
+from sa_arm.worlds.arm.world import ArmWorld
+
+A, J = EE_MAX_ACCEL, EE_MAX_JERK
+SPEED = 0.25
+"""Command speed [m/s] of the controller tests: at the full 0.35 m/s forward the IK fails near
+the far edge (a known limit of the arm, not of the edge stop)."""
+
+
+def _ruckig_stop(v: float, a: float) -> tuple[float, float]:
+    """Final and largest position of ruckig's time-optimal stop of one axis from (0, v, a)."""
+    otg = ruckig.Ruckig(1)
+    inp = ruckig.InputParameter(1)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v], [a]
+    inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [EE_MAX_SPEED], [A], [J]
+    traj = ruckig.Trajectory(1)
+    otg.calculate(inp, traj)
+    return traj.at_time(traj.duration)[0][0], traj.position_extrema[0].max
+
+
+def test_stop_distance_is_ruckigs_stop() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        v, a = rng.uniform(0.0, EE_MAX_SPEED), rng.uniform(-A, A)
+        final, furthest = _ruckig_stop(v, a)
+        s = stop_distance(v, a, A, J)
+        if a < 0.0 and v < a * a / (2 * J):  # braking harder than needed: its furthest point
+            assert s == pytest.approx(furthest, abs=1e-12)
+        else:
+            assert s == pytest.approx(final, abs=1e-12)
+    assert stop_distance(0.0, 0.0, A, J) == 0.0
+    assert stop_distance(-0.1, -1.0, A, J) == 0.0
+    # at full speed: v^2 / (2A) plus the jerk ramps' v A / (2J)
+    assert stop_distance(EE_MAX_SPEED, 0.0, A, J) == pytest.approx(
+        EE_MAX_SPEED**2 / (2 * A) + EE_MAX_SPEED * A / (2 * J), rel=1e-12
+    )
+
+
+def _after(v: float, a: float, j: float, dt: float) -> tuple[float, float, float]:
+    """Exact distance, velocity and acceleration after ``dt`` of constant jerk ``j``."""
+    return v * dt + a * dt**2 / 2 + j * dt**3 / 6, v + a * dt + j * dt**2 / 2, a + j * dt
+
+
+def test_not_braking_leaves_a_stop_that_fits_after_any_tick() -> None:
+    """Where ``must_brake`` says no, every admissible tick (jerk within +-J, acceleration within
+    +-A) ends in a state whose stop still fits in the remaining gap: by induction no edge is
+    passed. Where it says yes, braking now fits."""
+    rng = np.random.default_rng(1)
+    dt = 0.002
+    n_no = n_yes = 0
+    for _ in range(20000):
+        v = rng.uniform(-EE_MAX_SPEED, EE_MAX_SPEED)
+        a = rng.uniform(-A, A)
+        gap = rng.uniform(0.0, 0.05)
+        if must_brake(gap, v, a, dt, A, J):
+            n_yes += 1
+            continue
+        n_no += 1
+        j_hi = min(J, (A - a) / dt)
+        j_lo = max(-J, (-A - a) / dt)
+        for j in (j_lo, 0.0 if j_lo <= 0.0 <= j_hi else j_lo, j_hi, rng.uniform(j_lo, j_hi)):
+            ds, v1, a1 = _after(v, a, j, dt)
+            assert ds + stop_distance(v1, a1, A, J) <= gap + 1e-15
+    assert n_no > 1000 and n_yes > 1000
+
+
+@pytest.fixture(scope="module")
+def world() -> ArmWorld:
+    return ArmWorld()
+
+
+def _drive(world: ArmWorld, commands: list[np.ndarray], ticks: int) -> np.ndarray:
+    """Tick with each command for ``ticks`` ticks; the target's (x, y) at every tick. Fails on a
+    clamp or an IK failure."""
+    c = world.controller
+    p = [c.target[:2].copy()]
+    for cmd in commands:
+        c.set_velocity(cmd)
+        for _ in range(ticks):
+            r = world.tick()
+            assert not r.edge_stop, "the target was clamped at the edge"
+            assert not r.ik_failed
+            p.append(c.target[:2].copy())
+    return np.array(p)
+
+
+def _check_limits(p: np.ndarray, rate: float, lo: np.ndarray, hi: np.ndarray) -> None:
+    v = np.diff(p, axis=0) * rate
+    a = np.diff(v, axis=0) * rate
+    jerk = np.diff(a, axis=0) * rate
+    assert np.abs(v).max() <= EE_MAX_SPEED * (1 + 1e-6)
+    assert np.abs(a).max() <= A * (1 + 1e-6)
+    assert np.abs(jerk).max() <= J * (1 + 1e-3)
+    assert np.all(p >= lo - 1e-12) and np.all(p <= hi + 1e-12)
+
+
+@pytest.mark.parametrize("angle_deg", [0, 45, 90, 135, 180, 225, 270, 315, 20])
+def test_full_speed_into_an_edge_or_corner_stops_on_it_within_the_limits(
+    world: ArmWorld, angle_deg: float
+) -> None:
+    world.reset(sample_scene("open", 4))
+    c = world.controller
+    th = np.deg2rad(angle_deg)
+    cmd = np.array([np.cos(th), np.sin(th), 0.0]) * SPEED
+    p = _drive(world, [cmd], 2500)  # 5 s: every edge is reached
+    _check_limits(p, world.control_rate, c.lo, c.hi)
+    # at rest on the edge (or corner) it was pushed into, within 1 mm
+    for i in (0, 1):
+        if abs(cmd[i]) > 0.05:
+            edge = c.hi[i] if cmd[i] > 0 else c.lo[i]
+            assert abs(p[-1, i] - edge) < 1e-3
+    assert np.abs(c.target_velocity[:2]).max() < 1e-3 or abs(cmd[0] * cmd[1]) < 1e-9
+
+
+def test_random_commands_near_the_edges_keep_the_limits(world: ArmWorld) -> None:
+    """Commands held for random spans (as a laggy operator repeats them), many of them towards
+    an edge; no clamp, no IK failure, ruckig's limits on every axis."""
+    rng = np.random.default_rng(3)
+    world.reset(sample_scene("open", 5))
+    c = world.controller
+    cmds = []
+    for _ in range(150):
+        th = rng.uniform(0.0, 2 * np.pi)
+        speed = 0.0 if rng.random() < 0.2 else rng.uniform(0.1, SPEED)
+        cmds.append(np.array([np.cos(th), np.sin(th), 0.0]) * speed)
+    p = _drive(world, cmds, 40)
+    _check_limits(p, world.control_rate, c.lo, c.hi)
+    at_edge = (p <= c.lo + 1e-4) | (p >= c.hi - 1e-4)
+    assert at_edge.any(axis=1).sum() > 100  # the edges were reached
+
+
+def test_at_rest_on_an_edge_it_leaves_as_soon_as_commanded_away(world: ArmWorld) -> None:
+    """Pushed onto the +x edge, then commanded away: the target follows ruckig's free start from
+    rest, as it would anywhere else (no hold at the edge)."""
+    world.reset(sample_scene("open", 6))
+    c = world.controller
+    _drive(world, [np.array([SPEED, 0.0, 0.0])], 1000)
+    assert c.target[0] == pytest.approx(c.hi[0], abs=1e-3)
+    x0 = c.target[0]
+    p = _drive(world, [np.array([-0.2, 0.0, 0.0])], 150)
+    otg = ruckig.Ruckig(1, 1.0 / world.control_rate)
+    inp, out = ruckig.InputParameter(1), ruckig.OutputParameter(1)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position = [x0]
+    inp.current_velocity, inp.current_acceleration = [float(c.target_velocity[0]) * 0], [0.0]
+    inp.target_velocity, inp.target_acceleration = [-0.2], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [EE_MAX_SPEED], [A], [J]
+    free = [x0]
+    for _ in range(150):
+        otg.update(inp, out)
+        out.pass_to_input(inp)
+        free.append(out.new_position[0])
+    np.testing.assert_allclose(p[:, 0], free, atol=2e-5)
+    assert p[-1, 0] < x0 - 0.04
+
+
+def test_pushed_into_an_edge_it_slides_along_it(world: ArmWorld) -> None:
+    """Diagonally into the -y edge: y stops on it while x goes on at the commanded speed."""
+    world.reset(sample_scene("open", 7))
+    c = world.controller
+    _drive(world, [np.array([0.0, -SPEED, 0.0])], 1000)
+    p = _drive(world, [np.array([0.1, -0.1, 0.0])], 300)
+    v = np.diff(p, axis=0) * world.control_rate
+    assert np.all(np.abs(p[:, 1] - c.lo[1]) < 1e-3)
+    assert v[-50:, 0] == pytest.approx(0.1, rel=1e-6)
+
+
+def test_position_mode_after_a_brake_is_time_synchronised(world: ArmWorld) -> None:
+    """The primitives' point-to-point moves keep ruckig's synchronisation: after an axis was
+    braked at an edge, both axes of a diagonal move arrive together."""
+    world.reset(sample_scene("open", 8))
+    c = world.controller
+    _drive(world, [np.array([SPEED, SPEED * 0.3, 0.0])], 600)
+    goal = c.target + np.array([-0.12, -0.03, 0.0])
+    c.set_position(goal)
+    p = [c.target[:2].copy()]
+    for _ in range(800):
+        world.tick()
+        p.append(c.target[:2].copy())
+    p = np.array(p)
+    arrived = [int(np.argmax(np.abs(p[:, i] - goal[i]) < 1e-9)) for i in (0, 1)]
+    assert min(arrived) > 0
+    assert abs(arrived[0] - arrived[1]) <= 1
