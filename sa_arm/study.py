@@ -163,7 +163,8 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
         "scenes": cfg.scenes,
         "dt": DT,
         "max_steps": MAX_STEPS,
-        "participants": cfg.participants,
+        # A plugged-in operator replaces the participants: the file names no split.
+        "participants": None if cfg.operator else cfg.participants,
         "operator": cfg.operator,
         "corruption": cfg.corruption,
     }

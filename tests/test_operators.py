@@ -218,3 +218,19 @@ def test_a_bad_operator_spec_fails_when_the_jobs_are_made(operator, message):
     specs = episode_specs(sample_scenes("open", 2, 0), 2, 0)
     with pytest.raises(ValueError, match=message):
         make_jobs("planar", "direct", specs, OperatorSpec(**operator))
+
+
+def test_a_collection_by_a_plugged_in_operator_names_no_participant_split(tmp_path):
+    """``collect --operator`` records the operator, not the default ``train`` split it did not
+    use; a participants' collection records its split."""
+    from sa_arm.data.reader import EpisodeFile
+    from sa_arm.study import CollectConfig, collect
+
+    runs = {"pursuit": "sa_arm.operators.pursuit:factory", "people": None}
+    for name, spec in runs.items():
+        out = str(tmp_path / f"{name}.h5")
+        collect(CollectConfig(out=out, episodes=1, backend="serial", operator=spec), progress=False)
+        with EpisodeFile(out) as f:
+            env = f.env_args
+        assert env["operator"] == spec
+        assert env["participants"] == (None if spec else "train")
