@@ -109,14 +109,14 @@ class ArmTrackingConfig:
 
     Attributes:
         json: Output path.
-        scenes: Random scenes (alternating obstacles and open).
+        episodes: Episodes, each on its own random scene (alternating obstacles and open).
         seed: Scene seed.
         arm_jerk: Jerk limit of the arm's smoothed end-effector target [m/s^3] (default: the
             arm's ``EE_MAX_JERK``).
     """
 
     json: str = "results/arm_tracking.json"
-    scenes: int = 100
+    episodes: int = 100
     seed: int = 0
     arm_jerk: float | None = None
 
@@ -138,7 +138,7 @@ def cmd_arm_tracking(cfg: ArmTrackingConfig) -> None:
     from sa_arm.study import arm_options
     from sa_arm.worlds.arm.tracking import tracking_evaluation
 
-    payload = tracking_evaluation(cfg.scenes, cfg.seed, arm_options(cfg.arm_jerk), progress=True)
+    payload = tracking_evaluation(cfg.episodes, cfg.seed, arm_options(cfg.arm_jerk), progress=True)
     _write(cfg.json, payload)
     _print_json({k: v for k, v in payload.items() if not isinstance(v, list)})
 

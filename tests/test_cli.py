@@ -111,6 +111,7 @@ def test_arm_options_are_checked_before_any_work(tmp_path, capsys, argv, message
         (["aggregate", "--episodes-per-round", "0"], "--episodes-per-round", 1, 0),
         (["report", "--transfer-episodes", "0"], "--transfer-episodes", 1, 0),
         (["check-kinematics", "--configurations", "0"], "--configurations", 1, 0),
+        (["arm-tracking", "--episodes", "0"], "--episodes", 1, 0),
         (["train", "intent", "--epochs", "0"], "--epochs", 1, 0),
     ],
 )

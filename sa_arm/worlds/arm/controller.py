@@ -103,7 +103,8 @@ class TickReport:
         no_solution: ``mink.NoSolutionFound`` was raised.
         effort_relaxed: No step within the actuators' effort exists, so the step without that
             limit was kept (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
-        edge_stop: The target was clamped at the table-rectangle edge.
+        edge_stop: The target was clamped at the table-rectangle edge (the safety net behind
+            the edge brake, which stops it on the edge: :mod:`sa_arm.worlds.arm.edge_stop`).
         target_error: Distance from the commanded frame to the smoothed target [m].
     """
 
