@@ -118,8 +118,9 @@ def paired_advantage(
 
 def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
     """Tracking and limit figures of arm episodes (``edge_clamp_steps``: decision steps in
-    which the smoothed target was clamped at the table-rectangle edge, a one-tick stop of the
-    velocity it still had there; ``TickReport.edge_stop``)."""
+    which the moving smoothed target was clamped at the table-rectangle edge, a one-tick stop
+    of the velocity it still had there; ``TickReport.edge_stop``: a target restarted outside
+    the rectangle after an IK failure is not counted)."""
     moving = sum(a.get("moving_ticks", 0) for a in attrs)
     sq = sum(a.get("ee_sq_error_sum", 0.0) for a in attrs)
     return {

@@ -195,3 +195,25 @@ def test_position_mode_after_a_brake_is_time_synchronised(world: ArmWorld) -> No
     arrived = [int(np.argmax(np.abs(p[:, i] - goal[i]) < 1e-9)) for i in (0, 1)]
     assert min(arrived) > 0
     assert abs(arrived[0] - arrived[1]) <= 1
+
+
+def test_the_clamp_counts_a_moving_target_stopped_at_the_edge_not_a_restart(
+    world: ArmWorld,
+) -> None:
+    """The clamp is the safety net: a target moving at 0.3 m/s 0.1 mm from the edge cannot be
+    braked and is stopped there, reported; a target restarted at rest 4 mm outside (where an
+    IK failure leaves the arm's frame) is brought onto the edge without a report."""
+    world.reset(sample_scene("open", 9))
+    c = world.controller
+    _drive(world, [np.array([SPEED, 0.0, 0.0])], 1000)  # the arm at rest on the +x edge
+    start = c.target.copy()
+    start[0] = c.hi[0] - 1e-4
+    c._hold_target(start)
+    c._inp.current_velocity = [0.3, 0.0, 0.0]
+    r = world.tick()
+    assert r.edge_stop and c.target[0] == c.hi[0] and c.target_velocity[0] == 0.0
+    c.set_velocity(np.zeros(3))
+    start[0] = c.hi[0] + 0.004
+    c._hold_target(start)
+    r = world.tick()
+    assert not r.edge_stop and c.target[0] == c.hi[0]

@@ -103,8 +103,9 @@ class TickReport:
         no_solution: ``mink.NoSolutionFound`` was raised.
         effort_relaxed: No step within the actuators' effort exists, so the step without that
             limit was kept (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`).
-        edge_stop: The target was clamped at the table-rectangle edge (the safety net behind
-            the edge brake, which stops it on the edge: :mod:`sa_arm.worlds.arm.edge_stop`).
+        edge_stop: The moving target was clamped at the table-rectangle edge (the safety net
+            behind the edge brake, which stops it on the edge: :mod:`sa_arm.worlds.arm.
+            edge_stop`). Not set for a target restarted outside the rectangle (``ik_failed``).
         target_error: Distance from the commanded frame to the smoothed target [m].
     """
 
@@ -380,8 +381,14 @@ class TaskSpaceController:
         return out
 
     def _smooth(self) -> bool:
-        """Advance the ruckig target by one tick; returns whether it hit the rectangle edge."""
+        """Advance the ruckig target by one tick; returns whether the clamp to the rectangle
+        stopped it at the edge. A target that starts the tick outside the rectangle was
+        restarted there, at rest on the arm's frame after an IK failure (the collision limit
+        can hold the frame a few mm past an edge); it is clamped onto the edge too, but that
+        is part of the restart (counted as the IK failure), not the stop of a moving target."""
         inp, out = self._inp, self._out
+        t0, t1 = self.target[0], self.target[1]
+        inside = self._lo[0] <= t0 <= self._hi[0] and self._lo[1] <= t1 <= self._hi[1]
         if not self.position_mode:
             inp.target_velocity = self._edge_limited()
             inp.target_acceleration = [0.0, 0.0, 0.0]
@@ -409,7 +416,7 @@ class TaskSpaceController:
             inp.current_acceleration = acc.tolist()
         self.target_velocity = vel
         self.target = p
-        return edge
+        return edge and inside
 
     def set_dynamics(self, mass: np.ndarray, bias: np.ndarray) -> None:
         """The arm's joint-space inertia (7, 7) [kg m^2] and bias less passive forces (7,)
