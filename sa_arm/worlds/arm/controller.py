@@ -383,9 +383,9 @@ class TaskSpaceController:
     def _smooth(self) -> bool:
         """Advance the ruckig target by one tick; returns whether the clamp to the rectangle
         stopped it at the edge. A target that starts the tick outside the rectangle was
-        restarted there, at rest on the arm's frame after an IK failure (the collision limit
-        can hold the frame a few mm past an edge); it is clamped onto the edge too, but that
-        is part of the restart (counted as the IK failure), not the stop of a moving target."""
+        restarted there, at rest on the arm's frame after an IK failure (a blocked arm's frame
+        can be a few mm past an edge); it is clamped onto the edge too, but that is part of
+        the restart (counted as the IK failure), not the stop of a moving target."""
         inp, out = self._inp, self._out
         t0, t1 = self.target[0], self.target[1]
         inside = self._lo[0] <= t0 <= self._hi[0] and self._lo[1] <= t1 <= self._hi[1]
