@@ -34,7 +34,9 @@ def stop_distance(v: float, a: float, max_accel: float, max_jerk: float) -> floa
     then comes back slightly to end at rest. Both cases agree on their boundary, and the
     distance grows with ``v`` and with ``a``.
 
-    Returns 0 for ``v <= 0`` with ``a <= 0``.
+    Returns 0 for ``v <= 0`` with ``a <= 0``. A target moving away (``v < 0``) while
+    accelerating towards the edge (``a > 0``) is taken as ``v = 0``: an upper bound of how far
+    forward it can go.
     """
     A, J = float(max_accel), float(max_jerk)
     if v <= 0.0 and a <= 0.0:
@@ -61,10 +63,11 @@ def must_brake(
     """Whether an axis ``gap`` [m] from an edge must start its stop on this tick.
 
     ``v`` [m/s] and ``a`` [m/s^2] are the target's velocity and acceleration towards that
-    edge. The stop must begin now if, after one more tick of the worst case (jerk ``+J`` for
-    ``dt`` [s], acceleration capped at ``A``), the stop from there would no longer fit in the
-    gap: then waiting one tick could overshoot, and braking now cannot (the stop distance grows
-    with ``v`` and ``a``).
+    edge (negative: away from it). True if, after one more tick of the worst case (jerk ``+J``
+    for ``dt`` [s], acceleration capped at ``A``), the stop from there would no longer fit in
+    the gap. When it is false, waiting one tick is safe: whatever that tick does within the
+    limits, the stop from the next state still fits (the stop distance grows with ``v`` and
+    ``a``). So a target whose stop fits when it comes near an edge never passes it.
     """
     J = float(max_jerk)
     a1 = min(a + J * dt, float(max_accel))
