@@ -156,7 +156,7 @@ def test_at_rest_on_an_edge_it_leaves_as_soon_as_commanded_away(world: ArmWorld)
     inp, out = ruckig.InputParameter(1), ruckig.OutputParameter(1)
     inp.control_interface = ruckig.ControlInterface.Velocity
     inp.current_position = [x0]
-    inp.current_velocity, inp.current_acceleration = [float(c.target_velocity[0]) * 0], [0.0]
+    inp.current_velocity, inp.current_acceleration = [0.0], [0.0]
     inp.target_velocity, inp.target_acceleration = [-0.2], [0.0]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [EE_MAX_SPEED], [A], [J]
     free = [x0]

@@ -71,7 +71,7 @@ from sa_arm.worlds.arm.constants import (
     arm_limits,
     finger_limits,
 )
-from sa_arm.worlds.arm.edge_stop import must_brake
+from sa_arm.worlds.arm.edge_stop import brake_distance, must_brake
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
@@ -204,9 +204,11 @@ class TaskSpaceController:
         self._inp.max_jerk = [self.max_jerk] * 3
         self._velocity_command = np.zeros(3)
         self._velocity_list = [0.0, 0.0, 0.0]
-        # Farther than this [m] from an edge no stop towards it can be due (must_brake at
-        # full speed and acceleration).
-        self._brake_reach = self._brake_horizon()
+        # Farther than this [m] from an edge no stop towards it can be due: the brake distance
+        # at full speed and acceleration (it grows with both).
+        self._brake_reach = brake_distance(
+            EE_MAX_SPEED, EE_MAX_ACCEL, self.dt, EE_MAX_ACCEL, self.max_jerk
+        )
         self._braking: tuple[bool, bool] = (False, False)
         self.hold_height = math.nan
         """Height [m] (base frame) velocity mode holds the target at: where it began."""
@@ -319,13 +321,6 @@ class TaskSpaceController:
         )
 
     # --- one tick ---------------------------------------------------------------------------------
-    def _brake_horizon(self) -> float:
-        """Distance [m] beyond which :func:`must_brake` is false at any speed up to the limit."""
-        d = 0.01
-        while must_brake(d, EE_MAX_SPEED, EE_MAX_ACCEL, self.dt, EE_MAX_ACCEL, self.max_jerk):
-            d *= 1.25
-        return d
-
     def _set_braking(self, braking: tuple[bool, bool]) -> None:
         """Take the braked axes out of ruckig's time synchronisation (the others keep it), so
         each braked axis follows its own time-optimal stop."""
@@ -352,6 +347,7 @@ class TaskSpaceController:
         out = list(self._velocity_list)
         gain = 2.0 * EDGE_BRAKE_ACCEL
         inp = self._inp
+        reach, dt, A, J = self._brake_reach, self.dt, EE_MAX_ACCEL, self.max_jerk
         braking = [False, False]
         for i in (0, 1):
             p = float(self.target[i])
@@ -359,15 +355,13 @@ class TaskSpaceController:
             d_hi = self._hi[i] - p
             low = -math.sqrt(gain * (d_lo if d_lo >= 0.0 else 0.0))
             high = math.sqrt(gain * (d_hi if d_hi >= 0.0 else 0.0))
-            reach = self._brake_reach
-            if d_hi < reach or d_lo < reach:
+            if d_hi <= reach or d_lo <= reach:
                 v = float(inp.current_velocity[i])
                 a = float(inp.current_acceleration[i])
-                A, J = EE_MAX_ACCEL, self.max_jerk
-                if d_hi < reach and must_brake(d_hi, v, a, self.dt, A, J):
+                if d_hi <= reach and must_brake(d_hi, v, a, dt, A, J):
                     high = 0.0
                     braking[i] = True
-                if d_lo < reach and must_brake(d_lo, -v, -a, self.dt, A, J):
+                if d_lo <= reach and must_brake(d_lo, -v, -a, dt, A, J):
                     low = 0.0
                     braking[i] = True
             v = out[i]

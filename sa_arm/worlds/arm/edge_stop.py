@@ -57,20 +57,29 @@ def stop_distance(v: float, a: float, max_accel: float, max_jerk: float) -> floa
     return s1 + s2 + s3
 
 
-def must_brake(
-    gap: float, v: float, a: float, dt: float, max_accel: float, max_jerk: float
-) -> bool:
-    """Whether an axis ``gap`` [m] from an edge must start its stop on this tick.
+def brake_distance(v: float, a: float, dt: float, max_accel: float, max_jerk: float) -> float:
+    """Distance [m] an axis may still travel towards an edge if its stop starts next tick.
 
     ``v`` [m/s] and ``a`` [m/s^2] are the target's velocity and acceleration towards that
-    edge (negative: away from it). True if, after one more tick of the worst case (jerk ``+J``
-    for ``dt`` [s], acceleration capped at ``A``), the stop from there would no longer fit in
-    the gap. When it is false, waiting one tick is safe: whatever that tick does within the
-    limits, the stop from the next state still fits (the stop distance grows with ``v`` and
-    ``a``). So a target whose stop fits when it comes near an edge never passes it.
+    edge (negative: away from it). The tick is taken in the worst case, jerk ``+J`` for ``dt``
+    [s] with the acceleration capped at ``A``, and the :func:`stop_distance` from where it
+    ends is added. It grows with ``v`` and ``a``.
     """
     J = float(max_jerk)
     a1 = min(a + J * dt, float(max_accel))
     v1 = v + a * dt + 0.5 * J * dt * dt
     ds = v * dt + 0.5 * a * dt * dt + J * dt**3 / 6.0
-    return ds + stop_distance(v1, a1, max_accel, max_jerk) >= gap
+    return ds + stop_distance(v1, a1, max_accel, max_jerk)
+
+
+def must_brake(
+    gap: float, v: float, a: float, dt: float, max_accel: float, max_jerk: float
+) -> bool:
+    """Whether an axis ``gap`` [m] from an edge must start its stop on this tick: its
+    :func:`brake_distance` no longer fits in the gap.
+
+    When it is false, waiting one tick is safe: whatever that tick does within the limits, the
+    stop from the next state still fits (the stop distance grows with ``v`` and ``a``). So a
+    target whose stop fits when it comes near an edge never passes it.
+    """
+    return brake_distance(v, a, dt, max_accel, max_jerk) >= gap
