@@ -61,6 +61,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     ik_failures = 0
     clipped = 0
     edge_clamps = 0
+    speed_limited = 0
     info: dict[str, Any] = {}
     while not row.done[0]:
         a_u, press = operators.act(batch_view)
@@ -82,6 +83,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
         ik_failures += bool(info.get("ik_failed", False))
         clipped += bool(info.get("clipped", False))
         edge_clamps += bool(info.get("edge_stop", False))
+        speed_limited += bool(info.get("speed_limited", False))
         row.done[0] = result.done
         row.outcome[0] = int(result.outcome)
         row.contact[0] = bool(info.get("arm_contacts", 0))
@@ -117,6 +119,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
             "ik_failure_steps": ik_failures,
             "clipped_steps": clipped,
             "edge_clamp_steps": edge_clamps,
+            "speed_limited_steps": speed_limited,
             "completion_time_planar": res.attrs["completion_time"] - primitive_time,
         }
     )

@@ -120,7 +120,9 @@ def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
     """Tracking and limit figures of arm episodes (``edge_clamp_steps``: decision steps in
     which the moving smoothed target was clamped at the table-rectangle edge, a one-tick stop
     of the velocity it still had there; ``TickReport.edge_stop``: a target restarted outside
-    the rectangle after an IK failure is not counted)."""
+    the rectangle after an IK failure is not counted; ``speed_limited_steps``: decision steps
+    in which the commanded velocity was slowed to what the joints can follow,
+    :mod:`sa_arm.worlds.arm.speed_limit`)."""
     moving = sum(a.get("moving_ticks", 0) for a in attrs)
     sq = sum(a.get("ee_sq_error_sum", 0.0) for a in attrs)
     return {
@@ -134,6 +136,7 @@ def arm_tracking(attrs: list[dict[str, Any]]) -> dict[str, Any]:
         "penetration_ticks": int(sum(a.get("penetration_ticks", 0) for a in attrs)),
         "ik_failure_steps": int(sum(a.get("ik_failure_steps", 0) for a in attrs)),
         "edge_clamp_steps": int(sum(a.get("edge_clamp_steps", 0) for a in attrs)),
+        "speed_limited_steps": int(sum(a.get("speed_limited_steps", 0) for a in attrs)),
     }
 
 

@@ -151,13 +151,21 @@ def test_at_rest_on_an_edge_it_leaves_as_soon_as_commanded_away(world: ArmWorld)
     _drive(world, [np.array([SPEED, 0.0, 0.0])], 1000)
     assert c.target[0] == pytest.approx(c.hi[0], abs=1e-3)
     x0 = c.target[0]
-    p = _drive(world, [np.array([-0.2, 0.0, 0.0])], 150)
+    # Slow enough that the stretched arm's speed limit does not act (checked): at 0.2 m/s it
+    # does (sa_arm.worlds.arm.speed_limit), and the target is not ruckig's free start then.
+    c.set_velocity(np.array([-0.1, 0.0, 0.0]))
+    rows = [c.target[:2].copy()]
+    for _ in range(150):
+        r = world.tick()
+        assert not (r.edge_stop or r.ik_failed or r.speed_limited)
+        rows.append(c.target[:2].copy())
+    p = np.array(rows)
     otg = ruckig.Ruckig(1, 1.0 / world.control_rate)
     inp, out = ruckig.InputParameter(1), ruckig.OutputParameter(1)
     inp.control_interface = ruckig.ControlInterface.Velocity
     inp.current_position = [x0]
     inp.current_velocity, inp.current_acceleration = [0.0], [0.0]
-    inp.target_velocity, inp.target_acceleration = [-0.2], [0.0]
+    inp.target_velocity, inp.target_acceleration = [-0.1], [0.0]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [EE_MAX_SPEED], [A], [J]
     free = [x0]
     for _ in range(150):
@@ -165,7 +173,7 @@ def test_at_rest_on_an_edge_it_leaves_as_soon_as_commanded_away(world: ArmWorld)
         out.pass_to_input(inp)
         free.append(out.new_position[0])
     np.testing.assert_allclose(p[:, 0], free, atol=2e-5)
-    assert p[-1, 0] < x0 - 0.04
+    assert p[-1, 0] < x0 - 0.015
 
 
 def test_pushed_into_an_edge_it_slides_along_it(world: ArmWorld) -> None:

@@ -225,6 +225,13 @@ episodes have none. The re-aggregated arbiters of 2026-12-17 found another cause
 the same 40 episodes): a joint's jump at another's velocity cap needing more than the
 actuators' effort, now excluded by :data:`IK_EFFORT_FRACTION`. Counted as
 ``velocity_limit_violations`` in ``sa-arm transfer``."""
+IK_SPEED_MARGIN: float = 0.9
+"""Fraction of the speed the joints can follow along the commanded direction (within their IK
+velocity caps, :func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`) that the velocity-mode
+target may move at. Below 1 because the IK's QP also holds the posture and the collision
+margins and so needs a little more joint speed than the minimum-norm estimate. The limit acts
+only where the arm is stretched: along base +x from scene ``open`` 4 it starts at
+x = 0.67 m (estimate 0.39 m/s); in the middle of the rectangle the estimate is >= 0.49 m/s."""
 IK_EFFORT_FRACTION: float = 0.8
 """Fraction of the URDF effort limits the IK step's inverse-dynamics feed-forward may use
 (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`); the rest is left to the joint PD's

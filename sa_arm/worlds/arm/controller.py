@@ -15,7 +15,12 @@ One control tick (period ``dt`` [s], 2 ms by default):
    time synchronisation (:mod:`sa_arm.worlds.arm.edge_stop`), so it comes to rest on or before
    the edge within the acceleration and jerk limits. The target is finally clamped to the
    rectangle, a safety net that is counted (:attr:`TickReport.edge_stop`).
-3. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
+3. **Speed limit.** In velocity mode the edge-limited velocity is then scaled down, its
+   direction kept, to :data:`~sa_arm.worlds.arm.constants.IK_SPEED_MARGIN` of the speed the
+   joints can follow along it at ``q_cmd`` within their IK velocity caps
+   (:mod:`sa_arm.worlds.arm.speed_limit`), so a stretched arm does not fall behind its target;
+   counted (:attr:`TickReport.speed_limited`). Position mode (the primitives) is not scaled.
+4. **IK.** mink solves one QP step on the commanded configuration ``q_cmd``: FrameTask (target
    pose: smoothed position, gripper pointing down, yaw held), PostureTask (ready posture),
    ConfigurationLimit, VelocityLimit (97 % of the URDF velocity limits) and a
    CollisionAvoidanceLimit (:class:`~sa_arm.worlds.arm.collision_limit.
@@ -27,7 +32,7 @@ One control tick (period ``dt`` [s], 2 ms by default):
    ``q_cmd += v dt``.
    The IK target is the smoothed target, but at most
    :data:`~sa_arm.worlds.arm.constants.IK_STEP_LIMIT` from the commanded frame.
-4. **Failure.** ``mink.NoSolutionFound``: ``q_cmd`` holds (zero velocity) and the tick is flagged.
+5. **Failure.** ``mink.NoSolutionFound``: ``q_cmd`` holds (zero velocity) and the tick is flagged.
    When the commanded frame ends up more than
    :data:`~sa_arm.worlds.arm.constants.IK_FAIL_DISTANCE` from the target (unreachable, or blocked
    by the collision limit) the tick is flagged ``ik_failed`` and the target is pulled back to the
@@ -63,6 +68,7 @@ from sa_arm.worlds.arm.constants import (
     IK_ORIENTATION_COST,
     IK_POSITION_COST,
     IK_POSTURE_COST,
+    IK_SPEED_MARGIN,
     IK_STEP_LIMIT,
     IK_VELOCITY_FRACTION,
     READY_POSTURE,
@@ -74,6 +80,7 @@ from sa_arm.worlds.arm.constants import (
 from sa_arm.worlds.arm.edge_stop import brake_distance, must_brake
 from sa_arm.worlds.arm.qp import IkProblem
 from sa_arm.worlds.arm.scene_mjcf import HELD_PROXY, PROXY_PARKED_POS
+from sa_arm.worlds.arm.speed_limit import achievable_speed
 from sa_arm.worlds.arm.torque_limit import TorqueLimit
 from sa_arm.worlds.arm.urdf import matrix_to_quaternion
 
@@ -106,6 +113,8 @@ class TickReport:
         edge_stop: The moving target was clamped at the table-rectangle edge (the safety net
             behind the edge brake, which stops it on the edge: :mod:`sa_arm.worlds.arm.
             edge_stop`). Not set for a target restarted outside the rectangle (``ik_failed``).
+        speed_limited: The commanded velocity was scaled down to the speed the joints can
+            follow (:mod:`sa_arm.worlds.arm.speed_limit`).
         target_error: Distance from the commanded frame to the smoothed target [m].
     """
 
@@ -113,6 +122,7 @@ class TickReport:
     no_solution: bool = False
     effort_relaxed: bool = False
     edge_stop: bool = False
+    speed_limited: bool = False
     target_error: float = 0.0
 
 
@@ -158,10 +168,12 @@ class TaskSpaceController:
         pairs: list[tuple[list[str], list[str]]] = [(list(GRIPPER_GEOMS), env)]
         if obstacles:
             pairs.append(([HELD_PROXY], obstacles))
+        self._speed_cap = IK_VELOCITY_FRACTION * lim.velocity
+        self._jacobian = np.zeros((6, ik_model.nv))
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(ik_model),
             mink.VelocityLimit(
-                ik_model, dict(zip(ARM_JOINTS, (IK_VELOCITY_FRACTION * lim.velocity).tolist()))
+                ik_model, dict(zip(ARM_JOINTS, self._speed_cap.tolist()))
             ),
             DisplacementCollisionLimit(
                 ik_model,
@@ -210,6 +222,7 @@ class TaskSpaceController:
             EE_MAX_SPEED, EE_MAX_ACCEL, self.dt, EE_MAX_ACCEL, self.max_jerk
         )
         self._braking: tuple[bool, bool] = (False, False)
+        self._slowed = False
         self.hold_height = math.nan
         """Height [m] (base frame) velocity mode holds the target at: where it began."""
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
@@ -337,6 +350,25 @@ class TaskSpaceController:
                 timed,
             ]
 
+    def _speed_limited(self, v: list[float]) -> list[float]:
+        """The velocity ``v`` (3,) [m/s] scaled down (direction kept) to
+        :data:`~sa_arm.worlds.arm.constants.IK_SPEED_MARGIN` of the speed the joints can follow
+        along it at ``q_cmd`` (:func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`); sets
+        ``_slowed``. ``v`` itself where that speed is not exceeded. Scaling keeps each
+        component between zero and itself, so the edge limits ``v`` met still hold."""
+        speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        self._slowed = False
+        if speed == 0.0:
+            return v
+        J = self._jacobian
+        mujoco.mj_jacSite(self.model, self.configuration.data, J[:3], J[3:], self._site)
+        cap = IK_SPEED_MARGIN * achievable_speed(J, np.array(v), self._speed_cap)
+        if speed <= cap:
+            return v
+        self._slowed = True
+        k = cap / speed
+        return [x * k for x in v]
+
     def _edge_limited(self) -> list[float]:
         """The commanded velocity (3,) [m/s] with its x and y components towards each edge
         limited to ``sqrt(2 a d)``, and zero towards an edge whose stop must begin
@@ -381,10 +413,11 @@ class TaskSpaceController:
         can be a few mm past an edge); it is clamped onto the edge too, but that is part of
         the restart (counted as the IK failure), not the stop of a moving target."""
         inp, out = self._inp, self._out
+        self._slowed = False
         t0, t1 = self.target[0], self.target[1]
         inside = self._lo[0] <= t0 <= self._hi[0] and self._lo[1] <= t1 <= self._hi[1]
         if not self.position_mode:
-            inp.target_velocity = self._edge_limited()
+            inp.target_velocity = self._speed_limited(self._edge_limited())
             inp.target_acceleration = [0.0, 0.0, 0.0]
         result = self._otg.update(inp, out)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
@@ -438,6 +471,7 @@ class TaskSpaceController:
     def tick(self) -> TickReport:
         """Smooth the target, solve one IK step and integrate ``q_cmd``."""
         report = TickReport(edge_stop=self._smooth())
+        report.speed_limited = self._slowed
         task = self.frame_task
         cfg = self.configuration
         # The IK chases the target from at most IK_STEP_LIMIT away, so a blocked or jumping

@@ -377,6 +377,7 @@ class ArmWorld:
             "ik_failed": False,
             "no_solution": False,
             "edge_stop": False,
+            "speed_limited": False,
             "grasp_failed": False,
             "primitive_time": 0.0,
             "target_error_max": 0.0,
@@ -404,6 +405,7 @@ class ArmWorld:
                 info["ik_failed"] |= report.ik_failed
                 info["no_solution"] |= report.no_solution
                 info["edge_stop"] |= report.edge_stop
+                info["speed_limited"] |= report.speed_limited
                 info["target_error_max"] = max(info["target_error_max"], report.target_error)
             info["arm_contacts"] = self.arm_contacts()
             self.steps += 1
