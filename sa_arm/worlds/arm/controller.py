@@ -172,9 +172,7 @@ class TaskSpaceController:
         self._jacobian = np.zeros((6, ik_model.nv))
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(ik_model),
-            mink.VelocityLimit(
-                ik_model, dict(zip(ARM_JOINTS, self._speed_cap.tolist()))
-            ),
+            mink.VelocityLimit(ik_model, dict(zip(ARM_JOINTS, self._speed_cap.tolist()))),
             DisplacementCollisionLimit(
                 ik_model,
                 pairs,
