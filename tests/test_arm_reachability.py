@@ -37,6 +37,14 @@ def test_grid_corners_reachable_pointing_down() -> None:
     assert out["points"] == 8
     assert out["reached"] == 8, out["unreached"]
     assert out["min_joint_limit_margin_rad"] > 0.0
+    # the arm is stretched at the far edge (planar y = H, away from the robot): the joints allow
+    # less task-space speed there than at the near edge
+    speed = {(x, y, h): s for x, y, h, s in out["planar_speed_m_s"]}
+    h = WORKSPACE_SIZE[1]
+    for x in (0.0, WORKSPACE_SIZE[0]):
+        for z in (HOVER_HEIGHT, GRASP_HEIGHT):
+            assert 0.0 < speed[(x, h, z)] < speed[(x, 0.0, z)]
+    assert out["min_planar_speed_m_s"] == min(speed.values())
 
 
 def test_ik_solution_verified_by_pinocchio() -> None:

@@ -9,9 +9,18 @@ import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.scene import sample_scene
-from sa_arm.worlds.arm.constants import GRASP_HEIGHT, HOVER_HEIGHT, arm_limits
+from sa_arm.worlds.arm.constants import (
+    EE_FRAME,
+    EE_MAX_SPEED,
+    GRASP_HEIGHT,
+    HOVER_HEIGHT,
+    IK_SPEED_MARGIN,
+    IK_VELOCITY_FRACTION,
+    arm_limits,
+)
 from sa_arm.worlds.arm.ik import solve_pose
 from sa_arm.worlds.arm.scene_mjcf import ik_mjcf
+from sa_arm.worlds.arm.speed_limit import worst_planar_speed
 from sa_arm.worlds.arm.table_frame import planar_to_point
 
 REACH_TOLERANCE = 1e-4
@@ -32,17 +41,26 @@ def reachability_check(
 
     Returns:
         ``{"points", "reached", "max_position_error_m", "max_rotation_error_rad",
-        "min_joint_limit_margin_rad", "unreached"}``; ``unreached`` lists
-        ``[planar_x, planar_y, height]`` of each point missed.
+        "min_joint_limit_margin_rad", "min_planar_speed_m_s", "speed_limited_points",
+        "unreached", "planar_speed_m_s"}``. ``unreached`` lists ``[planar_x, planar_y,
+        height]`` of each point missed. ``planar_speed_m_s`` lists ``[planar_x, planar_y,
+        height, speed]`` of each point: the worst over 32 planar directions of the speed the
+        joints can follow within their IK velocity caps
+        (:func:`~sa_arm.worlds.arm.speed_limit.worst_planar_speed`); ``speed_limited_points``
+        counts the points where :data:`~sa_arm.worlds.arm.constants.IK_SPEED_MARGIN` times it
+        is below the planar speed limit, so the controller slows a full-speed command in some
+        direction there.
     """
     model = mujoco.MjModel.from_xml_string(ik_mjcf(sample_scene("open", 0)))
     lim = arm_limits()
+    cap = IK_VELOCITY_FRACTION * lim.velocity
     xs = np.linspace(0.0, WORKSPACE_SIZE[0], n_per_side)
     ys = np.linspace(0.0, WORKSPACE_SIZE[1], n_per_side)
     reached = 0
     max_pos = max_rot = 0.0
     margin = np.inf
     unreached: list[list[float]] = []
+    speeds: list[list[float]] = []
     for h in heights:
         for x in xs:
             for y in ys:
@@ -52,6 +70,8 @@ def reachability_check(
                 margin = min(
                     margin, float(np.min(np.minimum(sol.q - lim.lower, lim.upper - sol.q)))
                 )
+                speed = worst_planar_speed(model, EE_FRAME, sol.q, cap)
+                speeds.append([float(x), float(y), float(h), speed])
                 if sol.position_error <= tolerance and sol.rotation_error <= tolerance:
                     reached += 1
                 else:
@@ -62,5 +82,8 @@ def reachability_check(
         "max_position_error_m": max_pos,
         "max_rotation_error_rad": max_rot,
         "min_joint_limit_margin_rad": margin,
+        "min_planar_speed_m_s": min(s[3] for s in speeds),
+        "speed_limited_points": sum(IK_SPEED_MARGIN * s[3] < EE_MAX_SPEED for s in speeds),
         "unreached": unreached,
+        "planar_speed_m_s": speeds,
     }

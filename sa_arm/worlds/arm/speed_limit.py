@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 from scipy.linalg.lapack import dposv
 
@@ -78,3 +79,24 @@ def achievable_speed(
 
 
 _DAMPING_EYE = JACOBIAN_DAMPING * np.eye(6)
+
+
+def worst_planar_speed(
+    model: mujoco.MjModel,
+    site: str,
+    q: np.ndarray,
+    velocity_limit: np.ndarray,
+    directions: int = 32,
+) -> float:
+    """The smallest :func:`achievable_speed` [m/s] over ``directions`` planar (base x-y)
+    directions, evenly spaced, of ``site`` at configuration ``q`` [rad] of ``model`` (a model
+    whose ``qpos`` is the arm's joints, like the IK model)."""
+    data = mujoco.MjData(model)
+    data.qpos[: len(q)] = q
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    J = np.zeros((6, model.nv))
+    mujoco.mj_jacSite(model, data, J[:3], J[3:], model.site(site).id)
+    cap = np.asarray(velocity_limit, dtype=float)
+    angles = np.linspace(0.0, 2.0 * np.pi, directions, endpoint=False)
+    return min(achievable_speed(J, np.array([np.cos(t), np.sin(t), 0.0]), cap) for t in angles)
