@@ -74,7 +74,7 @@ def test_bad_input_is_named() -> None:
         achievable_speed(J, np.ones(2), CAP)
     bad = J.copy()
     bad[0, 0] = np.nan
-    with pytest.raises(ValueError, match="not (finite|positive definite)"):
+    with pytest.raises(ValueError, match=r"not (finite|positive definite)"):
         achievable_speed(bad, np.ones(3), CAP)
 
 
