@@ -229,11 +229,13 @@ IK_SPEED_MARGIN: float = 0.9
 """Fraction of the speed the joints can follow along the commanded direction (within their IK
 velocity caps, :func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`) that the velocity-mode
 target may move at. Below 1 because the IK's QP also holds the posture and the collision
-margins and so needs a little more joint speed than the minimum-norm estimate. The limit acts
+margins and so needs a little more joint speed than the minimum-norm estimate (0.9 was set
+before any evaluation run and not tuned on one). The limit acts
 where the arm is stretched, away from the robot: along base +x from scene ``open`` 4 at full
 speed it starts at x = 0.65 m (estimate 0.39 m/s). ``sa-arm arm-reachability`` (9 x 9 grid,
 two heights, worst of 32 planar directions): full speed is slowed in some direction at 74 of
-162 points, the far half of the rectangle; the slowest point allows 0.10 m/s."""
+162 points, in the half of the rectangle away from the robot; the slowest point allows
+0.10 m/s."""
 IK_EFFORT_FRACTION: float = 0.8
 """Fraction of the URDF effort limits the IK step's inverse-dynamics feed-forward may use
 (:class:`~sa_arm.worlds.arm.torque_limit.TorqueLimit`); the rest is left to the joint PD's
