@@ -225,6 +225,14 @@ episodes have none. The re-aggregated arbiters of 2026-12-17 found another cause
 the same 40 episodes): a joint's jump at another's velocity cap needing more than the
 actuators' effort, now excluded by :data:`IK_EFFORT_FRACTION`. Counted as
 ``velocity_limit_violations`` in ``sa-arm transfer``."""
+
+
+def ik_velocity_limit() -> np.ndarray:
+    """The IK's joint velocity caps (7,) [rad/s]: :data:`IK_VELOCITY_FRACTION` of the URDF
+    limits of :data:`ARM_JOINTS` (mink's VelocityLimit, and the speed limit's estimate)."""
+    return IK_VELOCITY_FRACTION * arm_limits().velocity
+
+
 IK_SPEED_MARGIN: float = 0.9
 """Fraction of the speed the joints can follow along the commanded direction (within their IK
 velocity caps, :func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`) that the velocity-mode

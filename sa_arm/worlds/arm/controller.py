@@ -70,12 +70,12 @@ from sa_arm.worlds.arm.constants import (
     IK_POSTURE_COST,
     IK_SPEED_MARGIN,
     IK_STEP_LIMIT,
-    IK_VELOCITY_FRACTION,
     READY_POSTURE,
     VERTICAL_ACCEL,
     VERTICAL_SPEED,
     arm_limits,
     finger_limits,
+    ik_velocity_limit,
 )
 from sa_arm.worlds.arm.edge_stop import brake_distance, must_brake
 from sa_arm.worlds.arm.qp import IkProblem
@@ -168,7 +168,7 @@ class TaskSpaceController:
         pairs: list[tuple[list[str], list[str]]] = [(list(GRIPPER_GEOMS), env)]
         if obstacles:
             pairs.append(([HELD_PROXY], obstacles))
-        self._speed_cap = IK_VELOCITY_FRACTION * lim.velocity
+        self._speed_cap = ik_velocity_limit()
         self._jacobian = np.zeros((6, ik_model.nv))
         self.limits: list[mink.Limit] = [
             mink.ConfigurationLimit(ik_model),
@@ -220,7 +220,6 @@ class TaskSpaceController:
             EE_MAX_SPEED, EE_MAX_ACCEL, self.dt, EE_MAX_ACCEL, self.max_jerk
         )
         self._braking: tuple[bool, bool] = (False, False)
-        self._slowed = False
         self.hold_height = math.nan
         """Height [m] (base frame) velocity mode holds the target at: where it began."""
         self.q_cmd = np.asarray(READY_POSTURE, dtype=float).copy()
@@ -348,14 +347,13 @@ class TaskSpaceController:
                 timed,
             ]
 
-    def _speed_limited(self, v: list[float]) -> list[float]:
+    def _speed_limited(self, v: list[float], report: TickReport) -> list[float]:
         """The velocity ``v`` (3,) [m/s] scaled down (direction kept) to
         :data:`~sa_arm.worlds.arm.constants.IK_SPEED_MARGIN` of the speed the joints can follow
-        along it at ``q_cmd`` (:func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`); sets
-        ``_slowed``. ``v`` itself where that speed is not exceeded. Scaling keeps each
-        component between zero and itself, so the edge limits ``v`` met still hold."""
+        along it at ``q_cmd`` (:func:`~sa_arm.worlds.arm.speed_limit.achievable_speed`), and
+        ``report.speed_limited`` set. ``v`` itself where that speed is not exceeded. Scaling
+        keeps each component between zero and itself, so the edge limits ``v`` met still hold."""
         speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        self._slowed = False
         if speed == 0.0:
             return v
         J = self._jacobian
@@ -363,7 +361,7 @@ class TaskSpaceController:
         cap = IK_SPEED_MARGIN * achievable_speed(J, np.array(v), self._speed_cap)
         if speed <= cap:
             return v
-        self._slowed = True
+        report.speed_limited = True
         k = cap / speed
         return [x * k for x in v]
 
@@ -404,23 +402,23 @@ class TaskSpaceController:
             out[2] = max(-VERTICAL_SPEED, min(VERTICAL_SPEED, vz))
         return out
 
-    def _smooth(self) -> bool:
-        """Advance the ruckig target by one tick; returns whether the clamp to the rectangle
-        stopped it at the edge. A target that starts the tick outside the rectangle was
-        restarted there, at rest on the arm's frame after an IK failure (a blocked arm's frame
-        can be a few mm past an edge); it is clamped onto the edge too, but that is part of
-        the restart (counted as the IK failure), not the stop of a moving target."""
+    def _smooth(self, report: TickReport) -> None:
+        """Advance the ruckig target by one tick; sets ``report.edge_stop`` when the clamp to
+        the rectangle stopped it at the edge, and ``report.speed_limited``. A target that
+        starts the tick outside the rectangle was restarted there, at rest on the arm's frame
+        after an IK failure (a blocked arm's frame can be a few mm past an edge); it is clamped
+        onto the edge too, but that is part of the restart (counted as the IK failure), not the
+        stop of a moving target."""
         inp, out = self._inp, self._out
-        self._slowed = False
         t0, t1 = self.target[0], self.target[1]
         inside = self._lo[0] <= t0 <= self._hi[0] and self._lo[1] <= t1 <= self._hi[1]
         if not self.position_mode:
-            inp.target_velocity = self._speed_limited(self._edge_limited())
+            inp.target_velocity = self._speed_limited(self._edge_limited(), report)
             inp.target_acceleration = [0.0, 0.0, 0.0]
         result = self._otg.update(inp, out)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             self._hold_target(self.target)  # invalid input: hold still
-            return False
+            return
         out.pass_to_input(inp)
         new = out.new_position
         x, y = new[0], new[1]
@@ -441,7 +439,7 @@ class TaskSpaceController:
             inp.current_acceleration = acc.tolist()
         self.target_velocity = vel
         self.target = p
-        return edge and inside
+        report.edge_stop = edge and inside
 
     def set_dynamics(self, mass: np.ndarray, bias: np.ndarray) -> None:
         """The arm's joint-space inertia (7, 7) [kg m^2] and bias less passive forces (7,)
@@ -468,8 +466,8 @@ class TaskSpaceController:
 
     def tick(self) -> TickReport:
         """Smooth the target, solve one IK step and integrate ``q_cmd``."""
-        report = TickReport(edge_stop=self._smooth())
-        report.speed_limited = self._slowed
+        report = TickReport()
+        self._smooth(report)
         task = self.frame_task
         cfg = self.configuration
         # The IK chases the target from at most IK_STEP_LIMIT away, so a blocked or jumping

@@ -15,8 +15,8 @@ from sa_arm.worlds.arm.constants import (
     GRASP_HEIGHT,
     HOVER_HEIGHT,
     IK_SPEED_MARGIN,
-    IK_VELOCITY_FRACTION,
     arm_limits,
+    ik_velocity_limit,
 )
 from sa_arm.worlds.arm.ik import solve_pose
 from sa_arm.worlds.arm.scene_mjcf import ik_mjcf
@@ -53,7 +53,7 @@ def reachability_check(
     """
     model = mujoco.MjModel.from_xml_string(ik_mjcf(sample_scene("open", 0)))
     lim = arm_limits()
-    cap = IK_VELOCITY_FRACTION * lim.velocity
+    cap = ik_velocity_limit()
     xs = np.linspace(0.0, WORKSPACE_SIZE[0], n_per_side)
     ys = np.linspace(0.0, WORKSPACE_SIZE[1], n_per_side)
     reached = 0
