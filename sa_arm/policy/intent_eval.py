@@ -133,14 +133,37 @@ def _row(model: str, family: str, metrics: dict[str, Any], **extra: Any) -> dict
     return {"model": model, "scenes": family, **metrics, **extra}
 
 
+def load_predictors(
+    cfg: IntentEvalConfig, families: list[str]
+) -> list[tuple[str, IntentPredictor]]:
+    """``(path, predictor)`` of each of ``cfg.checkpoints`` (or of the shipped ones), each loaded
+    once and checked against a scene of every family of ``families`` (grid, workspace), so a
+    bad checkpoint is refused before any rollout."""
+    from sa_arm.scene import eval_scene_set
+
+    paths = cfg.checkpoints.split(",") if cfg.checkpoints else shipped_checkpoints()
+    loaded = [(p.strip(), IntentPredictor.from_checkpoint(p.strip(), cfg.window)) for p in paths]
+    for family in families:
+        for _, pred in loaded:
+            pred.check_scene(eval_scene_set(family)[0])
+    return loaded
+
+
 def evaluate_family(
-    cfg: IntentEvalConfig, family: str
+    cfg: IntentEvalConfig,
+    family: str,
+    predictors: list[tuple[str, IntentPredictor]] | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The result rows of one scene family, and the paired comparisons (every network against
-    every baseline, McNemar's exact test per fraction; :func:`mcnemar_exact`)."""
-    from sa_arm.scene import check_family, eval_scene_set, sample_scenes
+    every baseline, McNemar's exact test per fraction; :func:`mcnemar_exact`).
+
+    ``predictors`` are ``(path, predictor)`` pairs (default: :func:`load_predictors` of
+    ``cfg``)."""
+    from sa_arm.scene import check_family, sample_scenes
 
     check_family(family)
+    if predictors is None:
+        predictors = load_predictors(cfg, [family])
     s = direct_sequences(
         family,
         cfg.episodes,
@@ -163,12 +186,8 @@ def evaluate_family(
     beta = fit_beta(fit.position, fit.objects, fit.target, fit.reach_lengths)["beta"]
     rows = []
     correct: dict[str, dict[str, np.ndarray]] = {}
-    paths = cfg.checkpoints.split(",") if cfg.checkpoints else shipped_checkpoints()
     n = len(s)
-    any_scene = eval_scene_set(family)[0]
-    for path in paths:
-        pred = IntentPredictor.from_checkpoint(path.strip(), cfg.window)
-        pred.check_scene(any_scene)
+    for path, pred in predictors:
         t0 = time.perf_counter()
         scores = predictor_scores(pred, s)
         m = intent_metrics(scores, s.target, s.reach_lengths, pred.window)
@@ -245,12 +264,11 @@ def evaluate_intent(cfg: IntentEvalConfig) -> dict[str, Any]:
     families = [check_family(f.strip()) for f in cfg.scenes.split(",") if f.strip()]
     if not families:
         raise ValueError(f"--scenes: expected one or more scene families, got {cfg.scenes!r}")
-    for path in cfg.checkpoints.split(",") if cfg.checkpoints else []:
-        IntentPredictor.from_checkpoint(path.strip(), cfg.window)  # refused before any rollout
+    predictors = load_predictors(cfg, families)  # a bad checkpoint is refused before any rollout
     rows: list[dict[str, Any]] = []
     paired: list[dict[str, Any]] = []
     for fam in families:
-        fam_rows, fam_paired = evaluate_family(cfg, fam)
+        fam_rows, fam_paired = evaluate_family(cfg, fam, predictors)
         rows += fam_rows
         paired += fam_paired
     payload = {
