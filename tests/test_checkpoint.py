@@ -142,3 +142,76 @@ def test_learned_at_r_names_the_shipped_checkpoint_of_round_r():
         assert arbitration_path(cfg, "learned-linear@4").name == (
             f"arbitration_{scenes}_linear_r4.pt"
         )
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_weights_are_refused_naming_the_tensor(tmp_path, bad):
+    """A diverged run's weights (one NaN or inf) never load: the tensor is named."""
+    w = torch.ones(2, 3)
+    w[1, 2] = bad
+    p = tmp_path / "m.pt"
+    _save(p, state_dict={"lstm.w": w})
+    with pytest.raises(CheckpointError, match=r"state_dict tensor 'lstm.w' holds 1 NaN or inf"):
+        load_checkpoint(p, "motion")
+    _save(p, extras={"mean": torch.tensor([0.0, bad])})
+    with pytest.raises(CheckpointError, match=r"extras tensor 'mean' holds 1 NaN or inf"):
+        load_checkpoint(p, "motion")
+
+
+def test_integer_weights_are_refused(tmp_path):
+    """``load_state_dict`` would copy integers into float parameters (truncated weights)."""
+    p = tmp_path / "m.pt"
+    _save(p, state_dict={"w": torch.ones(2, 3, dtype=torch.int32)})
+    with pytest.raises(CheckpointError, match=r"'w' has dtype torch.int32, expected floating"):
+        load_checkpoint(p, "motion")
+    _save(p, extras={"index": torch.arange(3)})  # extras may hold integers
+    assert load_checkpoint(p, "motion").extras["index"].tolist() == [0, 1, 2]
+
+
+def _shipped_with(tmp_path, name: str, edit) -> str:
+    """A shipped checkpoint re-saved with its payload edited by ``edit(payload)``."""
+    from sa_arm.policy.defaults import checkpoint_dir
+
+    payload = torch.load(checkpoint_dir() / name, weights_only=True)
+    edit(payload)
+    out = tmp_path / name
+    torch.save(payload, out)
+    return str(out)
+
+
+def _set_config(key_path: list[str], value):
+    import json
+
+    def edit(payload):
+        config = json.loads(payload["config"])
+        node = config
+        for key in key_path[:-1]:
+            node = node[key]
+        node[key_path[-1]] = value
+        payload["config"] = json.dumps(config)
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    "name, key_path, value, message",
+    [
+        ("arbitration_open.pt", ["trained_with"], "geometric", r"'trained_with' is a str"),
+        ("arbitration_open.pt", ["hidden"], 0, r"does not build from its config"),
+        ("arbitration_open.pt", ["hidden"], "abc", r"does not build from its config"),
+        ("intent.pt", ["train"], [1, 2], r"train window None"),
+        ("intent.pt", ["train", "window"], "abc", r"train window 'abc'"),
+        ("intent.pt", ["train", "window"], 0, r"train window 0"),
+        ("intent.pt", ["net", "hidden"], "abc", r"malformed intent config"),
+    ],
+)
+def test_malformed_config_values_are_named_with_the_file(tmp_path, name, key_path, value, message):
+    """A config value of the wrong type or range is a CheckpointError naming the file."""
+    from sa_arm.policy.arbitration import ArbitrationNet
+    from sa_arm.policy.intent import IntentNet
+
+    path = _shipped_with(tmp_path, name, _set_config(key_path, value))
+    load = ArbitrationNet.load if name.startswith("arbitration") else IntentNet.load
+    with pytest.raises(CheckpointError, match=message) as info:
+        load(path)
+    assert path in str(info.value)

@@ -237,6 +237,11 @@ class ArbitrationNet(nn.Module):
         ck = load_checkpoint(path, "arbitration")
         cfg_dict = dict(ck.config)
         trained_with = cfg_dict.pop("trained_with", {})
+        if not isinstance(trained_with, dict):
+            raise CheckpointError(
+                f"{path}: malformed arbitration checkpoint ('trained_with' is a "
+                f"{type(trained_with).__name__}, not a JSON object)"
+            )
         try:
             cfg = ArbitrationConfig(**cfg_dict)
         except TypeError as exc:
@@ -245,11 +250,14 @@ class ArbitrationNet(nn.Module):
             raise CheckpointError(
                 f"{path}: arbitration net reads {cfg.features} features, this version {N_FEATURES}"
             )
-        net = cls(cfg)
         try:
+            net = cls(cfg)
             net.load_state_dict(ck.state_dict)
-        except RuntimeError as exc:
-            raise CheckpointError(f"{path}: arbitration weights do not match ({exc})") from None
+        except (RuntimeError, TypeError, ValueError) as exc:
+            raise CheckpointError(
+                f"{path}: the arbitration net does not build from its config, or its weights "
+                f"do not match ({exc})"
+            ) from None
         net.eval()
         return net, trained_with
 

@@ -174,6 +174,10 @@ def load_checkpoint(
         extras = dict(payload["extras"])
     except (KeyError, TypeError, json.JSONDecodeError) as exc:
         raise CheckpointError(f"{path}: malformed checkpoint ({exc!r})") from None
+    if not isinstance(config, dict):
+        raise CheckpointError(f"{path}: malformed checkpoint (config is not a JSON object)")
+    _check_tensors(path, "state_dict", state_dict, floating=True)
+    _check_tensors(path, "extras", extras, floating=False)
     if expected_config is not None:
         keys = list(config_keys) if config_keys is not None else list(expected_config)
         for key in keys:
@@ -191,6 +195,28 @@ def load_checkpoint(
         data_hash=str(payload.get("data_hash", "")),
         package_version=version,
     )
+
+
+def _check_tensors(path: Path, section: str, tensors: Mapping[Any, Any], floating: bool) -> None:
+    """Refuse a section entry that is not a tensor, a non-floating tensor where the networks
+    hold only floating point (``floating``: ``load_state_dict`` would cast integers into the
+    parameters silently), or a floating tensor with NaN or inf (a diverged training run).
+
+    Raises:
+        CheckpointError: naming the section, the tensor and what is wrong with it.
+    """
+    for name, value in tensors.items():
+        where = f"{path}: {section} tensor {name!r}"
+        if not isinstance(value, torch.Tensor):
+            raise CheckpointError(f"{where} is a {type(value).__name__}, not a tensor")
+        if floating and not value.is_floating_point():
+            raise CheckpointError(f"{where} has dtype {value.dtype}, expected floating point")
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            bad = int((~torch.isfinite(value)).sum())
+            raise CheckpointError(
+                f"{where} holds {bad} NaN or inf value(s) of {value.numel()} (a diverged "
+                "training run?)"
+            )
 
 
 def _normalise(value: Any) -> Any:

@@ -530,15 +530,22 @@ class IntentNet(nn.Module):
                 f"{path}: the network reads {width} input features per step, this package "
                 f"computes {N_FEATURES}; retrain it"
             )
-        net = cls(cfg)
         try:
+            net = cls(cfg)
             net.load_state_dict(ckpt.state_dict)
-        except (RuntimeError, KeyError) as exc:
+        except (RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(
                 f"{path}: weights do not fit the stored architecture ({exc})"
             ) from None
+        train = ckpt.config.get("train", {})
+        window = train.get("window", 5) if isinstance(train, dict) else None
+        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+            raise CheckpointError(
+                f"{path}: malformed intent checkpoint (train window {window!r}, expected a "
+                "positive integer number of steps)"
+            )
         net.name = str(ckpt.config.get("name", KIND))
-        net.window = int(ckpt.config.get("train", {}).get("window", 5))
+        net.window = window
         net.eval()
         return net
 
