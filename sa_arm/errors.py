@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -90,9 +91,30 @@ COUNT_MINIMUM = {
 }
 """Smallest value of each count a command takes (an int field of that name in its config)."""
 
+MAX_SEED = 2**63 - 1
+"""Largest seed [-]: torch's ``manual_seed`` and HDF5's integer attributes take 64-bit signed
+integers (a larger one failed after the work, when the seed was stored)."""
+SEED_FIELDS = ("seed", "scene_seed")
+
+FLOAT_RANGE: dict[str, tuple[float, bool, float, bool]] = {
+    "lr": (0.0, False, math.inf, False),
+    "weight_decay": (0.0, True, math.inf, False),
+    "val_fraction": (0.0, False, 1.0, False),
+    "target_sigma": (0.0, False, math.inf, False),
+    "decode_fraction": (0.0, False, 1.0, True),
+    "score_weight": (0.0, True, math.inf, False),
+    "shift": (0.0, True, math.inf, False),
+    "fps": (0.0, False, math.inf, False),
+    "hold": (0.0, True, math.inf, False),
+}
+"""``(low, low included, high, high included)`` of each float a command takes (a float field of
+that name in its config); every one must also be finite. Without this, ``--target-sigma 0`` or
+``--lr inf`` trained a network of NaN and saved it."""
+
 
 def check_counts(cfg: object) -> None:
-    """Refuse a config dataclass whose counts (:data:`COUNT_MINIMUM`) are out of range.
+    """Refuse a config dataclass whose counts (:data:`COUNT_MINIMUM`, seeds up to
+    :data:`MAX_SEED`) or floats (:data:`FLOAT_RANGE`) are out of range.
 
     Without this, ``--episodes 0`` would run nothing and write a table of NaN. ``None`` (the
     default of ``workers`` and the like) is left alone; non-int fields of those names (e.g. the
@@ -105,6 +127,18 @@ def check_counts(cfg: object) -> None:
         value = getattr(cfg, name, None)
         if isinstance(value, bool) or not isinstance(value, int):
             continue
+        flag = "--" + name.replace("_", "-")
         if value < minimum:
-            flag = "--" + name.replace("_", "-")
             raise ValueError(f"{flag}: expected at least {minimum}, got {value}")
+        if name in SEED_FIELDS and value > MAX_SEED:
+            raise ValueError(f"{flag}: expected at most 2**63 - 1, got {value}")
+    for name, (low, low_in, high, high_in) in FLOAT_RANGE.items():
+        value = getattr(cfg, name, None)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        ok = math.isfinite(value) and (low <= value if low_in else low < value)
+        ok = ok and (value <= high if high_in else value < high)
+        if not ok:
+            span = f"{'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(f"{flag}: expected a finite value in {span}, got {value!r}")

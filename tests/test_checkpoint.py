@@ -150,18 +150,27 @@ def test_non_finite_weights_are_refused_naming_the_tensor(tmp_path, bad):
     w = torch.ones(2, 3)
     w[1, 2] = bad
     p = tmp_path / "m.pt"
-    _save(p, state_dict={"lstm.w": w})
+    _raw(p, state_dict={"lstm.w": w})
     with pytest.raises(CheckpointError, match=r"state_dict tensor 'lstm.w' holds 1 NaN or inf"):
         load_checkpoint(p, "motion")
-    _save(p, extras={"mean": torch.tensor([0.0, bad])})
+    _raw(p, extras={"mean": torch.tensor([0.0, bad])})
     with pytest.raises(CheckpointError, match=r"extras tensor 'mean' holds 1 NaN or inf"):
         load_checkpoint(p, "motion")
+
+
+def test_non_finite_weights_are_never_written(tmp_path):
+    """Saving a diverged network raises before the file is touched: the old one is kept."""
+    p = tmp_path / "m.pt"
+    p.write_bytes(b"old")
+    with pytest.raises(CheckpointError, match=r"not written, state_dict tensor 'w' holds NaN"):
+        _save(p, state_dict={"w": torch.tensor([1.0, float("nan")])})
+    assert p.read_bytes() == b"old" and not list(tmp_path.glob("*.tmp"))
 
 
 def test_integer_weights_are_refused(tmp_path):
     """``load_state_dict`` would copy integers into float parameters (truncated weights)."""
     p = tmp_path / "m.pt"
-    _save(p, state_dict={"w": torch.ones(2, 3, dtype=torch.int32)})
+    _raw(p, state_dict={"w": torch.ones(2, 3, dtype=torch.int32)})
     with pytest.raises(CheckpointError, match=r"'w' has dtype torch.int32, expected floating"):
         load_checkpoint(p, "motion")
     _save(p, extras={"index": torch.arange(3)})  # extras may hold integers

@@ -91,7 +91,8 @@ def test_unknown_names_give_clear_errors(tmp_path, capsys):
         (["evaluate", "--arm-jerk", "50"], "--arm-jerk: applies to --world arm, not 'planar'"),
         (["evaluate", "--no-arm-grown-obstacles"], "--no-arm-grown-obstacles: applies to --world"),
         (["evaluate", "--world", "arm", "--arm-jerk", "0"], "--arm-jerk: expected a finite jerk"),
-        (["transfer", "--arm-jerk", "nan"], "--arm-jerk: expected a finite jerk limit > 0"),
+        (["transfer", "--arm-jerk", "nan"], "--arm-jerk: expected a finite jerk limit >= 0.01"),
+        (["transfer", "--arm-jerk", "1e-12"], "--arm-jerk: expected a finite jerk limit >= 0.01"),
     ],
 )
 def test_arm_options_are_checked_before_any_work(tmp_path, capsys, argv, message):
@@ -193,7 +194,7 @@ def test_mode_lists_are_parsed_strictly(tmp_path, capsys, modes, message):
 
 def test_view_refuses_a_zero_frame_rate_and_an_unknown_mode_before_serving(capsys):
     assert main(["view", "--fps", "0", "--hold", "0"]) == 2
-    assert "fps: expected > 0, got 0.0" in capsys.readouterr().err
+    assert "--fps: expected a finite value in (0, inf), got 0.0" in capsys.readouterr().err
     assert main(["view", "--mode", "telepathy", "--hold", "0"]) == 2
     err = capsys.readouterr().err
     assert "unknown mode 'telepathy'" in err and "meshcat" not in err

@@ -124,3 +124,57 @@ def test_solver_settings_the_optimizer_cannot_run_with_are_refused_naming_the_fl
     for cfg, message in bad:
         with pytest.raises(ValueError, match=message):
             cfg.check()
+
+
+def _edited_copy(src_path, dst_path, edit):
+    """A copy of an expert file with ``edit(h5file)`` applied."""
+    import shutil
+
+    shutil.copy(src_path, dst_path)
+    with h5py.File(dst_path, "a") as f:
+        edit(f)
+    return dst_path
+
+
+def _replace(name, value):
+    def edit(f):
+        del f[name]
+        f[name] = value
+
+    return edit
+
+
+def test_reader_refuses_non_finite_samples_wrong_dtypes_and_metadata(small, tmp_path):
+    """NaN in a converged trajectory, a dataset of another dtype kind, a horizon that is not
+    a positive integer and another step than the package's are each named."""
+    out, _ = small
+    with h5py.File(out, "r") as f:
+        positions, goals = f["positions"][()], f["goals"][()]
+        conv = f["converged"][()]
+    first = int(np.flatnonzero(conv)[0])
+    nan = positions.copy()
+    nan[first, 3, 0] = np.nan
+    cases = [
+        (
+            _replace("positions", nan),
+            rf"'positions' holds NaN or inf in 1 converged .*first: {first}",
+        ),
+        (_replace("goals", goals.astype("S8")), r"'goals' has dtype \|S8, expected floating point"),
+        (
+            _replace("converged", conv.astype(np.int32)),
+            r"'converged' has dtype int32, expected bool",
+        ),
+        (lambda f: f.attrs.__setitem__("horizon", "sixty"), r"'horizon' is 'sixty'"),
+        (lambda f: f.attrs.__setitem__("horizon", 0), r"'horizon' is 0"),
+        (lambda f: f.attrs.__setitem__("dt", 0.5), r"'dt' is 0.5 s, this package's step is 0.05"),
+    ]
+    for i, (edit, message) in enumerate(cases):
+        bad = _edited_copy(out, tmp_path / f"bad{i}.h5", edit)
+        with pytest.raises(DataFileError, match=message):
+            load_expert_dataset(bad)
+    # NaN in a trajectory that did not converge is not a training sample: still readable.
+    if not conv.all():
+        other = positions.copy()
+        other[int(np.flatnonzero(~conv)[0])] = np.nan
+        ok = _edited_copy(out, tmp_path / "ok.h5", _replace("positions", other))
+        assert load_expert_dataset(ok).arrays["positions"].shape == positions.shape

@@ -55,3 +55,32 @@ def test_a_dataset_of_one_scene_is_refused_naming_the_split(tmp_path):
     with pytest.raises(DataFileError, match=r"one.h5: 1 scene\(s\); need at least 2"):
         train_motion(MotionTrainConfig(data=str(data), out=str(tmp_path / "m.pt"), progress=False))
     assert not (tmp_path / "m.pt").exists()
+
+
+def test_a_diverged_training_run_keeps_the_existing_checkpoint(tmp_path):
+    """``--lr`` so large that the weights overflow: nothing is written over the old file."""
+    import pytest
+
+    from sa_arm.errors import CheckpointError
+
+    data = tmp_path / "open.h5"
+    generate_expert_dataset(
+        ExpertDatasetConfig(
+            scenes="open", trajectories=12, out=str(data), seed=5, backend="serial", progress=False
+        )
+    )
+    out = tmp_path / "m.pt"
+    out.write_bytes(b"the checkpoint of yesterday")
+    cfg = MotionTrainConfig(
+        data=str(data),
+        out=str(out),
+        net=MotionNetConfig(hidden=(16, 16)),
+        epochs=1,
+        batch_size=64,
+        val_fraction=0.2,
+        lr=1e30,
+        progress=False,
+    )
+    with pytest.raises(CheckpointError, match=r"m.pt: not written, the final training loss is nan"):
+        train_motion(cfg)
+    assert out.read_bytes() == b"the checkpoint of yesterday"

@@ -275,12 +275,34 @@ class ExpertDataset:
         return ProblemConfig(**d)
 
 
+DTYPE_KINDS: dict[str, str] = {
+    "positions": "f",
+    "velocities": "f",
+    "commands": "f",
+    "starts": "f",
+    "goals": "f",
+    "goal_index": "iu",
+    "scene_index": "iu",
+    "obstacles": "f",
+    "converged": "b",
+    "cost": "f",
+    "violation": "f",
+    "iterations": "iu",
+}
+"""numpy dtype kinds each dataset of an expert file may have."""
+KIND_NAMES = {"f": "floating point", "i": "integer", "u": "unsigned integer", "b": "boolean"}
+FINITE = ("positions", "velocities", "commands", "starts", "goals", "obstacles")
+"""Datasets whose converged trajectories (the training samples) must be finite."""
+
+
 def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
     """Read an expert dataset, validating its layout.
 
     Raises:
         DataFileError: missing file, not HDF5, wrong format or version, a missing dataset or
-            attribute, or a dataset of the wrong shape; the message names which.
+            attribute, a horizon that is not a positive integer, another step ``dt`` than
+            :data:`sa_arm.constants.DT`, a dataset of the wrong shape or dtype, or NaN or inf
+            in a converged trajectory; the message names which.
     """
     import h5py
 
@@ -310,8 +332,24 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
             raise DataFileError(f"{path}: missing datasets {missing}")
         arrays = {k: f[k][()] for k in PER_TRAJECTORY}
         scenes = [s.decode() if isinstance(s, bytes) else str(s) for s in f["scenes"][()]]
+    horizon = attrs["horizon"]
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+        shown = horizon.item() if isinstance(horizon, np.generic) else horizon
+        raise DataFileError(f"{path}: attribute 'horizon' is {shown!r}, expected steps >= 1")
+    try:
+        dt = float(attrs["dt"])
+    except (TypeError, ValueError):
+        dt = float("nan")
+    if not np.isclose(dt, DT, rtol=0.0, atol=1e-12):
+        raise DataFileError(f"{path}: attribute 'dt' is {dt} s, this package's step is {DT} s")
+    for k, kinds in DTYPE_KINDS.items():
+        if arrays[k].dtype.kind not in kinds:
+            raise DataFileError(
+                f"{path}: dataset {k!r} has dtype {arrays[k].dtype}, expected "
+                + " or ".join(KIND_NAMES[c] for c in kinds)
+            )
     n = len(arrays["goals"])
-    T1 = int(attrs["horizon"]) + 1
+    T1 = int(horizon) + 1
     expected = {
         "positions": (n, T1, 2),
         "velocities": (n, T1, 2),
@@ -333,4 +371,12 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
             )
     if n and (arrays["scene_index"].min() < 0 or arrays["scene_index"].max() >= len(scenes)):
         raise DataFileError(f"{path}: scene_index out of range for {len(scenes)} scenes")
+    converged = arrays["converged"]
+    for k in FINITE:
+        bad = ~np.isfinite(arrays[k].reshape(n, -1)).all(axis=1) & converged
+        if bad.any():
+            raise DataFileError(
+                f"{path}: dataset {k!r} holds NaN or inf in {int(bad.sum())} converged "
+                f"trajectories (the first: {int(np.flatnonzero(bad)[0])})"
+            )
     return ExpertDataset(arrays=arrays, scenes=scenes, attrs=attrs)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 from collections.abc import Iterable, Mapping
@@ -89,8 +90,18 @@ def save_checkpoint(
         state_dict: Parameters and buffers.
         extras: Further tensors to keep with it.
         data_hash: Hash of the training data (see :func:`file_hash`).
+
+    Raises:
+        CheckpointError: a floating-point tensor holds NaN or inf; nothing is written.
     """
     path = Path(path)
+    for section, tensors in (("state_dict", state_dict), ("extras", extras or {})):
+        for name, value in tensors.items():
+            if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+                raise CheckpointError(
+                    f"{path}: not written, {section} tensor {name!r} holds NaN or inf (a "
+                    "diverged training run?); a file already there is left as it was"
+                )
     payload = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -104,6 +115,20 @@ def save_checkpoint(
     path.parent.mkdir(parents=True, exist_ok=True)
     with replacing_named(path) as tmp:  # the archive inside is named after `path`
         torch.save(payload, tmp)
+
+
+def check_trained(out: str | os.PathLike[str], train_loss: float) -> None:
+    """Refuse to save a network whose final training loss is NaN or inf (diverged, or a
+    loss over no samples), before anything is written to ``out``.
+
+    Raises:
+        CheckpointError: naming ``out`` and the loss; a file already there is kept.
+    """
+    if not math.isfinite(train_loss):
+        raise CheckpointError(
+            f"{out}: not written, the final training loss is {train_loss} (diverged, or no "
+            "sample entered the loss); a file already there is left as it was"
+        )
 
 
 def _load_failure(exc: Exception) -> str:

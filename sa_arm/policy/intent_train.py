@@ -47,7 +47,7 @@ import torch
 
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.errors import CheckpointError, DataFileError
-from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.checkpoint import check_trained, file_hash
 from sa_arm.policy.intent import (
     N_OBJECTS,
     IntentNet,
@@ -372,6 +372,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         if val_figs
         else 5
     )
+    check_trained(cfg.out, train_loss)
     net.eval()
     hashes = [file_hash(p) for p in (cfg.data, *assisted)]
     data_hash = (

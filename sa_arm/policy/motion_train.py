@@ -26,7 +26,7 @@ import torch
 
 from sa_arm.errors import DataFileError
 from sa_arm.expert.dataset import load_expert_dataset
-from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.checkpoint import check_trained, file_hash
 from sa_arm.policy.motion import MotionNet, MotionNetConfig, motion_features
 
 
@@ -194,6 +194,7 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
         pred = net(val["position"], val["velocity"], val["goal"], val["obstacles"])
         val_loss = float((((pred - val["command"]) / net.out_std) ** 2).mean())
         ang = _angle_error_deg(pred, val["command"])
+    check_trained(cfg.out, train_loss)
     Path(cfg.out).parent.mkdir(parents=True, exist_ok=True)
     data_hash = file_hash(cfg.data)
     if cfg.extra_data:

@@ -11,6 +11,7 @@ always shut down (``try``/``finally``).
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -250,8 +251,8 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
 
     check_family(cfg.scenes)
     check_mode(cfg.mode)  # before the server starts: a typo costs nothing
-    if not cfg.fps > 0:
-        raise ValueError(f"fps: expected > 0, got {cfg.fps}")
+    if not (math.isfinite(cfg.fps) and cfg.fps > 0):
+        raise ValueError(f"fps: expected a finite rate > 0, got {cfg.fps}")
     scene = sample_scene(cfg.scenes, cfg.scene_seed)
     operator = make_operator(cfg.operator, cfg.participant, cfg.seed)
     world = make_world(cfg.world, cfg.max_steps)

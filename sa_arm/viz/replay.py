@@ -81,8 +81,8 @@ def load_track(path: str, index: int) -> Track:
 def frame_steps(times: np.ndarray, fps: float) -> list[int]:
     """Step indices kept when throttling steps at ``times`` [s] to ``fps`` [1/s] (the first
     step, then each step that starts a new animation frame, and the last step)."""
-    if fps <= 0:
-        raise ValueError(f"fps: expected > 0, got {fps}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps: expected a finite rate > 0, got {fps}")
     keep, last = [], -1
     for i, t in enumerate(times):
         n = math.floor(t * fps + 1e-9)

@@ -93,11 +93,20 @@ GRIPPER_GEOMS = (
 """IK-model geoms kept away from the table and the obstacles."""
 
 
+MIN_JERK = 0.01
+"""Smallest jerk limit accepted [m/s^3]. At 0.01 a speed change of 0.35 m/s already takes
+``2 sqrt(0.35 / 0.01)`` = 12 s; far below it ruckig's time calculation fails (at 1e-12 it
+returns its error -101 instead of a trajectory)."""
+
+
 def check_jerk(max_jerk: float, name: str = "max_jerk") -> float:
-    """``max_jerk`` [m/s^3] as a float, or a ValueError naming ``name`` (finite and > 0)."""
+    """``max_jerk`` [m/s^3] as a float, or a ValueError naming ``name`` (finite and at least
+    :data:`MIN_JERK`)."""
     j = float(max_jerk)
-    if not (math.isfinite(j) and j > 0.0):
-        raise ValueError(f"{name}: expected a finite jerk limit > 0 m/s^3, got {max_jerk!r}")
+    if not (math.isfinite(j) and j >= MIN_JERK):
+        raise ValueError(
+            f"{name}: expected a finite jerk limit >= {MIN_JERK} m/s^3, got {max_jerk!r}"
+        )
     return j
 
 
