@@ -165,3 +165,40 @@ def test_paired_comparisons_set_each_learned_mode_against_the_others_and_overrid
         "learned-linear-vs-linear-timid",
         "learned+override-vs-learned",
     ]
+
+
+def test_each_mean_is_over_the_episodes_its_definition_names() -> None:
+    """The module docstring: path length and the completion-time figures are over the
+    successful episodes; disagreement, alpha, ``g*`` error and override time are over every
+    episode, a NaN disagreement (no step where both commands move) being left out. Two
+    successes and one timeout with different values tell the two sets apart."""
+    fields = ("path_length", "disagreement_deg_mean", "alpha_mean", "goal_error_reach")
+    attrs = [
+        _episode(outcome, time, 0.5, override_time=override, **dict(zip(fields, values)))
+        for outcome, time, override, values in [
+            ("success", 4.0, 1.0, (0.4, 10.0, 0.2, 0.1)),
+            ("success", 6.0, 2.0, (0.6, 20.0, 0.4, 0.3)),
+            ("timeout", 30.0, 6.0, (2.0, 60.0, 0.9, 0.8)),
+        ]
+    ]
+    row = summarize(attrs, "planar", "open", "linear-timid+override")
+    assert row["path_length_mean"] == pytest.approx(0.5)  # (0.4 + 0.6) / 2, successes
+    assert row["completion_time_mean"] == pytest.approx(5.0)
+    # numpy's linear interpolation of [4, 6] at 0.9: 4 + 0.9 (6 - 4)
+    assert row["completion_time_p90"] == pytest.approx(5.8)
+    assert row["disagreement_deg_mean"] == pytest.approx(30.0)  # (10 + 20 + 60) / 3, all
+    assert row["alpha_mean"] == pytest.approx(0.5)  # (0.2 + 0.4 + 0.9) / 3
+    assert row["goal_error_reach"] == pytest.approx(0.4)  # (0.1 + 0.3 + 0.8) / 3
+    assert row["override_time_mean"] == pytest.approx(3.0)  # (1 + 2 + 6) / 3
+    # An episode with no step where both commands move has a NaN angle: it is left out.
+    nan_angle = _episode("timeout", 30.0, 0.5, disagreement_deg_mean=math.nan, alpha_mean=0.5)
+    row = summarize([*attrs, nan_angle], "planar", "open", "linear-timid")
+    assert row["disagreement_deg_mean"] == pytest.approx(30.0)
+    assert row["alpha_mean"] == pytest.approx(0.5)  # (0.2 + 0.4 + 0.9 + 0.5) / 4
+    assert row["goal_error_reach"] == pytest.approx(0.4)  # the new episode has none
+    # Modes without an intent model or an override record neither: NaN, not 0.
+    row = summarize([_episode("success", 5.0, 0.5)] * 2, "planar", "open", "direct")
+    assert math.isnan(row["goal_error_reach"]) and math.isnan(row["override_time_mean"])
+    # Ten successes of 1 ... 10 s: the 90th percentile is 1 + 0.9 * 9 = 9.1 s.
+    ten = [_episode("success", float(t), 0.5) for t in range(1, 11)]
+    assert summarize(ten, "planar", "open", "direct")["completion_time_p90"] == pytest.approx(9.1)

@@ -253,3 +253,33 @@ def test_direct_control_has_exactly_zero_disagreement():
     """In direct control a_s is a_u: the angle between them is 0, not a rounding residue."""
     res = run_rollouts(make_jobs("planar", "direct", specs(3)), backend="serial", progress=False)
     assert [r.attrs["disagreement_deg_mean"] for r in res] == [0.0, 0.0, 0.0]
+
+
+def test_episode_metrics_are_those_of_the_recorded_steps():
+    """``alpha_mean``, ``completion_time``, ``disagreement_deg_mean`` and ``path_length`` of an
+    assisted episode, recomputed from its own recorded steps by independent formulas: the mean
+    recorded alpha; one DT per recorded step; the mean of ``degrees(arccos(u^ . s^))`` over the
+    steps where both commands move (the code uses atan2; the angles are far from 0, so left
+    and right deviations must not cancel); and the summed distance between recorded positions,
+    which misses only the last step's move (at most MAX_SPEED DT)."""
+    from sa_arm.constants import DT, MAX_SPEED
+
+    res = run_rollouts(
+        make_jobs("planar", "linear-aggressive", specs(2)), backend="serial", progress=False
+    )
+    for r in res:
+        s, a = r.steps, r.attrs
+        n = len(s["time"])
+        assert a["num_samples"] == n > 0
+        assert a["alpha_mean"] == pytest.approx(float(np.mean(s["alpha"])), abs=1e-12)
+        assert a["alpha_mean"] > 0.5  # assistance acted: the mean is not trivially 0
+        assert a["completion_time"] == pytest.approx(n * DT, abs=1e-12)
+        nu = np.linalg.norm(s["a_u"], axis=1)
+        ns = np.linalg.norm(s["a_s"], axis=1)
+        both = (nu > 1e-6) & (ns > 1e-6)
+        cos = np.sum(s["a_u"][both] * s["a_s"][both], axis=1) / (nu[both] * ns[both])
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        assert angle.mean() > 20.0  # far from the trivial 0 of direct control
+        assert a["disagreement_deg_mean"] == pytest.approx(angle.mean(), abs=1e-6)
+        recorded = float(np.linalg.norm(np.diff(s["position"], axis=0), axis=1).sum())
+        assert 0.0 <= a["path_length"] - recorded <= MAX_SPEED * DT + 1e-12

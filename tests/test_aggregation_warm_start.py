@@ -1,0 +1,54 @@
+"""``sa-arm aggregate`` warm-starts each round from the arbiter of the round before (DAgger)."""
+
+from __future__ import annotations
+
+import torch
+
+import sa_arm.aggregation as agg
+from sa_arm.policy.arbitration import ArbitrationNet
+from sa_arm.policy.intent import IntentNet, IntentNetConfig
+from sa_arm.policy.motion import MotionNet, MotionNetConfig
+
+
+def test_round_r_is_trained_from_the_checkpoint_of_round_r_minus_1(tmp_path, monkeypatch):
+    """The module docstring: round 0 is pretrained (from scratch), round r is "retrained,
+    warm-started from round r - 1". The net each training starts from is copied when
+    ``train_arbiter`` is called (training changes it in place): round 0's is None, round 1's
+    holds exactly the weights saved in ``round_0.pt``."""
+    torch.manual_seed(0)
+    intent = IntentNet(IntentNetConfig(hidden=16, channels=(4, 4)))  # tiny nets, as in
+    motion = MotionNet(MotionNetConfig(hidden=(32, 32)))  # test_shared's aggregation tests
+    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
+    intent.save(ip, {}, "test")
+    motion.save(mp, {}, "test")
+    started_from: list[dict[str, torch.Tensor] | None] = []
+    real = agg.train_arbiter
+
+    def recording(episodes, settings, net=None, progress=None):
+        started_from.append(
+            None if net is None else {k: v.clone() for k, v in net.state_dict().items()}
+        )
+        return real(episodes, settings, net, progress)
+
+    monkeypatch.setattr(agg, "train_arbiter", recording)
+    real_jobs = agg.make_jobs  # short episodes: the untrained nets would run to the time limit
+    monkeypatch.setattr(agg, "make_jobs", lambda *a, **k: real_jobs(*a, **k, max_steps=40))
+    cfg = agg.AggregateConfig(
+        out=str(tmp_path / "run"),
+        rounds=1,
+        episodes_per_round=1,
+        pretrain_episodes=1,
+        pretrain_epochs=1,
+        round_epochs=1,
+        intent=str(ip),
+        motion=str(mp),
+    )
+    agg.aggregate(cfg, progress=False)
+    assert len(started_from) == 2
+    assert started_from[0] is None
+    warm = started_from[1]
+    assert warm is not None
+    saved, _ = ArbitrationNet.load(tmp_path / "run" / "round_0.pt")
+    assert warm.keys() == saved.state_dict().keys()
+    for k, v in saved.state_dict().items():
+        assert torch.equal(warm[k], v), k
