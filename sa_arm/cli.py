@@ -319,15 +319,64 @@ DIRECTORY_OUTPUTS = {("aggregate", "out"), ("report", "out")}
 """(command, field) pairs whose output is a directory."""
 
 
+INPUT_FLAGS = (
+    "data",
+    "extra_data",
+    "assisted",
+    "init",
+    "episodes",
+    "scene_set",
+    "intent",
+    "motion",
+    "arbitration",
+    "start",
+    "checkpoints",
+)
+"""Config fields that name input files (a path, a list of paths, or comma-separated paths)."""
+
+
+def _input_paths(cfg: Any) -> list[tuple[str, str]]:
+    """``(flag, path)`` of every input file named in ``cfg`` (:data:`INPUT_FLAGS`)."""
+    found = []
+    for field in INPUT_FLAGS:
+        value = getattr(cfg, field, None)
+        if isinstance(value, str | os.PathLike):
+            values = [p for p in str(value).split(",") if p.strip()]
+        elif isinstance(value, list | tuple):
+            values = [str(p) for p in value if isinstance(p, str | os.PathLike)]
+        else:
+            continue
+        flag = "episodes" if field == "episodes" else "--" + field.replace("_", "-")
+        found += [(flag, p.strip()) for p in values]
+    return found
+
+
 def check_outputs(name: str, cfg: Any) -> None:
-    """Refuse unwritable output paths of command ``name`` before it computes anything."""
+    """Refuse unwritable output paths of command ``name`` before it computes anything, an
+    output that is one of its input files (it would be overwritten), and two outputs that
+    are the same file (one would be lost)."""
     from sa_arm.atomic import check_output_path
 
+    def same(a: str, b: str) -> bool:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+    outputs: list[tuple[str, str]] = []
+    inputs = _input_paths(cfg)
     for field in OUTPUT_FLAGS:
         value = getattr(cfg, field, None)
         if isinstance(value, str | os.PathLike) and str(value):
             flag = "--" + field.replace("_", "-")
+            for in_flag, path in inputs:
+                if same(path, str(value)):
+                    raise ValueError(
+                        f"{flag} {value}: is also the input {in_flag}; it would be overwritten "
+                        "(write the output elsewhere)"
+                    )
+            for other_flag, other in outputs:
+                if same(other, str(value)):
+                    raise ValueError(f"{flag} {value}: is also the output {other_flag}")
             check_output_path(value, flag, directory=(name, field) in DIRECTORY_OUTPUTS)
+            outputs.append((flag, str(value)))
 
 
 TRACEBACK_ENV = "SA_ARM_TRACEBACK"

@@ -105,7 +105,6 @@ FLOAT_RANGE: dict[str, tuple[float, bool, float, bool]] = {
     "score_weight": (0.0, True, math.inf, False),
     "shift": (0.0, True, math.inf, False),
     "fps": (0.0, False, math.inf, False),
-    "hold": (0.0, True, math.inf, False),
 }
 """``(low, low included, high, high included)`` of each float a command takes (a float field of
 that name in its config); every one must also be finite. Without this, ``--target-sigma 0`` or

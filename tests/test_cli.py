@@ -272,3 +272,34 @@ def test_ctrl_c_exits_130_with_one_line(capsys):
     assert _run("evaluate", interrupted, SimpleNamespace()) == 130
     err = capsys.readouterr().err
     assert err.startswith("sa-arm evaluate: interrupted;") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["train", "motion", "--data", "{f}", "--out", "{f}"],
+            "--out {f}: is also the input --data",
+        ),
+        (["train", "intent", "--data", "{f}", "--out", "{d}/./f.h5"], "is also the input --data"),
+        (["replay", "{f}", "--html", "{f}"], "--html {f}: is also the input episodes"),
+        (
+            ["evaluate", "--intent", "{f}", "--json", "{f}"],
+            "--json {f}: is also the input --intent",
+        ),
+        (
+            ["evaluate", "--json", "{d}/r.json", "--markdown", "{d}/r.json"],
+            "--markdown {d}/r.json: is also the output --json",
+        ),
+    ],
+)
+def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path, capsys, argv, message):
+    """The input would be overwritten (or one output lost): refused before any work, and the
+    file is left byte for byte."""
+    f = tmp_path / "f.h5"
+    f.write_bytes(b"saved data")
+    args = [a.format(f=f, d=tmp_path) for a in argv]
+    assert main(args) == 2
+    assert message.format(f=f, d=tmp_path) in capsys.readouterr().err
+    assert f.read_bytes() == b"saved data"
+    assert not (tmp_path / "r.json").exists()
