@@ -9,7 +9,12 @@ import pytest
 import ruckig
 
 from sa_arm.scene import sample_scene
-from sa_arm.worlds.arm.constants import EE_MAX_ACCEL, EE_MAX_JERK, EE_MAX_SPEED
+from sa_arm.worlds.arm.constants import (
+    EDGE_BRAKE_ACCEL,
+    EE_MAX_ACCEL,
+    EE_MAX_JERK,
+    EE_MAX_SPEED,
+)
 from sa_arm.worlds.arm.edge_stop import must_brake, stop_distance
 from sa_arm.worlds.arm.world import ArmWorld
 
@@ -124,6 +129,35 @@ def test_full_speed_into_an_edge_or_corner_stops_on_it_within_the_limits(
             edge = c.hi[i] if cmd[i] > 0 else c.lo[i]
             assert abs(p[-1, i] - edge) < 1e-3
     assert np.abs(c.target_velocity[:2]).max() < 1e-3 or abs(cmd[0] * cmd[1]) < 1e-9
+
+
+@pytest.mark.parametrize(("axis", "sign"), [(0, -1.0), (1, 1.0), (0, 1.0)])
+def test_the_command_towards_an_edge_is_capped_at_sqrt_2_a_d(
+    world: ArmWorld, axis: int, sign: float
+) -> None:
+    """``_edge_limited``'s documented approach limit: the velocity command handed to ruckig
+    towards an edge is at most ``sqrt(2 EDGE_BRAKE_ACCEL d)``, ``d`` the target's distance to
+    that edge at the start of the tick (the brake's zeros lie below it). Driven at 0.25 m/s
+    into the near -x and +y edges of the start (base frame) and the far +x edge; the cap is
+    below the commanded speed on the last ~3 cm (0.25^2 / 2) and binds there on many ticks,
+    before the brake's zero takes over."""
+    world.reset(sample_scene("open", 4))
+    c = world.controller
+    cmd = np.zeros(3)
+    cmd[axis] = sign * SPEED
+    c.set_velocity(cmd)
+    edge = c.hi[axis] if sign > 0 else c.lo[axis]
+    capped = 0
+    for _ in range(1000):
+        d = sign * (edge - c.target[axis])
+        r = world.tick()
+        assert not (r.edge_stop or r.ik_failed)
+        towards = sign * c._inp.target_velocity[axis]
+        cap = np.sqrt(2 * EDGE_BRAKE_ACCEL * max(d, 0.0))
+        assert towards <= cap + 1e-12, (d, towards, cap)
+        capped += 1e-3 < towards < SPEED - 1e-3
+    assert capped > 50
+    assert abs(c.target[axis] - edge) < 1e-3  # and it arrived
 
 
 def test_random_commands_near_the_edges_keep_the_limits(world: ArmWorld) -> None:

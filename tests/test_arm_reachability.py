@@ -19,7 +19,13 @@ from sa_arm.worlds.arm.constants import (
 from sa_arm.worlds.arm.ik import solve_pose
 from sa_arm.worlds.arm.reachability import reachability_check
 from sa_arm.worlds.arm.scene_mjcf import ik_mjcf
-from sa_arm.worlds.arm.table_frame import base_to_planar, planar_to_base, planar_to_point
+from sa_arm.worlds.arm.table_frame import (
+    base_to_planar,
+    half_extents_to_base,
+    planar_to_base,
+    planar_to_point,
+    planar_vector_to_base,
+)
 
 
 def test_table_map_is_rigid_and_keeps_metres() -> None:
@@ -30,6 +36,24 @@ def test_table_map_is_rigid_and_keeps_metres() -> None:
     d_base = np.linalg.norm(mapped[:, None] - mapped[None], axis=-1)
     np.testing.assert_allclose(d_base, d_planar, atol=1e-12)
     np.testing.assert_allclose(base_to_planar(mapped), corners, atol=1e-12)
+
+
+def test_table_map_has_the_documented_origin_and_axes() -> None:
+    """``table_frame`` docstring: planar (0, 0) is base (0.42, -0.10), planar +y is base +x
+    (away from the robot), planar +x is base -y (the robot's right); so the rectangle is
+    x in [0.42, 0.82], y in [-0.50, -0.10] (``TABLE_ORIGIN``), and a planar box's half extents
+    swap axes."""
+    np.testing.assert_allclose(planar_to_base([0.0, 0.0]), [0.42, -0.10], atol=1e-12)
+    np.testing.assert_allclose(planar_to_base([0.4, 0.0]), [0.42, -0.50], atol=1e-12)
+    np.testing.assert_allclose(planar_to_base([0.0, 0.4]), [0.82, -0.10], atol=1e-12)
+    np.testing.assert_allclose(planar_to_base([0.4, 0.4]), [0.82, -0.50], atol=1e-12)
+    np.testing.assert_allclose(planar_vector_to_base([1.0, 0.0]), [0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(planar_vector_to_base([0.0, 1.0]), [1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(base_to_planar([0.62, -0.30]), [0.2, 0.2], atol=1e-12)
+    np.testing.assert_allclose(half_extents_to_base([0.05, 0.01]), [0.01, 0.05], atol=1e-12)
+    np.testing.assert_allclose(
+        planar_to_point(np.array([0.0, 0.0]), 0.1), [0.42, -0.10, TABLE_TOP_Z + 0.1], atol=1e-12
+    )
 
 
 def test_grid_corners_reachable_pointing_down() -> None:

@@ -91,11 +91,33 @@ def test_torch_twins_match_and_are_differentiable():
     np.testing.assert_allclose(
         linear_blend_torch(tu, tr, ta).detach().numpy(), linear_blend(a_u, a_r, al), atol=1e-12
     )
-    # Zero vectors: finite gradient, a_s = a_u.
+    # Zero vectors: finite gradient, a_s = a_u (= 0).
     z = torch.zeros(3, 2, dtype=torch.float64, requires_grad=True)
     a = torch.full((3,), 0.5, dtype=torch.float64, requires_grad=True)
-    geometric_blend_torch(z, z, a).sum().backward()
+    out = geometric_blend_torch(z, z, a)
+    out.sum().backward()
     assert torch.isfinite(z.grad).all() and torch.isfinite(a.grad).all()
+    assert torch.equal(out, torch.zeros(3, 2, dtype=torch.float64))
+
+
+def test_torch_geometric_blend_with_a_zero_robot_command_is_the_person_command():
+    """A zero ``a_r`` has no direction: the angle is masked to 0 with a zero gradient where
+    both |cross| and |dot| are below 1e-12 (the ``angle_ur_torch`` docstring), so Eq. 2 leaves a
+    non-zero ``a_u`` exactly as it is for every alpha, d a_s / d alpha = 0, d a_s / d a_u = I
+    and d a_s / d a_r = 0. The last row's a_r = (0, 1e-14) is vanishingly small (cross 1e-15,
+    dot 0): masked too, though its exact angle would be 90 deg."""
+    u = torch.tensor([[0.1, 0.0], [-0.03, 0.2], [0.0, -0.35], [0.1, 0.0]], dtype=torch.float64)
+    tu = u.clone().requires_grad_(True)
+    r = torch.zeros(4, 2, dtype=torch.float64)
+    r[3, 1] = 1e-14
+    tr = r.clone().requires_grad_(True)
+    ta = torch.tensor([0.0, 0.5, 1.0, 1.0], dtype=torch.float64, requires_grad=True)
+    out = geometric_blend_torch(tu, tr, ta)
+    assert torch.equal(out, u)
+    out[:, 0].sum().backward()  # d a_s,x / d (a_u, a_r, alpha)
+    assert torch.equal(ta.grad, torch.zeros(4, dtype=torch.float64))
+    assert torch.equal(tr.grad, torch.zeros(4, 2, dtype=torch.float64))
+    assert torch.equal(tu.grad, torch.tensor([[1.0, 0.0]] * 4, dtype=torch.float64))
 
 
 def test_linear_hindsight_alpha_is_the_least_squares_blend():
@@ -113,6 +135,28 @@ def test_linear_hindsight_alpha_is_the_least_squares_blend():
         assert valid and alpha == pytest.approx(expected)
     _, valid = hindsight_alpha_linear(a_u, a_u, np.array([0.0, 1.0]))
     assert not valid
+
+
+def test_linear_hindsight_alpha_clips_below_0_and_masks_a_zero_a_h():
+    """The least-squares alpha ``((a_h - a_u) . (a_r - a_u)) / |a_r - a_u|^2`` is clipped to
+    [0, 1] at the lower end too, and a zero ``a_h`` is masked (the docstring): for
+    a_u = (1, 0), a_r = (0, 1), a_h = (2, -1) the raw value is ((1, -1) . (-1, 1)) / 2 = -1."""
+    from sa_arm.policy.hindsight import hindsight_alpha_linear
+
+    a_u, a_r = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    alpha, valid = hindsight_alpha_linear(a_u, a_r, np.array([2.0, -1.0]))
+    assert valid and alpha == 0.0
+    alpha, valid = hindsight_alpha_linear(a_u, a_r, np.zeros(2))
+    assert not valid and alpha == 0.0
+
+
+def test_hindsight_alpha_undefined_below_1_degree_between_a_u_and_a_r():
+    """Eq. 3 is masked where ``|theta_ur| < MIN_ANGLE`` = 1 deg and defined above it: at
+    0.9 deg no target; at 1.1 deg with a_h halfway, alpha = 0.55 / 1.1 = 0.5."""
+    _, valid = hindsight_alpha(unit(0), unit(0.9), unit(0.45))
+    assert not valid
+    alpha, valid = hindsight_alpha(unit(0), unit(1.1), unit(0.55))
+    assert valid and alpha == pytest.approx(0.5, abs=1e-9)
 
 
 @pytest.mark.parametrize("blend", [linear_blend, geometric_blend])

@@ -269,6 +269,25 @@ def test_resume_neither_loses_nor_duplicates(tmp_path: Path) -> None:
         assert f.total == 50
 
 
+def test_resume_after_a_gap_in_the_names_continues_after_the_highest(tmp_path: Path) -> None:
+    """A file whose names have a gap (demo_0, demo_2: demo_1 deleted by another tool, with
+    ``total`` kept consistent, 20 + 22 steps) is appended to as demo_3, after the highest name,
+    not as demo_2 (the number of episodes), which would collide."""
+    path = tmp_path / "e.hdf5"
+    _write(path, n=3)  # demo_0 .. demo_2, 20, 21, 22 steps
+    with h5py.File(path, "a") as f:
+        del f["data/demo_1"]
+        f["data"].attrs["total"] = 20 + 22
+    with EpisodeWriter(path, ENV_ARGS) as w:
+        assert w.names == ["demo_0", "demo_2"]
+        assert w.append(make_episode(5, 7)) == "demo_3"
+    with EpisodeFile(path) as f:
+        assert f.validate() == []
+        assert [name for name, _ in f.items()] == ["demo_0", "demo_2", "demo_3"]
+        assert [ep.attrs["seed"] for ep in f] == [0, 2, 5]
+        assert f.total == 20 + 22 + 7
+
+
 def test_env_args_mismatch_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "e.hdf5"
     _write(path, n=1)

@@ -22,7 +22,7 @@ from sa_arm.policy.intent import (
 )
 from sa_arm.policy.intent_kernels import TapDeconv
 from sa_arm.policy.intent_predictor import IntentPredictor, _goal_one
-from sa_arm.policy.intent_readout import goal_and_confidence
+from sa_arm.policy.intent_readout import goal_and_confidence, window_sums
 
 G = 28
 
@@ -63,6 +63,30 @@ def test_goal_is_argmax_of_window_sums_with_confidence() -> None:
     np.testing.assert_array_equal(g1, [0, 0, 1, 1])
     g4, _ = predict_goal(scores, k=4)  # t3: (1.2, 1.4, 0, 0.2)
     np.testing.assert_array_equal(g4, [0, 0, 0, 1])
+
+
+def test_torch_window_sums_are_the_last_k_scores() -> None:
+    """The torch branch of ``window_sums`` (the g* of the differentiable graph) is
+    ``S_t = sum_{n=max(0, t-k+1)}^{t} c_n``: the window sums of the worked case above, by
+    hand, for k = 1, 2, 4, and batched over a leading (B,) axis."""
+    scores = torch.tensor(
+        [[0.5, 0.1, 0.0, 0.0], [0.5, 0.1, 0.0, 0.0], [0.1, 0.6, 0.0, 0.0], [0.1, 0.6, 0.0, 0.2]],
+        dtype=torch.float64,
+    )
+    want = {
+        1: scores.numpy(),
+        2: [[0.5, 0.1, 0, 0], [1.0, 0.2, 0, 0], [0.6, 0.7, 0, 0], [0.2, 1.2, 0, 0.2]],
+        4: [[0.5, 0.1, 0, 0], [1.0, 0.2, 0, 0], [1.1, 0.8, 0, 0], [1.2, 1.4, 0, 0.2]],
+    }
+    for k, w in want.items():
+        got = window_sums(scores, k)
+        assert isinstance(got, torch.Tensor)
+        np.testing.assert_allclose(got.numpy(), w, atol=1e-12)
+    batch = torch.stack([scores, 2.0 * scores.flip(0)])  # (2, 4, 4)
+    got = window_sums(batch, 2).numpy()
+    np.testing.assert_allclose(got[0], want[2], atol=1e-12)
+    flipped = [[0.2, 1.2, 0, 0.4], [0.4, 2.4, 0, 0.4], [1.2, 1.4, 0, 0], [2.0, 0.4, 0, 0]]
+    np.testing.assert_allclose(got[1], flipped, atol=1e-12)
 
 
 def test_batch_one_goal_is_the_batched_goal_bit_for_bit() -> None:

@@ -106,13 +106,31 @@ def test_mcnemar_exact_by_hand(b: int, c: int, p: float) -> None:
         assert r["p_value"] == pytest.approx(binomtest(b, b + c, 0.5).pvalue)
 
 
-def test_correct_at_fractions_agrees_with_the_accuracy() -> None:
-    rng = np.random.default_rng(3)
-    scores = rng.random((6, 20, 4))
-    target = rng.integers(0, 4, 6)
-    reach = rng.integers(5, 20, 6)
-    ok = correct_at_fractions(scores, target, reach, 3)
-    acc = intent_metrics(scores, target, reach, 3)["accuracy"]
-    assert set(ok) == set(acc)
-    for f, a in acc.items():
-        assert ok[f].shape == (6,) and ok[f].mean() == pytest.approx(a)
+def test_correct_at_fractions_per_episode_by_hand() -> None:
+    """Per episode, ``[g*_{t_f} = target]`` with ``t_f = ceil(f R) - 1`` of that episode's own
+    reach ``R`` and ``g*`` the argmax of the window-2 sums (ties: the first object). Episode A
+    (R = 10, target 2) is read at steps 0, 2, 4, 7, 8; episode B (R = 4, target 1) at steps
+    0, 0, 1, 2, 3, and its steps after the reach point at object 0. Two of the readings
+    (A at 0.5, B at 0.75) come out the other way without the window."""
+    # (object, score) per step; every other score is 0
+    a = [(2, 0.6), (0, 1.0), (0, 1.0), (2, 1.5), (3, 0.4), (2, 1.0), (1, 1.0), (1, 1.0)]
+    a += [(2, 3.0), (0, 1.0)]
+    b = [(1, 1.0), (3, 2.0), (1, 0.5), (1, 3.0)] + [(0, 5.0)] * 6
+    scores = np.zeros((2, 10, 4))
+    for e, steps in enumerate((a, b)):
+        for t, (k, c) in enumerate(steps):
+            scores[e, t, k] = c
+    # window sums and g*: A  t0 {2: .6} 2; t2 {0: 2} 0; t4 {2: 1.5, 3: .4} 2; t7 {1: 2} 1;
+    # t8 {1: 1, 2: 3} 2.  B  t0 {1: 1} 1; t1 {1: 1, 3: 2} 3; t2 {3: 2, 1: .5} 3; t3 {1: 3.5} 1
+    want = {
+        "0.1": [True, True],
+        "0.25": [False, True],
+        "0.5": [True, False],
+        "0.75": [False, False],
+        "0.9": [True, True],
+    }
+    target, reach = np.array([2, 1]), np.array([10, 4])
+    ok = correct_at_fractions(scores, target, reach, 2)
+    assert {f: v.tolist() for f, v in ok.items()} == want
+    acc = intent_metrics(scores, target, reach, 2)["accuracy"]
+    assert acc == {"0.1": 1.0, "0.25": 0.5, "0.5": 0.5, "0.75": 0.0, "0.9": 1.0}

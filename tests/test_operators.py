@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from scipy import stats
 
 from sa_arm.constants import MAX_SPEED
 from sa_arm.errors import UnknownNameError
@@ -127,8 +128,63 @@ def test_corruptions(cls):
         assert np.all(cmds == cmds[0])
     else:
         assert np.all(np.linalg.norm(cmds, axis=-1) <= MAX_SPEED + 1e-12)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"probability must be in \[0, 1\], got 1.5"):
         cls(base, 1.5)
+
+
+class _Ramp:
+    """An inner operator whose command differs on every step and row: ``(0.001 (t + 1) + 0.1 i,
+    0)`` [m/s] on step ``t`` of row ``i`` (it ignores the view)."""
+
+    def reset(self, scenes, seeds):
+        self.n, self.t = len(seeds), 0
+
+    def act(self, view):
+        self.t += 1
+        vel = np.zeros((self.n, 2))
+        vel[:, 0] = 0.001 * self.t + 0.1 * np.arange(self.n)
+        return vel, np.zeros(self.n, dtype=bool)
+
+
+def test_noisy_random_command_is_uniform_in_direction_and_speed():
+    """The documented random command: a uniformly random direction at a speed uniform in
+    [0, MAX_SPEED], the two independent. At probability 1 every output is one; 16 x 300 of
+    them pass Kolmogorov-Smirnov tests against U(0, 1) of angle / 2 pi and speed / MAX_SPEED,
+    and the angle and speed are uncorrelated (fixed seeds: deterministic, no flakes)."""
+    n, steps = 16, 300
+    ops = Noisy(_Ramp(), 1.0)
+    ops.reset([None] * n, list(range(100, 100 + n)))
+    cmds = np.concatenate([ops.act(None)[0] for _ in range(steps)])
+    angle = np.mod(np.arctan2(cmds[:, 1], cmds[:, 0]), 2 * np.pi) / (2 * np.pi)
+    speed = np.linalg.norm(cmds, axis=-1) / MAX_SPEED
+    assert speed.max() <= 1.0 + 1e-12
+    assert stats.kstest(angle, "uniform").pvalue > 1e-3
+    assert stats.kstest(speed, "uniform").pvalue > 1e-3
+    assert abs(np.corrcoef(angle, speed)[0, 1]) < 0.05
+    # moments (standard errors ~0.01 and ~0.0015): a direction uniform over the whole circle
+    assert abs(np.mean(np.sin(2 * np.pi * angle))) < 0.05
+    assert abs(np.mean(np.cos(2 * np.pi * angle))) < 0.05
+    assert abs(np.mean(speed * MAX_SPEED) - MAX_SPEED / 2) < 0.01
+
+
+def test_laggy_and_noisy_corrupt_the_same_steps_of_the_same_seeds():
+    """Common random numbers (module docstring: one stream ``default_rng([seed, STREAM])`` for
+    both kinds): at the same probability and seeds, the steps where laggy's output differs from
+    the person's own command are exactly those where noisy's does. The inner command changes on
+    every step, so each corrupted step shows."""
+    n, steps, p = 6, 200, 0.3
+    seeds = list(range(40, 40 + n))
+    laggy, noisy, own = Laggy(_Ramp(), p), Noisy(_Ramp(), p), _Ramp()
+    for op in (laggy, noisy, own):
+        op.reset([None] * n, seeds)
+    hit_l, hit_n = [], []
+    for _ in range(steps):
+        o = own.act(None)[0]
+        hit_l.append(np.any(laggy.act(None)[0] != o, axis=-1))
+        hit_n.append(np.any(noisy.act(None)[0] != o, axis=-1))
+    hit_l, hit_n = np.array(hit_l), np.array(hit_n)
+    assert abs(hit_l.mean() - p) < 0.05  # 1,200 steps: binomial error ~0.013
+    np.testing.assert_array_equal(hit_l, hit_n)
 
 
 @pytest.mark.parametrize(("cls", "p"), [(Laggy, 0.3), (Noisy, 0.3)])

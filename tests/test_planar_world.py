@@ -100,6 +100,56 @@ def test_pick_and_place_phases():
     assert world.done[0] and world.outcome[0] == Outcome.SUCCESS
 
 
+@pytest.mark.parametrize(
+    ("start", "command", "normal"),
+    [
+        ((0.2, 0.03), (0.1, -0.2), 1),  # y = 0 edge
+        ((0.2, 0.37), (-0.1, 0.2), 1),  # y = 0.4 edge
+        ((0.03, 0.2), (-0.2, 0.1), 0),  # x = 0 edge
+        ((0.37, 0.2), (0.2, -0.1), 0),  # x = 0.4 edge
+    ],
+)
+def test_workspace_edge_stops_the_normal_velocity_component(start, command, normal):
+    """Module docstring: "The workspace edge stops the normal velocity component". Pushing
+    into an edge of the 0.4 m x 0.4 m workspace for 20 steps leaves the gripper on the edge
+    with a zero normal velocity, while the tangential component follows the command (the
+    first-order response has closed all but a negligible part of the error)."""
+    world = PlanarWorldBatch([simple_scene()])
+    world.position[:] = start
+    for _ in range(20):
+        world.step(np.array([command]), np.array([False]))
+    edge = 0.0 if command[normal] < 0 else 0.4
+    assert world.position[0, normal] == edge
+    assert world.velocity[0, normal] == 0.0
+    assert world.velocity[0, 1 - normal] == pytest.approx(command[1 - normal], abs=1e-3)
+
+
+def test_grasp_and_place_last_grasp_duration():
+    """GRASP_DURATION = 0.2 s = 4 steps of DT = 0.05 s, counting the step of the press: the
+    phase is GRASP (then PLACE) after the press and the next 2 steps, and CARRY (then SUCCESS)
+    after the 4th."""
+    assert GRASP_STEPS == 4  # 0.2 / 0.05
+    scene = simple_scene(target=1)
+    world = PlanarWorldBatch([scene])
+    world.position[:] = scene.objects[1]  # at rest over the target
+    still, press = np.zeros((1, 2)), np.array([True])
+    world.step(still, press)
+    for _ in range(2):
+        assert world.phase[0] == Phase.GRASP
+        world.step(still, ~press)
+    assert world.phase[0] == Phase.GRASP
+    world.step(still, ~press)
+    assert world.phase[0] == Phase.CARRY
+    drive_to(world, scene.place)
+    world.step(still, press)
+    for _ in range(2):
+        assert world.phase[0] == Phase.PLACE and not world.done[0]
+        world.step(still, ~press)
+    assert world.phase[0] == Phase.PLACE and not world.done[0]
+    world.step(still, ~press)
+    assert world.done[0] and world.outcome[0] == Outcome.SUCCESS
+
+
 def test_grasp_out_of_reach_does_nothing_and_wrong_object_fails():
     scene = simple_scene(target=1)
     world = PlanarWorldBatch([scene])
@@ -170,6 +220,32 @@ def test_gym_env_registered():
         np.array([0.1, 0.0, 0.0], dtype=np.float32)
     )
     assert obs.shape == env.observation_space.shape and reward == 0.0
+
+
+def test_gym_observation_layout_is_the_documented_one():
+    """``flatten_view``: position (2), velocity (2), time (1), phase (1), held (1), objects
+    (x, y, side) x 4, place (x, y, r), obstacles (3 x 6), start (2), float32. The values of a
+    known scene at reset, and after one step of vx = 0.1 m/s from rest: the first-order response
+    closes 1 - exp(-DT / 0.08) of the error (below the acceleration limit), the gripper moves by
+    v DT."""
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401  (registers the environments)
+
+    scene = simple_scene(obstacles=(Box((0.1, 0.15), (0.05, 0.01)),), target=1)
+    env = gym.make("sa_arm/PlanarPickPlace-v0").unwrapped
+    obs, _ = env.reset(options={"scene": scene})
+    assert obs.dtype == np.float32 and obs.shape == (42,)
+    f32 = np.float32
+    want = [0.1, 0.05, 0, 0, 0, 0, -1]  # position, velocity, time, phase REACH, nothing held
+    want += [0.1, 0.3, 0.04, 0.2, 0.3, 0.04, 0.3, 0.3, 0.04, 0.35, 0.2, 0.04]  # objects
+    want += [0.3, 0.08, 0.03]  # place and its radius
+    want += [1, 1, 0.1, 0.15, 0.05, 0.01] + [0] * 12  # one box, two empty slots
+    want += [0.1, 0.05]  # start
+    np.testing.assert_array_equal(obs, np.array(want, dtype=f32))
+    obs, *_ = env.step(np.array([0.1, 0.0, 0.0], dtype=np.float32))
+    vx = 0.1 * (1 - np.exp(-DT / 0.08))
+    np.testing.assert_allclose(obs[:5], [0.1 + vx * DT, 0.05, vx, 0, DT], rtol=1e-6, atol=1e-7)
 
 
 @pytest.mark.parametrize(
