@@ -151,6 +151,11 @@ def checked_operator(obj: object, spec: str) -> Operator:
     Raises:
         OperatorError: names the factory and what the object it returned lacks.
     """
+    if isinstance(obj, type):
+        raise OperatorError(
+            f"--operator {spec}: the factory returned the class {obj.__name__}, not an "
+            f"instance; return {obj.__name__}(...)"
+        )
     missing = [f"{m}()" for m in ("reset", "act") if not callable(getattr(obj, m, None))]
     if missing:
         raise OperatorError(
@@ -388,13 +393,30 @@ class _Recorder:
 
 
 def describe_operator(operators: Any, i: int) -> dict[str, Any]:
+    """Parameters of row ``i``'s operator: a batch's ``describe(i)``, else ``describe()``.
+
+    Raises:
+        OperatorError: a ``describe`` returned something other than a dict.
+    """
+    from sa_arm.operators.base import described
+
     fn = getattr(operators, "describe", None)
-    if callable(fn):
-        try:
-            return dict(fn(i))
-        except TypeError:
-            pass
+    if callable(fn) and _takes_row(fn):
+        return described(fn(i), f"{type(operators).__name__}.describe({i})")
     return describe(operators)
+
+
+def _takes_row(fn: Any) -> bool:
+    """Whether ``fn`` can be called with one positional argument (a batch row)."""
+    import inspect
+
+    try:
+        inspect.signature(fn).bind(0)
+    except TypeError:
+        return False
+    except ValueError:  # no signature (a builtin): try it
+        return True
+    return True
 
 
 # --- running many ------------------------------------------------------------------------------

@@ -50,3 +50,42 @@ class Raises:
 
 def raises(seed: int) -> Raises:
     return Raises()
+
+
+class Returns:
+    """An operator whose ``act`` returns ``value`` (set per factory below)."""
+
+    value: object = None
+    params: object = None
+
+    def reset(self, scene):
+        pass
+
+    def act(self, view):
+        return self.value
+
+    def describe(self):
+        return self.params if self.params is not None else {"gain": 1.0}
+
+
+def _returning(value=None, params=None):
+    def factory(seed: int) -> Returns:
+        op = Returns()
+        op.value, op.params = value, params
+        return op
+
+    return factory
+
+
+act_none = _returning(None)
+act_scalar = _returning(0.3)
+act_one_element = _returning((np.zeros(2),))
+act_dict = _returning({"velocity": np.zeros(2), "grasp": False})
+grasp_two = _returning((np.zeros(2), np.array([True, False])))
+grasp_text = _returning((np.zeros(2), "False"))
+describe_list = _returning(OperatorCommand(np.zeros(2), False), params=[1, 2])
+
+
+def the_class(seed: int) -> type:
+    """A factory that returns its class, not an instance (``reset`` and ``act`` exist)."""
+    return Returns

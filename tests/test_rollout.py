@@ -102,6 +102,39 @@ def test_a_factory_that_returns_no_operator_is_named(factory, message):
         run_rollouts(make_jobs("planar", "direct", specs(2), op), backend="serial", progress=False)
 
 
+@pytest.mark.parametrize(
+    ("factory", "message"),
+    [
+        ("act_none", r"a_u: Returns.act must return \(velocity, grasp\), got NoneType"),
+        ("act_scalar", r"a_u: Returns.act must return \(velocity, grasp\), got float 0.3"),
+        ("act_one_element", r"Returns.act must return \(velocity, grasp\), got tuple"),
+        ("act_dict", r"Returns.act must return \(velocity, grasp\), got dict"),
+        ("grasp_two", r"a_u: grasp must be one bool, got ndarray of shape \(2,\)"),
+        ("grasp_text", r"a_u: grasp must be one bool, got str"),  # bool("False") is True
+    ],
+)
+def test_a_malformed_operator_command_is_named(factory, message):
+    """Not a (velocity, grasp) pair, or a grasp that is not one bool: named, not a crash."""
+    op = OperatorSpec(factory=f"_bad_operator:{factory}")
+    with pytest.raises(InvalidCommandError, match=message):
+        run_rollouts(make_jobs("planar", "direct", specs(1), op), backend="serial", progress=False)
+
+
+def test_a_factory_returning_a_class_or_a_describe_returning_a_list_is_named():
+    from sa_arm.errors import OperatorError
+
+    op = OperatorSpec(factory="_bad_operator:the_class")
+    with pytest.raises(OperatorError, match=r"returned the class Returns, not an instance"):
+        run_rollouts(make_jobs("planar", "direct", specs(1), op), backend="serial", progress=False)
+    op = OperatorSpec(factory="_bad_operator:describe_list")
+    with pytest.raises(OperatorError, match=r"Returns.describe\(\) returned a list; expected a"):
+        run_rollouts(
+            make_jobs("planar", "direct", specs(1), op, max_steps=3),
+            backend="serial",
+            progress=False,
+        )
+
+
 def test_a_factory_that_fails_is_named_with_its_seed():
     from sa_arm.errors import OperatorError
 

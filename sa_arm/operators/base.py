@@ -38,12 +38,12 @@ What a plugged-in operator must know:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from sa_arm.errors import InvalidCommandError
+from sa_arm.errors import InvalidCommandError, OperatorError
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import PlanarView
 
@@ -85,8 +85,22 @@ def describe(operator: object) -> dict[str, Any]:
     """Parameters of an operator for episode records (``describe()`` if it has one)."""
     fn = getattr(operator, "describe", None)
     if callable(fn):
-        return dict(fn())
+        return described(fn(), f"{type(operator).__name__}.describe()")
     return {"class": f"{type(operator).__module__}.{type(operator).__qualname__}"}
+
+
+def described(params: object, where: str) -> dict[str, Any]:
+    """``params`` (what a ``describe`` returned) as a dict, or an error naming ``where``.
+
+    Raises:
+        OperatorError: ``params`` is not a mapping.
+    """
+    if not isinstance(params, Mapping):
+        raise OperatorError(
+            f"{where} returned a {type(params).__name__}; expected a dict of the operator's "
+            "parameters (JSON-able values)"
+        )
+    return dict(params)
 
 
 def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
@@ -99,7 +113,29 @@ def validate_command(velocity: object, grasp: object, field: str = "a_u") -> Ope
         raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
-    return OperatorCommand(v, bool(grasp))
+    g = np.asarray(grasp)
+    if g.size != 1 or g.dtype.kind not in "biuf":
+        raise InvalidCommandError(
+            f"{field}: grasp must be one bool, got {type(grasp).__name__} of shape {g.shape}"
+        )
+    return OperatorCommand(v, bool(g.reshape(())))
+
+
+def validated_act(cmd: object, who: str) -> OperatorCommand:
+    """What ``who.act`` returned, checked: a ``(velocity, grasp)`` pair (:func:`validate_command`).
+
+    Raises:
+        InvalidCommandError: not a pair, or a malformed velocity or grasp; names ``who``.
+    """
+    try:
+        if isinstance(cmd, str | bytes | Mapping) or len(cmd) != 2:  # type: ignore[arg-type]
+            raise TypeError
+        velocity, grasp = cmd[0], cmd[1]  # type: ignore[index]
+    except TypeError:
+        raise InvalidCommandError(
+            f"a_u: {who}.act must return (velocity, grasp), got {type(cmd).__name__} {cmd!r:.80}"
+        ) from None
+    return validate_command(velocity, grasp, field="a_u")
 
 
 class BatchOfOperators:
@@ -126,7 +162,7 @@ class BatchOfOperators:
             row = view.row(i)
             cmd = op.act(row)
             try:
-                checked = validate_command(cmd[0], cmd[1], field="a_u")
+                checked = validated_act(cmd, type(op).__name__)
             except InvalidCommandError as exc:
                 where = f"{type(op).__name__}.act, batch row {i}, t = {float(row.time):.2f} s"
                 raise InvalidCommandError(f"{exc} (returned by {where})") from None

@@ -23,7 +23,7 @@ import numpy as np
 from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode, check_mode
-from sa_arm.operators.base import Operator, OperatorCommand, validate_command
+from sa_arm.operators.base import Operator, OperatorCommand, validated_act
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
@@ -198,7 +198,7 @@ def run_episode(
     steps, result = 0, None
     while True:
         cmd = operator.act(view)
-        checked = validate_command(cmd[0], cmd[1])
+        checked = validated_act(cmd, type(operator).__name__)
         networks_view = PlanarView.stack([assistance_view(world, view)])
         out = assist.step(networks_view, checked.velocity[None, :])
         press = checked.grasp or bool(out.grasp is not None and out.grasp[0])
