@@ -416,6 +416,7 @@ def test_an_expert_dataset_given_for_episodes_is_named(tmp_path: Path) -> None:
     ("attr", "value", "expected"),
     [
         ("env_args", "{not json", "env_args'] is not JSON"),
+        ("env_args", "[1, 2]", r"env_args'\] is a JSON list, not an object"),
         ("format_version", 99, "format_version 99"),
     ],
 )

@@ -245,3 +245,31 @@ def test_collect_writes_one_mask_per_participant(episodes: str) -> None:
     assert set(masks) == set(people.values()) and len(masks) > 1
     for who, names in masks.items():
         assert sorted(names) == sorted(n for n, p in people.items() if p == who)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda a: a.__delitem__("scene"), r"episode demo_1: missing attrs \['scene'\]"),
+        (lambda a: a.__setitem__("scene", "[1, 2]"), r"demo_1: attr 'scene': expected a JSON obj"),
+        (lambda a: a.__setitem__("scene", "{}"), r"demo_1: attr 'scene': scene version"),
+    ],
+)
+def test_a_malformed_episode_scene_is_named_with_the_file_and_episode(
+    episodes: str, tmp_path, edit, message
+) -> None:
+    """What ``train intent`` reads of each episode's attributes is checked like ``load``."""
+    import shutil
+
+    import h5py
+
+    from sa_arm.data.errors import EpisodeError
+    from sa_arm.errors import SceneError
+
+    bad = tmp_path / "bad.h5"
+    shutil.copy(episodes, bad)
+    with h5py.File(bad, "a") as f:
+        edit(f["data/demo_1"].attrs)
+    with pytest.raises((EpisodeError, SceneError), match=message) as info:
+        load_sequences(bad)
+    assert str(bad) in str(info.value)

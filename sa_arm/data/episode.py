@@ -121,7 +121,7 @@ class Episode:
     # --- validation -------------------------------------------------------------------------
     def problems(self) -> list[str]:
         """Everything about this episode that does not follow the schema (empty if valid)."""
-        return _step_problems(self.steps) + _attr_problems(self.attrs, self.num_samples)
+        return _step_problems(self.steps) + attr_problems(self.attrs, self.num_samples)
 
     def validate(self, *, name: str | None = None) -> None:
         """Raise if the episode does not follow the schema.
@@ -261,7 +261,9 @@ def _first_drop(t: np.ndarray) -> int:
     return int(np.argmax(np.diff(t) <= 0)) + 1
 
 
-def _attr_problems(attrs: Mapping[str, Any], n: int) -> list[str]:
+def attr_problems(attrs: Mapping[str, Any], n: int | None) -> list[str]:
+    """What about an episode's attributes does not follow the schema (``n``: its data's
+    rows; ``None`` skips that check)."""
     problems: list[str] = []
     missing = [k for k in EPISODE_ATTRS if k != "num_samples" and k not in attrs]
     if missing:
@@ -269,7 +271,7 @@ def _attr_problems(attrs: Mapping[str, Any], n: int) -> list[str]:
     for k, v in attrs.items():
         spec = EPISODE_ATTRS.get(k)
         if k == "num_samples":
-            if v != n:
+            if n is not None and v != n:
                 problems.append(f"attr 'num_samples': {v!r}, but the data has {n} rows")
         elif spec is not None and spec.kind is dict:
             if not isinstance(v, dict):

@@ -67,7 +67,8 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
     """Validated ``/data`` attributes: env_args (parsed dict), total, format_version, version.
 
     Raises:
-        DataFileError: no ``/data`` group, a missing attribute, bad JSON or a newer format.
+        DataFileError: no ``/data`` group, a missing attribute, bad JSON (or env_args that is
+            not a JSON object) or a newer format.
     """
     try:
         present = DATA_GROUP in f
@@ -92,6 +93,9 @@ def read_file_attrs(f: h5py.File, path: PathLike) -> dict[str, Any]:
         raw["env_args"] = json.loads(raw["env_args"])
     except (TypeError, json.JSONDecodeError) as exc:
         raise file_error(path, f"/{DATA_GROUP}.attrs['env_args'] is not JSON: {exc}") from None
+    if not isinstance(raw["env_args"], dict):
+        kind = type(raw["env_args"]).__name__
+        raise file_error(path, f"/{DATA_GROUP}.attrs['env_args'] is a JSON {kind}, not an object")
     version = raw["format_version"]
     if type(version) is not int or not 1 <= version <= FORMAT_VERSION:
         raise file_error(

@@ -12,7 +12,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from sa_arm.data.episode import Episode, field_problems
+from sa_arm.data.episode import Episode, attr_problems, field_problems
 from sa_arm.data.errors import EpisodeError, Problem, file_error
 from sa_arm.data.layout import (
     PathLike,
@@ -153,7 +153,14 @@ class EpisodeFile:
         return g
 
     def episode_attrs(self, name_or_index: str | int) -> dict[str, Any]:
-        """An episode's attributes without reading its data (scene/operator parsed)."""
+        """An episode's attributes without reading its data (scene/operator parsed), checked
+        against the schema as :meth:`load` checks them (the row count against the data is
+        left to :meth:`load` and :meth:`field`).
+
+        Raises:
+            EpisodeError: unreadable attributes, or ones that do not follow the schema (a
+                missing ``scene``, a ``scene`` that is not a JSON object, ...).
+        """
         name = self.name_of(name_or_index)
         try:
             attrs = read_episode_attrs(self._group(name))
@@ -162,6 +169,11 @@ class EpisodeFile:
                     attrs[k] = json.loads(attrs[k])
         except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise EpisodeError([f"attrs unreadable: {exc}"], path=self.path, episode=name) from None
+        problems = attr_problems(attrs, attrs.get("num_samples"))
+        if "num_samples" not in attrs:
+            problems.append("missing attr 'num_samples'")
+        if problems:
+            raise EpisodeError(problems, path=self.path, episode=name)
         return attrs
 
     def items(

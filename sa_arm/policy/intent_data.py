@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm.constants import MAX_OBSTACLES, N_OBJECTS
+from sa_arm.errors import SceneError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import Phase
@@ -155,15 +156,23 @@ def load_sequences(path: str | os.PathLike[str]) -> IntentSequences:
     Raises:
         sa_arm.errors.DataFileError: the file is missing or malformed.
         sa_arm.data.errors.EpisodeError: an episode does not follow the schema.
+        SceneError: an episode's scene is malformed (names the file and the episode).
     """
     from sa_arm.data import EpisodeFile
 
     with EpisodeFile(path) as f:
         fields = {k: f.field(k) for k in STEP_KEYS}
         attrs = [f.episode_attrs(i) for i in range(len(f))]
+        names = list(f.names)
+    scenes = []
+    for name, a in zip(names, attrs):
+        try:
+            scenes.append(Scene.from_dict(a["scene"]))
+        except (SceneError, TypeError, ValueError, KeyError) as exc:
+            raise SceneError(f"{path}: episode {name}: attr 'scene': {exc}") from None
     steps = [{k: fields[k][i] for k in STEP_KEYS} for i in range(len(attrs))]
     people = [a.get("participant", "") for a in attrs]
-    return from_episodes(steps, [a["scene"] for a in attrs], people)
+    return from_episodes(steps, scenes, people)
 
 
 def episode_modes(path: str | os.PathLike[str]) -> dict[str, int]:
