@@ -36,6 +36,10 @@ OBJECT_SIDE_RANGE: tuple[float, float] = (0.03, 0.05)
 PLACE_RADIUS: float = 0.03
 """Radius of the place location [m]: releasing the object within it completes the task."""
 
+MAX_PLACE_RADIUS: float = 0.5 * min(WORKSPACE_SIZE)
+"""Largest place radius a scene may have [m] (0.2): a wider place location would take in
+most of the workspace, so releasing anywhere would count as placing."""
+
 STILL_RADIUS: float = 0.005
 """The gripper counts as still while it stays within this distance of where it stopped [m]
 (:class:`sa_arm.stillness.Stillness`: the rollouts' ``still_time_at_end``, the override's

@@ -26,6 +26,7 @@ import numpy as np
 from sa_arm.atomic import write_text
 from sa_arm.constants import (
     MAX_OBSTACLES,
+    MAX_PLACE_RADIUS,
     N_OBJECTS,
     OBJECT_SIDE_RANGE,
     PLACE_RADIUS,
@@ -123,12 +124,25 @@ class Scene:
         object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
         object.__setattr__(self, "workspace", tuple(float(w) for w in self.workspace))
+        if len(self.workspace) != 2:
+            raise SceneError(f"workspace: expected (width, height) [m], got {self.workspace}")
         if objects.shape != (N_OBJECTS, 2):
             raise SceneError(f"objects: expected shape ({N_OBJECTS}, 2), got {objects.shape}")
-        if sides.shape != (N_OBJECTS,) or np.any(sides <= 0):
-            raise SceneError(f"object_sides: expected {N_OBJECTS} positive sides, got {sides}")
-        if not 0 <= int(self.target) < N_OBJECTS:
-            raise SceneError(f"target: expected an index in [0, {N_OBJECTS}), got {self.target}")
+        if sides.shape != (N_OBJECTS,) or not np.all(np.isfinite(sides) & (sides > 0)):
+            raise SceneError(
+                f"object_sides: expected {N_OBJECTS} finite positive sides, got {sides}"
+            )
+        t = self.target
+        if isinstance(t, bool) or not isinstance(t, int | np.integer | float | np.floating):
+            raise SceneError(f"target: expected an object index, got {t!r}")
+        if not (float(t).is_integer() and 0 <= int(t) < N_OBJECTS):
+            raise SceneError(f"target: expected an index in [0, {N_OBJECTS}), got {t}")
+        object.__setattr__(self, "target", int(t))
+        r = float(self.place_radius)
+        if not (math.isfinite(r) and 0 < r <= MAX_PLACE_RADIUS):
+            raise SceneError(
+                f"place_radius: expected a radius in (0, {MAX_PLACE_RADIUS}] m, got {r}"
+            )
         if len(self.obstacles) > MAX_OBSTACLES:
             raise SceneError(
                 f"obstacles: at most {MAX_OBSTACLES} are supported, got {len(self.obstacles)}"
@@ -227,7 +241,7 @@ class Scene:
         return cls(
             objects=np.asarray(d["objects"], dtype=float),
             object_sides=np.asarray(d["object_sides"], dtype=float),
-            target=int(d["target"]),
+            target=d["target"],  # checked integral in __post_init__ (2.9 is refused, not 2)
             place=np.asarray(d["place"], dtype=float),
             start=np.asarray(d["start"], dtype=float),
             obstacles=tuple(obstacles),
@@ -389,10 +403,13 @@ def load_scene_set(path: str | os.PathLike[str]) -> list[Scene]:
     if not isinstance(payload, dict) or "scenes" not in payload:
         raise SceneError(f"{path}: expected an object with a 'scenes' list")
     scenes = []
+    if not isinstance(payload["scenes"], list):
+        kind = type(payload["scenes"]).__name__
+        raise SceneError(f"{path}: 'scenes' is a {kind}, expected a list of scenes")
     for i, d in enumerate(payload["scenes"]):
         try:
             scenes.append(Scene.from_dict(d))
-        except SceneError as exc:
+        except (TypeError, ValueError, KeyError) as exc:  # SceneError is a ValueError
             raise SceneError(f"{path}: scene {i}: {exc}") from None
     return scenes
 

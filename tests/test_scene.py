@@ -96,6 +96,41 @@ def test_malformed_obstacles_are_named_on_load(field, value, message):
         Scene.from_dict(d)
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("object_sides", [float("nan")] * 4, r"object_sides: expected 4 finite positive sides"),
+        ("object_sides", [0.04, 0.04, 0.0, 0.04], r"object_sides: expected 4 finite positive"),
+        ("place_radius", float("nan"), r"place_radius: expected a radius in \(0, 0.2\] m"),
+        ("place_radius", -0.03, r"place_radius: expected a radius in \(0, 0.2\] m, got -0.03"),
+        ("place_radius", 1e9, r"place_radius: .* got 1000000000.0"),  # placing anywhere
+        ("target", 2.9, r"target: expected an index in \[0, 4\), got 2.9"),  # not 2
+        ("target", True, r"target: expected an object index, got True"),
+        ("target", 4, r"target: expected an index in \[0, 4\), got 4"),
+        ("workspace", [0.4], r"workspace: expected \(width, height\)"),
+    ],
+)
+def test_impossible_scenes_are_refused_naming_the_field(field, value, message):
+    """Values that would make a run silently meaningless (a negative place radius: every
+    episode times out; a huge one: every release succeeds) or blame the operator (NaN sides
+    gave NaN commands) are refused."""
+    d = sample_scene("open", 1).to_dict()
+    d[field] = value
+    with pytest.raises(SceneError, match=message):
+        Scene.from_dict(d)
+
+
+def test_a_scene_set_whose_scenes_are_not_a_list_is_named(tmp_path):
+    path = tmp_path / "set.json"
+    for scenes, kind in ((5, "int"), ("abc", "str")):
+        path.write_text(json.dumps({"scenes": scenes}))
+        with pytest.raises(SceneError, match=rf"set.json: 'scenes' is a {kind}, expected a list"):
+            load_scene_set(path)
+    path.write_text(json.dumps({"scenes": [sample_scene("open", 1).to_dict(), [1, 2]]}))
+    with pytest.raises(SceneError, match=r"set.json: scene 1: "):
+        load_scene_set(path)
+
+
 def test_scene_set_file_round_trip(tmp_path):
     scenes = sample_scenes("obstacles", 4, 2)
     save_scene_set(tmp_path / "s.json", scenes)
