@@ -129,21 +129,35 @@ def _cached(
 
     A reused payload is recomputed if its ``config`` records another value of a key in
     ``expect`` (e.g. ``--episodes``): ``--reuse`` never mixes runs of other sizes into one
-    report.
+    report. A file that is not a JSON object with a ``config`` (emptied or edited
+    by hand) is recomputed too, and the reason printed.
     """
     if reuse and path.exists():
-        payload = json.loads(path.read_text())
-        config = payload.get("config", {}) if isinstance(payload, dict) else {}
-        stale = {
-            k: (config[k], v) for k, v in (expect or {}).items() if k in config and config[k] != v
-        }
-        if not stale:
-            return payload
-        changes = ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in stale.items())
-        print(
-            f"sa-arm report: {path} was made with other settings ({changes}); recomputing",
-            file=sys.stderr,
-        )
+        try:
+            payload = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            payload, why = None, f"not JSON ({exc})"
+        else:
+            why = "" if isinstance(payload, dict) else f"a JSON {type(payload).__name__}"
+        config = payload.get("config") if isinstance(payload, dict) else None
+        if not why and not isinstance(config, dict):
+            why = "no 'config' object (not a result of sa-arm report)"
+        if why:
+            print(f"sa-arm report: {path} is {why}; recomputing it", file=sys.stderr)
+        else:
+            assert isinstance(config, dict) and isinstance(payload, dict)
+            stale = {
+                k: (config[k], v)
+                for k, v in (expect or {}).items()
+                if k in config and config[k] != v
+            }
+            if not stale:
+                return payload
+            changes = ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in stale.items())
+            print(
+                f"sa-arm report: {path} was made with other settings ({changes}); recomputing",
+                file=sys.stderr,
+            )
     payload = make()
     write_json(path, payload)
     return json.loads(path.read_text())

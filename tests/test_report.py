@@ -138,3 +138,23 @@ def test_e3_runs_every_round_on_the_same_episodes_and_shows_the_longest_wrong_on
         assert 0.0 <= st["alpha_right_mean"] <= 1.0
     note = e3_note(study)
     assert "| learned@1 |" in note and "| learned@4 |" in note
+
+
+@pytest.mark.parametrize(
+    ("text", "why"),
+    [
+        ("", "is not JSON"),
+        ("[1, 2]", "is a JSON list"),
+        ("{}", "is no 'config' object"),
+    ],
+)
+def test_reuse_recomputes_a_file_that_is_not_a_result(tmp_path, capsys, text, why) -> None:
+    """An emptied or hand-edited cached file is named and recomputed, not a crash later."""
+    from sa_arm.report import _cached
+
+    path = tmp_path / "e1_open.json"
+    path.write_text(text)
+    fresh = _cached(path, True, lambda: {"config": {"episodes": 6}, "results": ["new"]})
+    assert fresh["results"] == ["new"]
+    assert f"e1_open.json {why}" in capsys.readouterr().err
+    assert json.loads(path.read_text())["results"] == ["new"]
