@@ -172,3 +172,30 @@ def test_blends_refuse_an_alpha_outside_0_1_or_a_command_that_is_not_2d(blend):
     with pytest.raises(InvalidCommandError, match="a_u"):
         blend(np.float64(1.0), a_r, 0.5)
     np.testing.assert_allclose(blend(a_u, a_r, 0.0), a_u, atol=1e-15)  # the bounds are allowed
+
+
+@pytest.mark.parametrize("blend", [linear_blend, geometric_blend])
+def test_blends_refuse_non_finite_commands_and_batches_that_do_not_broadcast(blend):
+    """inf in a command gave inf (linear) or NaN (geometric); mismatched batches a numpy error."""
+    from sa_arm.errors import InvalidCommandError
+
+    with pytest.raises(InvalidCommandError, match=r"a_u: contains NaN or inf"):
+        blend([np.inf, 0.0], [0.1, 0.0], 0.5)
+    with pytest.raises(InvalidCommandError, match=r"a_r: contains NaN or inf"):
+        blend([0.1, 0.0], [np.nan, 0.0], 0.5)
+    with pytest.raises(InvalidCommandError, match=r"a_u \(3, 2\), a_r \(2, 2\) .* broadcast"):
+        blend(np.ones((3, 2)), np.ones((2, 2)), 0.5)
+
+
+def test_hindsight_alpha_refuses_commands_that_are_not_planar():
+    """A (3,) command silently gave (0, False); a scalar an IndexError."""
+    from sa_arm.errors import InvalidCommandError
+    from sa_arm.policy.hindsight import hindsight_alpha_linear
+
+    for fn in (hindsight_alpha, hindsight_alpha_linear):
+        with pytest.raises(InvalidCommandError, match=r"a_u: expected shape .*, got \(3,\)"):
+            fn([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0])
+        with pytest.raises(InvalidCommandError, match=r"a_h: expected shape .*, got \(\)"):
+            fn([1.0, 0.0], [0.0, 1.0], 3.0)
+        with pytest.raises(InvalidCommandError, match=r"do not broadcast"):
+            fn(np.ones((3, 2)), np.ones((2, 2)), np.ones((3, 2)))

@@ -462,3 +462,27 @@ def test_live_goal_is_the_argmax_of_the_last_k_scores(b: int) -> None:
         np.testing.assert_array_equal(out.g_star, np.argmax(sums, axis=1))
         np.testing.assert_allclose(out.confidence, sums.max(1) / sums.sum(1), rtol=1e-6)
         np.testing.assert_allclose(pred.window_sums, sums, rtol=1e-6)
+
+
+def test_predictor_step_names_wrong_shapes_held_and_sides() -> None:
+    """Wrong shapes were numpy's reshape error; held 7 was accepted and changed the scores;
+    NaN or negative sides gave all-zero scores."""
+    pred = IntentPredictor(_random_net())
+    pred.reset(1)
+    p = np.array([[0.1, 0.1]])
+    objects = np.array([[[0.1, 0.3], [0.2, 0.3], [0.3, 0.3], [0.3, 0.1]]])
+    good = dict(
+        position=p, velocity=p * 0, a_u=p * 0, objects=objects, place=np.array([[0.2, 0.05]])
+    )
+    with pytest.raises(InvalidCommandError, match=r"objects: expected shape \(1, 4, 2\), got \(3,"):
+        pred.step(**{**good, "objects": objects[0, :3]})
+    with pytest.raises(InvalidCommandError, match=r"held: expected -1 \(none\) or 0..3, got \[7\]"):
+        pred.step(**good, held=np.array([7]))
+    for sides in ([[np.nan] * 4], [[0.04, -0.04, 0.04, 0.04]]):
+        with pytest.raises(InvalidCommandError, match=r"object_sides: expected finite sides > 0"):
+            pred.step(**good, object_sides=np.array(sides))
+    with pytest.raises(InvalidCommandError, match=r"velocity: expected shape \(1, 2\), got a str"):
+        pred.step(**{**good, "velocity": "fast"})
+    assert pred.step(**good, held=np.array([-1])).scores.shape == (1, 4)
+    with pytest.raises(ValueError, match=r"n: expected at least 1 episode, got 0"):
+        pred.reset(0)

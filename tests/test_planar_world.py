@@ -348,3 +348,24 @@ def test_a_time_limit_below_one_step_is_refused() -> None:
             PlanarWorldBatch([sample_scene("open", 0)], max_steps=bad)
         with pytest.raises(ValueError, match="max_steps: expected at least 1"):
             PlanarWorld(max_steps=bad)
+
+
+@pytest.mark.parametrize("make", [PlanarWorld, "arm"])
+def test_a_world_refuses_a_scene_that_is_not_one_and_a_grasp_of_many_values(make):
+    """``reset("open")`` was an AttributeError; an array grasp numpy's ambiguous truth value."""
+    if make == "arm":
+        from sa_arm.worlds.arm.world import ArmWorld
+
+        make = ArmWorld
+    world = make()
+    for bad in ("open", sample_scene("open", 0).to_dict(), None):
+        with pytest.raises(TypeError, match=r"scene: expected a sa_arm.scene.Scene, got "):
+            world.reset(bad)
+    world.reset(sample_scene("open", 0))
+    with pytest.raises(InvalidCommandError, match=r"grasp: expected one bool, got ndarray of sh"):
+        world.step(np.zeros(2), np.array([True, False]))
+    with pytest.raises(InvalidCommandError, match=r"grasp: expected one bool, got str"):
+        world.step(np.zeros(2), "False")
+    assert world.step(np.zeros(2), np.bool_(False)).done is False  # numpy bools are bools
+    with pytest.raises(TypeError, match=r"scene: expected a sa_arm.scene.Scene, got dict"):
+        PlanarWorldBatch([sample_scene("open", 0).to_dict()])

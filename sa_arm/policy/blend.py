@@ -27,8 +27,8 @@ def _checked(
     """The blend's inputs as float arrays; commands (..., 2) and alpha in [0, 1], or an error.
 
     Raises:
-        InvalidCommandError: a command is not (..., 2), or alpha is NaN or outside [0, 1]
-            (naming the input).
+        InvalidCommandError: a command is not (..., 2) or holds NaN or inf, alpha is NaN or
+            outside [0, 1], or the batch shapes do not broadcast (naming the input).
     """
     u = np.asarray(a_u, dtype=float)
     r = np.asarray(a_r, dtype=float)
@@ -36,8 +36,16 @@ def _checked(
     for name, x in (("a_u", u), ("a_r", r)):
         if x.ndim == 0 or x.shape[-1] != 2:
             raise InvalidCommandError(f"{name}: expected shape (..., 2), got {x.shape}")
+        if not np.isfinite(x).all():
+            raise InvalidCommandError(f"{name}: contains NaN or inf")
     if a.size and not (float(a.min()) >= 0.0 and float(a.max()) <= 1.0):  # False for NaN
         raise InvalidCommandError(f"alpha: expected values in [0, 1], got {a.min()} .. {a.max()}")
+    try:
+        np.broadcast_shapes(u.shape, r.shape, (*a.shape, 1))
+    except ValueError:
+        raise InvalidCommandError(
+            f"a_u {u.shape}, a_r {r.shape} and alpha {a.shape}: batch shapes do not broadcast"
+        ) from None
     return u, r, a
 
 

@@ -104,6 +104,20 @@ class IntentStep:
     heatmap: np.ndarray | None = None
 
 
+def _rows(value: Any, field: str, shape: tuple[int, ...], dtype: type = float) -> np.ndarray:
+    """``value`` as an array of ``shape`` (-1: any rows), or an error naming ``field``.
+
+    Raises:
+        InvalidCommandError: not numeric, or not of that shape.
+    """
+    try:
+        return np.asarray(value, dtype=dtype).reshape(shape)
+    except (TypeError, ValueError):
+        got = np.shape(value) if not isinstance(value, str) else "a str"
+        want = tuple("N" if k == -1 else k for k in shape)
+        raise InvalidCommandError(f"{field}: expected shape {want}, got {got}") from None
+
+
 class IntentPredictor:
     """Stateful, batched intent inference (numpy) from an :class:`IntentNet`.
 
@@ -176,7 +190,13 @@ class IntentPredictor:
             )
 
     def reset(self, n: int) -> None:
-        """Start ``n`` episodes (zero LSTM state, empty score window)."""
+        """Start ``n`` episodes (zero LSTM state, empty score window).
+
+        Raises:
+            ValueError: ``n`` below 1.
+        """
+        if int(n) < 1:
+            raise ValueError(f"n: expected at least 1 episode, got {n}")
         self.n = int(n)
         if self.n == 1:  # the one-episode kernel's own buffers
             self.h, self.c = self._one.reset()
@@ -223,27 +243,31 @@ class IntentPredictor:
         Raises:
             InvalidCommandError: a batch other than :meth:`reset`'s, wrong shapes, NaN / inf.
         """
-        p = np.asarray(position, dtype=float).reshape(-1, 2)
+        p = _rows(position, "position", (-1, 2))
         n = len(p)
         if n != self.n:
             raise InvalidCommandError(f"position: {n} rows, but reset() started {self.n} episodes")
-        obj = np.asarray(objects, dtype=float).reshape(n, N_OBJECTS, 2)
+        obj = _rows(objects, "objects", (n, N_OBJECTS, 2))
         if obstacles is None:
             obs = np.zeros((n, MAX_OBSTACLES, OBSTACLE_FEATURES))
         else:
-            obs = np.asarray(obstacles, dtype=float).reshape(n, MAX_OBSTACLES, OBSTACLE_FEATURES)
-        hl = np.full(n, -1) if held is None else np.asarray(held).reshape(n)
+            obs = _rows(obstacles, "obstacles", (n, MAX_OBSTACLES, OBSTACLE_FEATURES))
+        hl = np.full(n, -1) if held is None else _rows(held, "held", (n,), int)
         if self.t == 0:
             self.start = p.copy()
-        place_ = np.asarray(place, float).reshape(n, 2)
-        vel = np.asarray(velocity, float).reshape(n, 2)
-        u = np.asarray(a_u, float).reshape(n, 2)
+        place_ = _rows(place, "place", (n, 2))
+        vel = _rows(velocity, "velocity", (n, 2))
+        u = _rows(a_u, "a_u", (n, 2))
         sides = (
             np.full((n, N_OBJECTS), DEFAULT_SIDE)
             if object_sides is None
-            else np.asarray(object_sides, float).reshape(n, N_OBJECTS)
+            else _rows(object_sides, "object_sides", (n, N_OBJECTS))
         )
+        if hl.min() < -1 or hl.max() >= N_OBJECTS:
+            raise InvalidCommandError(f"held: expected -1 (none) or 0..3, got {hl.tolist()}")
         key = (obj.tobytes(), sides.tobytes(), place_.tobytes())
+        if key != self._mask_key and not (np.isfinite(sides).all() and (sides > 0).all()):
+            raise InvalidCommandError(f"object_sides: expected finite sides > 0 m, got {sides}")
         if n == 1:
             row = self._features_row(p, vel, u, obj, place_, hl, obs)
             if key != self._mask_key:  # objects only move when held

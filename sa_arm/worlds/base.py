@@ -17,6 +17,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from sa_arm.errors import InvalidCommandError
 from sa_arm.scene import Scene
 
 
@@ -25,6 +26,31 @@ def check_max_steps(max_steps: int) -> int:
     if int(max_steps) < 1:
         raise ValueError(f"max_steps: expected at least 1, got {max_steps}")
     return int(max_steps)
+
+
+def check_scene(scene: object) -> Scene:
+    """``scene`` if it is a :class:`~sa_arm.scene.Scene`, else a TypeError naming its type
+    (a family name or a scene's dict: sample or load it first)."""
+    if not isinstance(scene, Scene):
+        raise TypeError(
+            f"scene: expected a sa_arm.scene.Scene, got {type(scene).__name__} {scene!r:.60} "
+            "(sample_scene(family, seed) or Scene.from_dict(d) makes one)"
+        )
+    return scene
+
+
+def check_grasp(grasp: object) -> bool:
+    """One grasp-button flag as a bool, or an error naming its shape or type.
+
+    Raises:
+        InvalidCommandError: an array of more than one value, or not a number or bool.
+    """
+    g = np.asarray(grasp)
+    if g.size != 1 or g.dtype.kind not in "biuf":
+        raise InvalidCommandError(
+            f"grasp: expected one bool, got {type(grasp).__name__} of shape {g.shape}"
+        )
+    return bool(g.reshape(()))
 
 
 class Phase(IntEnum):

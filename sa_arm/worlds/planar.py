@@ -37,7 +37,15 @@ from sa_arm.constants import (
 from sa_arm.errors import InvalidCommandError, check_finite_vector
 from sa_arm.geometry import scene_sdf, toi_box, toi_disc
 from sa_arm.scene import Scene
-from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult, check_max_steps
+from sa_arm.worlds.base import (
+    Outcome,
+    Phase,
+    PlanarView,
+    StepResult,
+    check_grasp,
+    check_max_steps,
+    check_scene,
+)
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
 
 GRASP_STEPS = round(GRASP_DURATION / DT)
@@ -61,7 +69,7 @@ class PlanarWorldBatch:
     def __init__(self, scenes: Sequence[Scene], max_steps: int = MAX_STEPS) -> None:
         if len(scenes) == 0:
             raise ValueError("scenes: need at least one scene")
-        self.scenes = list(scenes)
+        self.scenes = [check_scene(s) for s in scenes]
         self.n = len(scenes)
         self.max_steps = check_max_steps(max_steps)
         self._object_sides = np.stack([s.object_sides for s in scenes])
@@ -313,7 +321,7 @@ class PlanarWorld:
         if self._batch is None:
             raise RuntimeError("call reset(scene) before step()")
         a = check_finite_vector(a_s, "a_s", (2,))
-        view, done, outcome = self._batch.step(a[None, :], np.array([bool(grasp)]))
+        view, done, outcome = self._batch.step(a[None, :], np.array([check_grasp(grasp)]))
         return StepResult(
             view=view.row(0),
             done=bool(done[0]),

@@ -71,7 +71,15 @@ from sa_arm.worlds.arm.table_frame import (
     planar_to_point,
     planar_vector_to_base,
 )
-from sa_arm.worlds.base import Outcome, Phase, PlanarView, StepResult, check_max_steps
+from sa_arm.worlds.base import (
+    Outcome,
+    Phase,
+    PlanarView,
+    StepResult,
+    check_grasp,
+    check_max_steps,
+    check_scene,
+)
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
 
 FEEDFORWARD = np.array(JOINT_KV) / np.array(JOINT_KP)
@@ -148,7 +156,7 @@ class ArmWorld:
     # --- reset ---------------------------------------------------------------------------------
     def reset(self, scene: Scene) -> PlanarView:
         """Build the scene's models, put the gripper at hover height over ``scene.start``."""
-        self.scene = scene
+        self.scene = check_scene(scene)
         model = mujoco.MjModel.from_xml_string(physics_mjcf(scene))
         model.opt.timestep = self.tick_dt / self.substeps
         self.model = model
@@ -372,6 +380,7 @@ class ArmWorld:
         if self.scene is None:
             raise ArmWorldError("call reset(scene) before step()")
         a = check_finite_vector(a_s, "a_s", (2,))
+        grasp = check_grasp(grasp)
         info: dict[str, Any] = {
             "clipped": False,
             "ik_failed": False,
