@@ -255,8 +255,10 @@ class Scene:
     def from_json(cls, text: str) -> Scene:
         try:
             d = json.loads(text)
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, TypeError) as exc:
             raise SceneError(f"scene JSON: {exc}") from None
+        if not isinstance(d, dict):
+            raise SceneError(f"scene JSON: expected an object, got a {type(d).__name__}")
         return cls.from_dict(d)
 
     def __eq__(self, other: object) -> bool:
@@ -330,8 +332,11 @@ def sample_scene(family: str, seed: int, target: int | None = None) -> Scene:
 
     Raises:
         UnknownNameError: ``family`` is not one of :data:`SCENE_FAMILIES`.
+        ValueError: ``seed`` is not a non-negative integer.
     """
     lo, hi = SCENE_FAMILIES[check_family(family)]
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
     rng = np.random.default_rng([seed, 0x5CE7E])
     for _ in range(1000):
         start = np.array([_uniform(rng, X_RANGE), _uniform(rng, START_Y)])
@@ -379,8 +384,14 @@ def sample_scene(family: str, seed: int, target: int | None = None) -> Scene:
 
 
 def sample_scenes(family: str, n: int, seed: int) -> list[Scene]:
-    """``n`` scenes of ``family``; scene ``i`` is ``sample_scene(family, seed * 1_000_003 + i)``."""
+    """``n`` scenes of ``family``; scene ``i`` is ``sample_scene(family, seed * 1_000_003 + i)``.
+
+    Raises:
+        ValueError: ``n`` below 0, or a seed that is not a non-negative integer.
+    """
     check_family(family)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+        raise ValueError(f"n: expected a number of scenes >= 0, got {n!r}")
     return [sample_scene(family, seed * 1_000_003 + i) for i in range(n)]
 
 

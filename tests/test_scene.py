@@ -142,3 +142,16 @@ def test_shipped_eval_sets():
         scenes = eval_scene_set(family)
         assert len(scenes) == 200
         assert all(s.family == family for s in scenes)
+
+
+def test_sampling_and_json_refuse_bad_arguments_naming_them():
+    """A negative seed was numpy's error, a float seed a TypeError, a negative count []."""
+    for seed in (-1, 1.5, True):
+        with pytest.raises(ValueError, match=r"seed: expected a non-negative integer, got "):
+            sample_scene("open", seed)
+    with pytest.raises(ValueError, match=r"n: expected a number of scenes >= 0, got -1"):
+        sample_scenes("open", -1, 0)
+    assert sample_scenes("open", 0, 0) == []
+    for text, message in ((None, "scene JSON: "), ("[1, 2]", "expected an object, got a list")):
+        with pytest.raises(SceneError, match=message):
+            Scene.from_json(text)
