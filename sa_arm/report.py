@@ -129,8 +129,8 @@ def _cached(
 
     A reused payload is recomputed if its ``config`` records another value of a key in
     ``expect`` (e.g. ``--episodes``): ``--reuse`` never mixes runs of other sizes into one
-    report. A file that is not a JSON object with a ``config`` (emptied or edited
-    by hand) is recomputed too, and the reason printed.
+    report. A file that is not a JSON object with ``results`` (emptied or edited by hand) is
+    recomputed too, and the reason printed.
     """
     if reuse and path.exists():
         try:
@@ -139,13 +139,13 @@ def _cached(
             payload, why = None, f"not JSON ({exc})"
         else:
             why = "" if isinstance(payload, dict) else f"a JSON {type(payload).__name__}"
-        config = payload.get("config") if isinstance(payload, dict) else None
-        if not why and not isinstance(config, dict):
-            why = "no 'config' object (not a result of sa-arm report)"
+        if not why and "results" not in payload:
+            why = "without 'results' (not a result of sa-arm report)"
         if why:
             print(f"sa-arm report: {path} is {why}; recomputing it", file=sys.stderr)
         else:
-            assert isinstance(config, dict) and isinstance(payload, dict)
+            config = payload.get("config")
+            config = config if isinstance(config, dict) else {}  # a loss comparison has none
             stale = {
                 k: (config[k], v)
                 for k, v in (expect or {}).items()

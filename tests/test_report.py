@@ -145,7 +145,7 @@ def test_e3_runs_every_round_on_the_same_episodes_and_shows_the_longest_wrong_on
     [
         ("", "is not JSON"),
         ("[1, 2]", "is a JSON list"),
-        ("{}", "is no 'config' object"),
+        ("{}", "is without 'results'"),
     ],
 )
 def test_reuse_recomputes_a_file_that_is_not_a_result(tmp_path, capsys, text, why) -> None:
@@ -158,3 +158,13 @@ def test_reuse_recomputes_a_file_that_is_not_a_result(tmp_path, capsys, text, wh
     assert fresh["results"] == ["new"]
     assert f"e1_open.json {why}" in capsys.readouterr().err
     assert json.loads(path.read_text())["results"] == ["new"]
+
+
+def test_reuse_keeps_a_result_without_config_like_the_loss_comparison(tmp_path) -> None:
+    """``compare_losses`` returns results, paired and checkpoints but no config: reused."""
+    from sa_arm.report import _cached
+
+    path = tmp_path / "loss_comparison.json"
+    path.write_text(json.dumps({"results": ["old"], "paired": {}, "checkpoints": {}}))
+    kept = _cached(path, True, lambda: {"results": ["new"]}, {"episodes": 4})
+    assert kept["results"] == ["old"]
