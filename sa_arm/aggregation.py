@@ -340,7 +340,11 @@ class Aggregation:
     def run(self) -> dict[str, Any]:
         cfg = self.cfg
         t_all = time.perf_counter()
-        self._previous = _previous_rounds(self.out / "aggregate.json")
+        summary = self.out / "aggregate.json"
+        self._previous = _previous_rounds(summary)
+        if not summary.exists():  # the run's config on disk before its first episode, so a
+            self.out.mkdir(parents=True, exist_ok=True)  # rerun under other settings is
+            write_json(summary, self.summary)  # refused from here on (check_resume)
         if cfg.start is None:
             entry: dict[str, Any] = {"round": 0}
             if not self.checkpoint(0).exists():
@@ -351,6 +355,7 @@ class Aggregation:
             else:
                 entry = self._resumed(0, cfg.pretrain_episodes)
             self.summary["rounds"].append(entry)
+            write_json(summary, self.summary)  # round 0's report survives a kill in round 1
         elif not self.checkpoint(0).exists():
             _copy_atomic(Path(cfg.start), self.checkpoint(0))
         for r in range(1, cfg.rounds + 1):
@@ -364,11 +369,11 @@ class Aggregation:
             entry["training"] = self.train(r, warm, cfg.round_epochs)
             entry["seconds"] = time.perf_counter() - t0
             self.summary["rounds"].append(entry)
-            write_json(self.out / "aggregate.json", self.summary)
+            write_json(summary, self.summary)
         self.summary["seconds"] = time.perf_counter() - t_all
         if cfg.install:
             self.install()
-        write_json(self.out / "aggregate.json", self.summary)
+        write_json(summary, self.summary)
         return self.summary
 
     def install(self) -> list[str]:

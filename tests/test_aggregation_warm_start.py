@@ -52,3 +52,48 @@ def test_round_r_is_trained_from_the_checkpoint_of_round_r_minus_1(tmp_path, mon
     assert warm.keys() == saved.state_dict().keys()
     for k, v in saved.state_dict().items():
         assert torch.equal(warm[k], v), k
+
+
+def test_a_run_killed_in_round_1_keeps_round_0_s_report_and_its_config(tmp_path, monkeypatch):
+    """Killed after round 0 trained (while round 1 collects): ``aggregate.json`` already holds
+    round 0's training report, and a rerun under another seed is refused (before the fix the
+    summary was first written after round 1, and such a rerun mixed two runs)."""
+    import json
+
+    import pytest
+
+    torch.manual_seed(0)
+    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
+    IntentNet(IntentNetConfig(hidden=16, channels=(4, 4))).save(ip, {}, "test")
+    MotionNet(MotionNetConfig(hidden=(32, 32))).save(mp, {}, "test")
+    real_jobs = agg.make_jobs
+    monkeypatch.setattr(agg, "make_jobs", lambda *a, **k: real_jobs(*a, **k, max_steps=40))
+    real_collect = agg.Aggregation.collect
+
+    def killed_in_round_1(self, r, n):
+        if r == 1:
+            raise KeyboardInterrupt  # the kill
+        return real_collect(self, r, n)
+
+    monkeypatch.setattr(agg.Aggregation, "collect", killed_in_round_1)
+    cfg = agg.AggregateConfig(
+        out=str(tmp_path / "run"),
+        rounds=1,
+        episodes_per_round=1,
+        pretrain_episodes=1,
+        pretrain_epochs=1,
+        round_epochs=1,
+        intent=str(ip),
+        motion=str(mp),
+    )
+    with pytest.raises(KeyboardInterrupt):
+        agg.aggregate(cfg, progress=False)
+    summary = json.loads((tmp_path / "run" / "aggregate.json").read_text())
+    (round_0,) = summary["rounds"]
+    assert round_0["round"] == 0 and round_0["training"]["train_episodes"] >= 1
+    with pytest.raises(ValueError, match=r"holds a run with another configuration \(seed 0 -> 1\)"):
+        agg.aggregate(agg.AggregateConfig(**{**cfg.__dict__, "seed": 1}), progress=False)
+    monkeypatch.setattr(agg.Aggregation, "collect", real_collect)
+    resumed = agg.aggregate(cfg, progress=False)  # the same settings resume
+    assert resumed["rounds"][0]["training"] == round_0["training"]
+    assert [e["round"] for e in resumed["rounds"]] == [0, 1]
