@@ -6,7 +6,9 @@ flushed to disk and renamed onto the target with :func:`os.replace` (atomic on P
 Windows). At any moment, including after SIGKILL or, with ``fsync=True``, power loss, the
 target is either the old or the new complete file. Temporary names are unique per process and
 call (``.<name>.<pid>.<hex>.tmp``), so two writers of one file never share a temporary file;
-the last rename wins. :func:`write_text` and :func:`save_figure` are the two common cases.
+the last rename wins. A temporary file of a killed writer is removed by the next write of the
+same file (:func:`remove_dead_temps`: only those whose process no longer runs).
+:func:`write_text` and :func:`save_figure` are the two common cases.
 """
 
 from __future__ import annotations
@@ -23,6 +25,35 @@ from typing import Any
 def temp_path(path: Path) -> Path:
     """A fresh temporary path in the same directory as ``path`` (same file system)."""
     return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (any owner); True when that cannot be told."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def remove_dead_temps(path: Path) -> list[Path]:
+    """Delete the temporary files (or directories) of ``path`` left by writers that died
+    (SIGKILL, power loss): those whose ``<pid>`` names no running process. A running
+    writer's, and this process's, are kept. Returns those removed."""
+    removed = []
+    for p in path.parent.glob(f".{path.name}.*.tmp"):
+        pid = p.name[len(path.name) + 2 :].split(".")[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink()
+            removed.append(p)
+    return removed
 
 
 def fsync_path(path: Path) -> None:
@@ -52,7 +83,10 @@ def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[
             (survives power loss, not only process death).
 
     On an exception inside the block the temporary file is removed and the target untouched.
+    Temporary files of ``path`` left by killed writers are removed first
+    (:func:`remove_dead_temps`).
     """
+    remove_dead_temps(path)
     tmp = temp_path(path)
     try:
         if copy and path.exists():
@@ -106,6 +140,7 @@ def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
     the next. Here the archive is always named after the target, and the bytes depend only on
     the contents.
     """
+    remove_dead_temps(path)
     box = temp_path(path)
     box.mkdir()
     try:

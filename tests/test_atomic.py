@@ -59,6 +59,17 @@ def test_a_writer_killed_mid_write_leaves_the_old_file(tmp_path) -> None:
     assert out.read_text() == "the complete old table\n"
     leftovers = [p for p in tmp_path.iterdir() if p != out]
     assert [p.name.startswith(".transfer.md.") for p in leftovers] == [True]
+    # The next write of the same file removes the dead writer's temporary file ...
+    live = tmp_path / f".transfer.md.{os.getppid()}.abcdef12.tmp"  # a running process's
+    live.write_text("another writer, still at work")
+    box = tmp_path / ".transfer.md.999999999.abcdef12.tmp"  # a dead one's checkpoint box
+    box.mkdir()
+    (box / "transfer.md.tmp").write_text("half")
+    other = tmp_path / ".other.md.999999999.abcdef12.tmp"  # another file's: not this write's
+    other.write_text("x")
+    write_text(out, "the new table\n")
+    assert out.read_text() == "the new table\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, live.name, other.name])
 
 
 @pytest.mark.parametrize(("suffix", "magic"), [(".png", b"\x89PNG"), (".pdf", b"%PDF")])
