@@ -420,13 +420,18 @@ def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
             file=sys.stderr,
         )
         return 130
-    except (SaArmError, ValueError, OSError) as exc:
-        if os.environ.get(TRACEBACK_ENV):
-            raise
+    except Exception as exc:
         where = _user_frame(exc)
+        if os.environ.get(TRACEBACK_ENV) or not (
+            isinstance(exc, SaArmError | ValueError | OSError) or where
+        ):
+            raise  # a bug of sa_arm's own: the whole traceback
+        # sa_arm's own errors, bad values and OS errors, and any error raised in a plug-in
         origin = f" (raised at {where})" if where else ""
+        ours = isinstance(exc, SaArmError | ValueError | OSError)
+        kind = "" if ours else f"{type(exc).__name__}: "
         print(
-            f"sa-arm {name}: error: {exc}{origin}"
+            f"sa-arm {name}: error: {kind}{exc}{origin}"
             + (f"; set {TRACEBACK_ENV}=1 for the traceback" if where else ""),
             file=sys.stderr,
         )

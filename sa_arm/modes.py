@@ -60,6 +60,8 @@ def _split(name: str) -> tuple[str, str, bool]:
     return (m.group("base") if m else inner), inner, overridden
 
 
+NETWORK_FREE = ("direct",)
+"""Modes that load no network (every other mode reads the intent or motion network)."""
 ROUND_MODES = ("learned", "learned-linear")
 """The modes with aggregation rounds: ``NAME@R`` is the model after round R."""
 MODE_HINT = (
@@ -105,25 +107,33 @@ def parse_modes(modes: str) -> list[str]:
 
 
 def preflight_modes(names: list[str], config: ModeConfig) -> None:
-    """Refuse a missing checkpoint of any mode before the first mode's episodes run.
+    """Refuse a missing or mismatched checkpoint of any mode before the first mode's episodes
+    run.
 
-    Only paths are resolved (no network is loaded, so the caller does not import torch): the
-    intent and motion checkpoints if any mode has networks, and the arbiter of every learned
-    mode (``learned@R`` included). Architecture mismatches are found when the mode is built.
+    The paths are resolved first (the intent and motion checkpoints if any mode has networks,
+    the arbiter of every learned mode, ``learned@R`` included); then, if any mode has
+    networks, each one is loaded and checked as building the mode would (kind, version,
+    architecture, an arbiter's grid and blend: :func:`sa_arm.policy.shared_modes.
+    preflight_networks`). A modes list with only ``direct`` loads nothing.
 
     Raises:
-        CheckpointError: naming the first missing checkpoint and how to make it.
+        CheckpointError: naming the first missing or mismatched checkpoint.
     """
     from sa_arm.policy.arbiter_files import arbitration_path
     from sa_arm.policy.defaults import default_checkpoint
 
     split = [_split(n) for n in names]
-    if any(base != "direct" for base, _, _ in split):
+    uses_networks = any(base not in NETWORK_FREE for base, _, _ in split)
+    if uses_networks:
         for network in ("intent", "motion"):
             default_checkpoint(network, config.scenes, config.checkpoints)
-    for base, inner, _ in split:
-        if base in ROUND_MODES:
-            arbitration_path(config, inner)
+    learned = [inner for base, inner, _ in split if base in ROUND_MODES]
+    for inner in learned:
+        arbitration_path(config, inner)
+    if uses_networks:
+        from sa_arm.policy.shared_modes import preflight_networks
+
+        preflight_networks(config, learned)
 
 
 def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:

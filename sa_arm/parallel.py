@@ -7,6 +7,7 @@ the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -83,6 +84,26 @@ MAIN_GUARD = (
 )
 
 
+@contextlib.contextmanager
+def one_thread() -> Iterator[None]:
+    """Run the block with the threads of a pool worker (:func:`_init_worker`): one BLAS /
+    OpenMP thread and one torch thread; restored afterwards.
+
+    The networks' float sums depend on the thread count (in the ~8th digit of alpha and path),
+    so a job run in this process gives the bits it gives in a worker.
+    """
+    import torch  # the job may load a network: its threads must be set before
+    from threadpoolctl import threadpool_limits
+
+    before = torch.get_num_threads()
+    try:
+        with threadpool_limits(1):
+            torch.set_num_threads(1)
+            yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def imap_jobs(
     fn: Callable[[T], R],
     jobs: Sequence[T],
@@ -121,7 +142,9 @@ def imap_jobs(
     try:
         if backend == "serial" or (backend == "process" and (workers == 1 or len(jobs) <= 1)):
             for job in jobs:
-                yield fn(job)
+                with one_thread():  # as in a worker, so results do not depend on the backend
+                    result = fn(job)
+                yield result
                 bar.update(1)
         elif backend == "process":
             import multiprocessing as mp

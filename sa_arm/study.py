@@ -216,7 +216,7 @@ class EvaluateConfig:
 
     Attributes:
         json: Where ``sa-arm evaluate`` writes the results (the JSON contract in the README,
-            "Commands"). The library function :func:`evaluate` returns the payload and
+            "Command line"). The library function :func:`evaluate` returns the payload and
             writes nothing; save it with :func:`sa_arm.evaluation.write_json`.
         world: ``planar`` or ``arm``.
         scenes: Scene family; the shipped evaluation set of that family is used.

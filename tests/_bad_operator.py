@@ -89,3 +89,17 @@ describe_list = _returning(OperatorCommand(np.zeros(2), False), params=[1, 2])
 def the_class(seed: int) -> type:
     """A factory that returns its class, not an instance (``reset`` and ``act`` exist)."""
     return Returns
+
+
+class KeyErrorBug(Returns):
+    """A plug-in with a typical bug that is not a ValueError."""
+
+    def act(self, view):
+        return {}["missing"]
+
+
+def key_error(seed: int) -> KeyErrorBug:
+    return KeyErrorBug()
+
+
+bare_velocity = _returning(np.zeros(2))  # a (2,) array, not (velocity, grasp)

@@ -4,6 +4,7 @@ import sys
 
 import pytest
 
+import sa_arm.cli
 from sa_arm.cli import main
 from sa_arm.data import EpisodeFile
 
@@ -303,3 +304,54 @@ def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path, capsy
     assert message.format(f=f, d=tmp_path) in capsys.readouterr().err
     assert f.read_bytes() == b"saved data"
     assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_any_exception_raised_in_a_plug_in_gets_the_one_line_error(
+    tmp_path, capsys, monkeypatch, backend
+):
+    """A KeyError (or AttributeError...) in the user's operator: its type, message and line,
+    exit 2, not a traceback with exit 1; a bug of sa_arm's own still shows its traceback."""
+    argv = ["evaluate", "--operator", "_bad_operator:key_error", "--modes", "direct"]
+    argv += ["--episodes", "2", "--json", str(tmp_path / "e.json"), "--backend", backend]
+    monkeypatch.delenv("SA_ARM_TRACEBACK", raising=False)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error: KeyError: 'missing' (raised at " in err and "_bad_operator.py:" in err
+
+    import functools
+    import operator
+
+    # a KeyError with no frame outside sa_arm (a C function stands in for sa_arm's code)
+    monkeypatch.setattr(sa_arm.cli, "cmd_evaluate", functools.partial(operator.getitem, {}))
+    with pytest.raises(KeyError):
+        main(["evaluate", "--json", str(tmp_path / "x.json")])
+
+
+def test_a_mismatched_arbiter_is_refused_before_any_episode(tmp_path, capsys, monkeypatch):
+    """--arbitration of the wrong kind, or of the other blend than a listed learned mode:
+    refused in the preflight, before the direct episodes run (they ran first before)."""
+    import sa_arm.arm_rollout
+    import sa_arm.rollout
+    from sa_arm.policy.defaults import checkpoint_dir
+
+    ran = []
+    for module, name in ((sa_arm.rollout, "run_planar"), (sa_arm.arm_rollout, "run_arm")):
+        real = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda job, real=real: ran.append(1) or real(job))
+    ck = checkpoint_dir()
+    cases = [
+        (
+            ["evaluate", "--modes", "direct,learned", "--arbitration", str(ck / "intent.pt")],
+            "holds the 'intent' network, expected 'arbitration'",
+        ),
+        (
+            ["transfer", "--arbitration", str(ck / "arbitration_open.pt")],
+            "mode 'learned-linear' uses the linear blend",
+        ),
+    ]
+    for argv, message in cases:
+        out = tmp_path / "o.json"
+        assert main([*argv, "--episodes", "2", "--backend", "serial", "--json", str(out)]) == 2
+        assert message in capsys.readouterr().err
+    assert ran == [] and not (tmp_path / "o.json").exists()

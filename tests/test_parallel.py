@@ -78,3 +78,34 @@ def test_the_package_errors_cross_a_process_pool_intact() -> None:
     ):
         back = pickle.loads(pickle.dumps(e))
         assert type(back) is type(e) and str(back) == str(e)
+
+
+def test_a_job_run_in_this_process_gets_a_workers_threads_and_its_bits() -> None:
+    """``one_thread`` sets torch (and BLAS) to one thread for the job and restores them; so a
+    network mode run serially gives the same bits as in a pool of 2 (it gave other last digits
+    of alpha and path with torch's default threads)."""
+    import torch
+
+    from sa_arm.parallel import one_thread
+    from sa_arm.rollout import make_jobs, run_rollouts
+    from sa_arm.scene import sample_scenes
+    from sa_arm.study import episode_specs
+
+    torch.set_num_threads(2)
+    with one_thread():
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == 2
+    specs = episode_specs(sample_scenes("open", 40, 2), 40, 0, "train")  # batches of 20: torch
+    runs = [  # splits their products over threads (batches of 2 it does not)
+        run_rollouts(
+            make_jobs("planar", "learned", specs, chunk_size=20, max_steps=40),
+            backend=backend,
+            workers=2,
+            progress=False,
+        )
+        for backend in ("serial", "process")
+    ]
+    for a, b in zip(*runs):
+        assert a.attrs == b.attrs
+        for k in a.steps:
+            assert (a.steps[k] == b.steps[k]).all(), k

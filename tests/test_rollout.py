@@ -111,6 +111,7 @@ def test_a_factory_that_returns_no_operator_is_named(factory, message):
         ("act_dict", r"Returns.act must return \(velocity, grasp\), got dict"),
         ("grasp_two", r"a_u: grasp must be one bool, got ndarray of shape \(2,\)"),
         ("grasp_text", r"a_u: grasp must be one bool, got str"),  # bool("False") is True
+        ("bare_velocity", r"must return \(velocity, grasp\), got ndarray of shape \(2,\)"),
     ],
 )
 def test_a_malformed_operator_command_is_named(factory, message):

@@ -128,12 +128,13 @@ def validated_act(cmd: object, who: str) -> OperatorCommand:
         InvalidCommandError: not a pair, or a malformed velocity or grasp; names ``who``.
     """
     try:
-        if isinstance(cmd, str | bytes | Mapping) or len(cmd) != 2:  # type: ignore[arg-type]
-            raise TypeError
+        if isinstance(cmd, str | bytes | Mapping | np.ndarray) or len(cmd) != 2:  # type: ignore[arg-type]
+            raise TypeError  # a bare (2,) velocity would unpack as velocity 0.0, grasp 0.0
         velocity, grasp = cmd[0], cmd[1]  # type: ignore[index]
     except TypeError:
+        got = f"ndarray of shape {cmd.shape}" if isinstance(cmd, np.ndarray) else type(cmd).__name__
         raise InvalidCommandError(
-            f"a_u: {who}.act must return (velocity, grasp), got {type(cmd).__name__} {cmd!r:.80}"
+            f"a_u: {who}.act must return (velocity, grasp), got {got} {cmd!r:.80}"
         ) from None
     return validate_command(velocity, grasp, field="a_u")
 

@@ -114,23 +114,49 @@ def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
     return SharedAssistance(intent, motion, HANDCRAFTED[name], rescue=config.rescue)
 
 
-def _learned(config: ModeConfig, name: str) -> SharedAssistance:
-    intent, motion = networks(config)
+def checked_arbiter(
+    config: ModeConfig, name: str, intent: IntentPredictor
+) -> tuple[Any, ArbitrationNet, dict[str, Any], str]:
+    """``(path, net, trained_with, blend)`` of learned mode ``name``'s arbiter, checked against
+    ``intent`` (grid, recorded encodings) and the mode's blend.
+
+    Raises:
+        CheckpointError: a missing or mismatched arbiter, naming the file and the mismatch.
+    """
     path = arbitration_path(config, name)
     net, trained_with = ArbitrationNet.load(path)
     check_trained_with(path, trained_with, intent)
-    warn_if_trained_with_other_weights(
-        path,
-        trained_with,
-        {n: default_checkpoint(n, config.scenes, config.checkpoints) for n in ("intent", "motion")},
-    )
     blend, expected = trained_with.get("blend", "geometric"), mode_blend(name)
     if blend != expected:
         # alpha means another thing under the other blend: the mode name would mislabel it
         raise CheckpointError(
             f"{path}: arbiter trained for the {blend} blend, mode {name!r} uses the "
-            f"{expected} blend (learned: geometric, learned-linear: linear)"
+            f"{expected} blend (learned: geometric, learned-linear: linear; an --arbitration "
+            f"file serves the learned modes of its own blend: list only those in --modes)"
         )
+    return path, net, trained_with, blend
+
+
+def preflight_networks(config: ModeConfig, learned: list[str]) -> None:
+    """Load and check every network a run will use (intent, motion, the arbiter of each of the
+    ``learned`` modes) before its first episode, so a bad checkpoint costs no rollout.
+
+    Raises:
+        CheckpointError: the first unreadable or mismatched checkpoint, named.
+    """
+    intent, _ = networks(config)
+    for name in dict.fromkeys(learned):
+        checked_arbiter(config, name, intent)
+
+
+def _learned(config: ModeConfig, name: str) -> SharedAssistance:
+    intent, motion = networks(config)
+    path, net, trained_with, blend = checked_arbiter(config, name, intent)
+    warn_if_trained_with_other_weights(
+        path,
+        trained_with,
+        {n: default_checkpoint(n, config.scenes, config.checkpoints) for n in ("intent", "motion")},
+    )
     return SharedAssistance(intent, motion, net, blend=blend, rescue=config.rescue)
 
 
