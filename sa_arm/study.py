@@ -110,18 +110,27 @@ class CollectConfig:
     arbitration: str | None = None
 
 
+def participant_masks(writer: EpisodeWriter) -> dict[str, list[str]]:
+    """One split per simulated participant of the file and the writer's buffer: its episode
+    names. Episodes of a plugged-in operator (no participant name) get none."""
+    by_person: dict[str, list[str]] = {}
+    for name, who in writer.values_by_name("participant").items():
+        if who:
+            by_person.setdefault(str(who), []).append(name)
+    return dict(sorted(by_person.items()))
+
+
 def set_participant_masks(writer: EpisodeWriter) -> dict[str, list[str]]:
     """One ``/mask/<participant>`` per simulated participant in the file: its episode names.
 
     Splits by person are the ones the training recipes make (whole participants held out for
     validation), so a reader can take them with ``EpisodeFile.episodes(split="T03")``.
     Episodes of a plugged-in operator (no participant name) get no mask. Returns the masks.
+    ``collect`` also writes them with every commit (:func:`participant_masks`), so a file
+    left by a killed run has masks covering each episode it holds.
     """
-    by_person: dict[str, list[str]] = {}
-    for name, who in writer.values_by_name("participant").items():
-        if who:
-            by_person.setdefault(str(who), []).append(name)
-    for who, names in sorted(by_person.items()):
+    by_person = participant_masks(writer)
+    for who, names in by_person.items():
         writer.set_mask(who, names)
     return by_person
 
@@ -170,7 +179,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     }
     os.makedirs(os.path.dirname(os.path.abspath(cfg.out)), exist_ok=True)
     t0 = time.perf_counter()
-    with EpisodeWriter(cfg.out, env_args) as writer:
+    with EpisodeWriter(cfg.out, env_args, masks=participant_masks) as writer:
         done = writer.existing_keys("key")
         check_same_run(cfg, specs, done)
         # Jobs are cut from the whole run, so a resumed run computes the same batches as an

@@ -353,6 +353,23 @@ def test_masks_and_splits(tmp_path: Path) -> None:
             list(f.episodes(split="test"))
 
 
+def test_masks_of_a_mask_function_are_written_with_every_commit(tmp_path: Path) -> None:
+    """A killed run's file has masks covering the episodes it holds (collect's were written
+    only at the end, so a file cut after a mid-run commit had stale ones)."""
+    path = tmp_path / "e.hdf5"
+
+    def evens_odds(writer):
+        names = sorted(writer.values_by_name("seed"), key=lambda n: int(n.split("_")[1]))
+        return {"even": names[0::2], "odd": names[1::2]}
+
+    with EpisodeWriter(path, ENV_ARGS, commit_every=2, masks=evens_odds) as w:
+        w.extend(make_episode(i, 4) for i in range(3))  # commits demo_0, demo_1
+        with EpisodeFile(path) as f:  # what a kill here would leave
+            assert f.masks == {"even": ["demo_0"], "odd": ["demo_1"]}
+    with EpisodeFile(path) as f:
+        assert f.masks == {"even": ["demo_0", "demo_2"], "odd": ["demo_1"]}
+
+
 def test_field_access_for_training(tmp_path: Path) -> None:
     path = tmp_path / "e.hdf5"
     eps = _write(path, n=3, steps=4)  # lengths 4, 5, 6

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -66,6 +66,9 @@ class EpisodeWriter:
             this [s]; None for no time limit.
         allow_env_args_mismatch: Append even if the file's env_args differ (kept as they were).
         fsync: Flush to disk on each commit (survives power loss, not only process death).
+        masks: Called with the writer before each commit that writes episodes; its splits
+            (name -> episode names) are written with them, so a file left by a killed run
+            has masks that cover every episode it holds.
 
     Raises:
         EnvArgsMismatchError: the file exists with other env_args.
@@ -82,6 +85,7 @@ class EpisodeWriter:
         commit_seconds: float | None = DEFAULT_COMMIT_SECONDS,
         allow_env_args_mismatch: bool = False,
         fsync: bool = True,
+        masks: Callable[[EpisodeWriter], Mapping[str, Sequence[str]]] | None = None,
     ) -> None:
         if commit_every < 1:
             raise ValueError(f"commit_every: expected >= 1, got {commit_every}")
@@ -90,6 +94,7 @@ class EpisodeWriter:
         self.commit_every = int(commit_every)
         self.commit_seconds = commit_seconds
         self.fsync = fsync
+        self._mask_fn = masks
         self._pending: list[tuple[str, Episode]] = []
         self._masks: dict[str, list[str]] = {}
         self._attrs: dict[str, dict[str, Any]] = {}  # appended by this writer
@@ -214,6 +219,9 @@ class EpisodeWriter:
         self._check_open()
         if not self._pending and not self._masks and self.path.exists():
             return 0
+        if self._pending and self._mask_fn is not None:
+            for split, names in self._mask_fn(self).items():
+                self.set_mask(split, names)
         total = self._total + sum(ep.num_samples for _, ep in self._pending)
         with (
             replacing(self.path, fsync=self.fsync) as tmp,
