@@ -370,6 +370,16 @@ def test_masks_of_a_mask_function_are_written_with_every_commit(tmp_path: Path) 
         assert f.masks == {"even": ["demo_0", "demo_2"], "odd": ["demo_1"]}
 
 
+def test_attr_values_reads_one_attribute_of_every_episode(tmp_path: Path) -> None:
+    path = tmp_path / "e.hdf5"
+    eps = [make_episode(i, 4) for i in range(3)]
+    eps[1].attrs["note"] = "only here"
+    write_episodes(path, eps, ENV_ARGS)
+    with EpisodeFile(path) as f:
+        assert f.attr_values("seed") == [e.attrs["seed"] for e in eps]
+        assert f.attr_values("note") == [None, "only here", None]
+
+
 def test_field_access_for_training(tmp_path: Path) -> None:
     path = tmp_path / "e.hdf5"
     eps = _write(path, n=3, steps=4)  # lengths 4, 5, 6

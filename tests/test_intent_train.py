@@ -273,3 +273,14 @@ def test_a_malformed_episode_scene_is_named_with_the_file_and_episode(
     with pytest.raises((EpisodeError, SceneError), match=message) as info:
         load_sequences(bad)
     assert str(bad) in str(info.value)
+
+
+def test_shared_control_episodes_given_as_data_are_refused(assisted: str, tmp_path) -> None:
+    """The mode of every episode is read (only that attribute) before any training."""
+    from sa_arm.errors import DataFileError
+    from sa_arm.policy.intent_train import IntentTrainConfig, train_intent
+
+    out = tmp_path / "i.pt"
+    with pytest.raises(DataFileError, match=r"holds 5 linear-aggressive episodes; the intent"):
+        train_intent(IntentTrainConfig(data=assisted, out=str(out), progress=False))
+    assert not out.exists()

@@ -18,6 +18,7 @@ from sa_arm.data.layout import (
     PathLike,
     episode_names,
     open_h5,
+    py_attr,
     read_episode,
     read_episode_attrs,
     read_file_attrs,
@@ -175,6 +176,24 @@ class EpisodeFile:
         if problems:
             raise EpisodeError(problems, path=self.path, episode=name)
         return attrs
+
+    def attr_values(self, key: str) -> list[Any]:
+        """Attribute ``key`` of every episode, in index order (None where an episode lacks it),
+        reading only that attribute (a twentieth of :meth:`episode_attrs`'s reads).
+
+        Raises:
+            EpisodeError: an episode's attributes are unreadable.
+        """
+        out = []
+        for name in self.names:
+            try:
+                attrs = self._group(name).attrs
+                out.append(py_attr(attrs[key]) if key in attrs else None)
+            except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
+                raise EpisodeError(
+                    [f"attr {key!r} unreadable: {exc}"], path=self.path, episode=name
+                ) from None
+        return out
 
     def items(
         self, *, skip_bad: bool = False, split: str | None = None

@@ -181,7 +181,7 @@ def episode_modes(path: str | os.PathLike[str]) -> dict[str, int]:
 
     counts: dict[str, int] = {}
     with EpisodeFile(path) as f:
-        for i in range(len(f)):
-            mode = str(f.episode_attrs(i).get("mode", "?"))
+        for value in f.attr_values("mode"):
+            mode = "?" if value is None else str(value)
             counts[mode] = counts.get(mode, 0) + 1
     return counts
