@@ -7,7 +7,7 @@ Windows). At any moment, including after SIGKILL or, with ``fsync=True``, power 
 target is either the old or the new complete file. Temporary names are unique per process and
 call (``.<name>.<pid>.<hex>.tmp``), so two writers of one file never share a temporary file;
 the last rename wins. A temporary file of a killed writer is removed by the next write of the
-same file (:func:`remove_dead_temps`: only those whose process no longer runs).
+same file (:func:`remove_temps`: only those whose process no longer runs).
 :func:`write_text` and :func:`save_figure` are the two common cases.
 """
 
@@ -38,14 +38,17 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_dead_temps(path: Path) -> list[Path]:
+def remove_temps(path: Path, dead_only: bool = True) -> list[Path]:
     """Delete the temporary files (or directories) of ``path`` left by writers that died
-    (SIGKILL, power loss): those whose ``<pid>`` names no running process. A running
-    writer's, and this process's, are kept. Returns those removed."""
+    (SIGKILL, power loss); returns those removed.
+
+    With ``dead_only``, only those whose ``<pid>`` names no running process: a running
+    writer's, and this process's, are kept. Without it, every one (for a caller that holds
+    the file's writer lock, so no other writer runs)."""
     removed = []
     for p in path.parent.glob(f".{path.name}.*.tmp"):
         pid = p.name[len(path.name) + 2 :].split(".")[0]
-        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+        if dead_only and (not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid))):
             continue
         with contextlib.suppress(FileNotFoundError):
             if p.is_dir() and not p.is_symlink():
@@ -84,9 +87,9 @@ def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[
 
     On an exception inside the block the temporary file is removed and the target untouched.
     Temporary files of ``path`` left by killed writers are removed first
-    (:func:`remove_dead_temps`).
+    (:func:`remove_temps`).
     """
-    remove_dead_temps(path)
+    remove_temps(path)
     tmp = temp_path(path)
     try:
         if copy and path.exists():
@@ -140,7 +143,7 @@ def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
     the next. Here the archive is always named after the target, and the bytes depend only on
     the contents.
     """
-    remove_dead_temps(path)
+    remove_temps(path)
     box = temp_path(path)
     box.mkdir()
     try:

@@ -421,14 +421,13 @@ def _run(name: str, fn: Callable[[Any], None], cfg: Any) -> int:
         )
         return 130
     except Exception as exc:
-        where = _user_frame(exc)
-        if os.environ.get(TRACEBACK_ENV) or not (
-            isinstance(exc, SaArmError | ValueError | OSError) or where
-        ):
-            raise  # a bug of sa_arm's own: the whole traceback
-        # sa_arm's own errors, bad values and OS errors, and any error raised in a plug-in
-        origin = f" (raised at {where})" if where else ""
+        # sa_arm's own errors, bad values and OS errors, and any error raised in a plug-in,
+        # get one line; any other error is a bug of sa_arm's own: the whole traceback
         ours = isinstance(exc, SaArmError | ValueError | OSError)
+        where = _user_frame(exc)
+        if os.environ.get(TRACEBACK_ENV) or not (ours or where):
+            raise
+        origin = f" (raised at {where})" if where else ""
         kind = "" if ours else f"{type(exc).__name__}: "
         print(
             f"sa-arm {name}: error: {kind}{exc}{origin}"

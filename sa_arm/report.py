@@ -133,24 +133,26 @@ def _cached(
     recomputed too, and the reason printed.
     """
     if reuse and path.exists():
-        try:
-            payload = json.loads(path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            payload, why = None, f"not JSON ({exc})"
-        else:
-            why = "" if isinstance(payload, dict) else f"a JSON {type(payload).__name__}"
-        if not why and "results" not in payload:
-            why = "without 'results' (not a result of sa-arm report)"
-        if why:
-            print(f"sa-arm report: {path} is {why}; recomputing it", file=sys.stderr)
-        else:
+        reused = _reusable(path, expect or {})
+        if reused is not None:
+            return reused
+    payload = make()
+    write_json(path, payload)
+    return json.loads(path.read_text())
+
+
+def _reusable(path: Path, expect: dict[str, Any]) -> dict[str, Any] | None:
+    """The payload cached in ``path`` if :func:`_cached` may reuse it, else None (the reason
+    printed)."""
+    try:
+        payload = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        why = f"not JSON ({exc})"
+    else:
+        if isinstance(payload, dict) and "results" in payload:
             config = payload.get("config")
             config = config if isinstance(config, dict) else {}  # a loss comparison has none
-            stale = {
-                k: (config[k], v)
-                for k, v in (expect or {}).items()
-                if k in config and config[k] != v
-            }
+            stale = {k: (config[k], v) for k, v in expect.items() if k in config and config[k] != v}
             if not stale:
                 return payload
             changes = ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in stale.items())
@@ -158,9 +160,14 @@ def _cached(
                 f"sa-arm report: {path} was made with other settings ({changes}); recomputing",
                 file=sys.stderr,
             )
-    payload = make()
-    write_json(path, payload)
-    return json.loads(path.read_text())
+            return None
+        why = (
+            "without 'results' (not a result of sa-arm report)"
+            if isinstance(payload, dict)
+            else f"a JSON {type(payload).__name__}"
+        )
+    print(f"sa-arm report: {path} is {why}; recomputing it", file=sys.stderr)
+    return None
 
 
 def _run_settings(cfg: ReportConfig) -> dict[str, Any]:

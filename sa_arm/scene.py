@@ -327,6 +327,11 @@ def reachable(
     return np.array([bool(seen[cell(g)]) for g in goals])
 
 
+def _natural(value: object) -> bool:
+    """Whether ``value`` is an integer >= 0 (a bool is not)."""
+    return not isinstance(value, bool) and isinstance(value, int | np.integer) and bool(value >= 0)
+
+
 def sample_scene(family: str, seed: int, target: int | None = None) -> Scene:
     """Sample one scene of ``family`` deterministically from ``seed``.
 
@@ -335,7 +340,7 @@ def sample_scene(family: str, seed: int, target: int | None = None) -> Scene:
         ValueError: ``seed`` is not a non-negative integer.
     """
     lo, hi = SCENE_FAMILIES[check_family(family)]
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+    if not _natural(seed):
         raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
     rng = np.random.default_rng([seed, 0x5CE7E])
     for _ in range(1000):
@@ -390,7 +395,7 @@ def sample_scenes(family: str, n: int, seed: int) -> list[Scene]:
         ValueError: ``n`` below 0, or a seed that is not a non-negative integer.
     """
     check_family(family)
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+    if not _natural(n):
         raise ValueError(f"n: expected a number of scenes >= 0, got {n!r}")
     return [sample_scene(family, seed * 1_000_003 + i) for i in range(n)]
 

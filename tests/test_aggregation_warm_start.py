@@ -10,17 +10,33 @@ from sa_arm.policy.intent import IntentNet, IntentNetConfig
 from sa_arm.policy.motion import MotionNet, MotionNetConfig
 
 
+def _tiny_run(tmp_path, monkeypatch) -> agg.AggregateConfig:
+    """A 1-round aggregation of 1 + 1 short episodes on tiny untrained nets, as in
+    test_shared's aggregation tests."""
+    torch.manual_seed(0)
+    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
+    IntentNet(IntentNetConfig(hidden=16, channels=(4, 4))).save(ip, {}, "test")
+    MotionNet(MotionNetConfig(hidden=(32, 32))).save(mp, {}, "test")
+    real_jobs = agg.make_jobs  # short episodes: the untrained nets would run to the time limit
+    monkeypatch.setattr(agg, "make_jobs", lambda *a, **k: real_jobs(*a, **k, max_steps=40))
+    return agg.AggregateConfig(
+        out=str(tmp_path / "run"),
+        rounds=1,
+        episodes_per_round=1,
+        pretrain_episodes=1,
+        pretrain_epochs=1,
+        round_epochs=1,
+        intent=str(ip),
+        motion=str(mp),
+    )
+
+
 def test_round_r_is_trained_from_the_checkpoint_of_round_r_minus_1(tmp_path, monkeypatch):
     """The module docstring: round 0 is pretrained (from scratch), round r is "retrained,
     warm-started from round r - 1". The net each training starts from is copied when
     ``train_arbiter`` is called (training changes it in place): round 0's is None, round 1's
     holds exactly the weights saved in ``round_0.pt``."""
-    torch.manual_seed(0)
-    intent = IntentNet(IntentNetConfig(hidden=16, channels=(4, 4)))  # tiny nets, as in
-    motion = MotionNet(MotionNetConfig(hidden=(32, 32)))  # test_shared's aggregation tests
-    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
-    intent.save(ip, {}, "test")
-    motion.save(mp, {}, "test")
+    cfg = _tiny_run(tmp_path, monkeypatch)
     started_from: list[dict[str, torch.Tensor] | None] = []
     real = agg.train_arbiter
 
@@ -31,18 +47,6 @@ def test_round_r_is_trained_from_the_checkpoint_of_round_r_minus_1(tmp_path, mon
         return real(episodes, settings, net, progress)
 
     monkeypatch.setattr(agg, "train_arbiter", recording)
-    real_jobs = agg.make_jobs  # short episodes: the untrained nets would run to the time limit
-    monkeypatch.setattr(agg, "make_jobs", lambda *a, **k: real_jobs(*a, **k, max_steps=40))
-    cfg = agg.AggregateConfig(
-        out=str(tmp_path / "run"),
-        rounds=1,
-        episodes_per_round=1,
-        pretrain_episodes=1,
-        pretrain_epochs=1,
-        round_epochs=1,
-        intent=str(ip),
-        motion=str(mp),
-    )
     agg.aggregate(cfg, progress=False)
     assert len(started_from) == 2
     assert started_from[0] is None
@@ -62,12 +66,7 @@ def test_a_run_killed_in_round_1_keeps_round_0_s_report_and_its_config(tmp_path,
 
     import pytest
 
-    torch.manual_seed(0)
-    ip, mp = tmp_path / "intent.pt", tmp_path / "motion.pt"
-    IntentNet(IntentNetConfig(hidden=16, channels=(4, 4))).save(ip, {}, "test")
-    MotionNet(MotionNetConfig(hidden=(32, 32))).save(mp, {}, "test")
-    real_jobs = agg.make_jobs
-    monkeypatch.setattr(agg, "make_jobs", lambda *a, **k: real_jobs(*a, **k, max_steps=40))
+    cfg = _tiny_run(tmp_path, monkeypatch)
     real_collect = agg.Aggregation.collect
 
     def killed_in_round_1(self, r, n):
@@ -76,16 +75,6 @@ def test_a_run_killed_in_round_1_keeps_round_0_s_report_and_its_config(tmp_path,
         return real_collect(self, r, n)
 
     monkeypatch.setattr(agg.Aggregation, "collect", killed_in_round_1)
-    cfg = agg.AggregateConfig(
-        out=str(tmp_path / "run"),
-        rounds=1,
-        episodes_per_round=1,
-        pretrain_episodes=1,
-        pretrain_epochs=1,
-        round_epochs=1,
-        intent=str(ip),
-        motion=str(mp),
-    )
     with pytest.raises(KeyboardInterrupt):
         agg.aggregate(cfg, progress=False)
     summary = json.loads((tmp_path / "run" / "aggregate.json").read_text())

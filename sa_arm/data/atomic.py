@@ -15,7 +15,7 @@ import contextlib
 import os
 from pathlib import Path
 
-from sa_arm.atomic import fsync_path, replacing, temp_path
+from sa_arm.atomic import fsync_path, remove_temps, replacing, temp_path
 from sa_arm.data.errors import WriterBusyError
 
 __all__ = ["WriterLock", "fsync_path", "remove_stale_temps", "replacing", "temp_path"]
@@ -31,12 +31,7 @@ def remove_stale_temps(path: Path) -> list[Path]:
 
     Only call this while holding the :class:`WriterLock` of ``path``.
     """
-    removed = []
-    for p in path.parent.glob(f".{path.name}.*.tmp"):
-        with contextlib.suppress(FileNotFoundError):
-            p.unlink()
-            removed.append(p)
-    return removed
+    return remove_temps(path, dead_only=False)
 
 
 class WriterLock:

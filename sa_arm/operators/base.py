@@ -45,7 +45,7 @@ import numpy as np
 
 from sa_arm.errors import InvalidCommandError, OperatorError
 from sa_arm.scene import Scene
-from sa_arm.worlds.base import PlanarView
+from sa_arm.worlds.base import PlanarView, check_grasp
 
 
 class OperatorCommand(NamedTuple):
@@ -113,12 +113,7 @@ def validate_command(velocity: object, grasp: object, field: str = "a_u") -> Ope
         raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
-    g = np.asarray(grasp)
-    if g.size != 1 or g.dtype.kind not in "biuf":
-        raise InvalidCommandError(
-            f"{field}: grasp must be one bool, got {type(grasp).__name__} of shape {g.shape}"
-        )
-    return OperatorCommand(v, bool(g.reshape(())))
+    return OperatorCommand(v, check_grasp(grasp, f"{field}: grasp must be one bool"))
 
 
 def validated_act(cmd: object, who: str) -> OperatorCommand:

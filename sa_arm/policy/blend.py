@@ -13,6 +13,8 @@ Shapes: ``a_u``, ``a_r`` (..., 2) [m/s]; ``alpha`` (...) in [0, 1].
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 
@@ -30,23 +32,39 @@ def _checked(
         InvalidCommandError: a command is not (..., 2) or holds NaN or inf, alpha is NaN or
             outside [0, 1], or the batch shapes do not broadcast (naming the input).
     """
-    u = np.asarray(a_u, dtype=float)
-    r = np.asarray(a_r, dtype=float)
     a = np.asarray(alpha, dtype=float)
-    for name, x in (("a_u", u), ("a_r", r)):
-        if x.ndim == 0 or x.shape[-1] != 2:
-            raise InvalidCommandError(f"{name}: expected shape (..., 2), got {x.shape}")
-        if not np.isfinite(x).all():
-            raise InvalidCommandError(f"{name}: contains NaN or inf")
     if a.size and not (float(a.min()) >= 0.0 and float(a.max()) <= 1.0):  # False for NaN
         raise InvalidCommandError(f"alpha: expected values in [0, 1], got {a.min()} .. {a.max()}")
-    try:
-        np.broadcast_shapes(u.shape, r.shape, (*a.shape, 1))
-    except ValueError:
-        raise InvalidCommandError(
-            f"a_u {u.shape}, a_r {r.shape} and alpha {a.shape}: batch shapes do not broadcast"
-        ) from None
+    u, r = planar_commands({"a_u": a_u, "a_r": a_r}, finite=True, alpha=a)
     return u, r, a
+
+
+def planar_commands(
+    named: dict[str, Any], finite: bool = False, alpha: np.ndarray | None = None
+) -> list[np.ndarray]:
+    """The commands ``named`` as float arrays of shape (..., 2) whose batch shapes broadcast
+    (with ``alpha``'s, if given), or an error.
+
+    Raises:
+        InvalidCommandError: naming a command of another shape, with NaN or inf (``finite``),
+            or the shapes that do not broadcast.
+    """
+    out = {name: np.asarray(x, dtype=float) for name, x in named.items()}
+    for name, x in out.items():
+        if x.ndim == 0 or x.shape[-1] != 2:
+            raise InvalidCommandError(f"{name}: expected shape (..., 2), got {x.shape}")
+        if finite and not np.isfinite(x).all():
+            raise InvalidCommandError(f"{name}: contains NaN or inf")
+    shapes = {name: (x.shape, x.shape) for name, x in out.items()}
+    if alpha is not None:
+        shapes["alpha"] = (alpha.shape, (*alpha.shape, 1))
+    try:
+        np.broadcast_shapes(*(b for _, b in shapes.values()))
+    except ValueError:
+        *most, last = [f"{name} {s}" for name, (s, _) in shapes.items()]
+        shown = f"{', '.join(most)} and {last}" if most else last
+        raise InvalidCommandError(f"{shown}: batch shapes do not broadcast") from None
+    return list(out.values())
 
 
 def linear_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:

@@ -97,7 +97,7 @@ def save_checkpoint(
     path = Path(path)
     for section, tensors in (("state_dict", state_dict), ("extras", extras or {})):
         for name, value in tensors.items():
-            if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            if _non_finite(value):
                 raise CheckpointError(
                     f"{path}: not written, {section} tensor {name!r} holds NaN or inf (a "
                     "diverged training run?); a file already there is left as it was"
@@ -222,6 +222,11 @@ def load_checkpoint(
     )
 
 
+def _non_finite(value: torch.Tensor) -> int:
+    """How many NaN or inf values a floating-point tensor holds (0 for other dtypes)."""
+    return int((~torch.isfinite(value)).sum()) if value.is_floating_point() else 0
+
+
 def _check_tensors(path: Path, section: str, tensors: Mapping[Any, Any], floating: bool) -> None:
     """Refuse a section entry that is not a tensor, a non-floating tensor where the networks
     hold only floating point (``floating``: ``load_state_dict`` would cast integers into the
@@ -236,8 +241,8 @@ def _check_tensors(path: Path, section: str, tensors: Mapping[Any, Any], floatin
             raise CheckpointError(f"{where} is a {type(value).__name__}, not a tensor")
         if floating and not value.is_floating_point():
             raise CheckpointError(f"{where} has dtype {value.dtype}, expected floating point")
-        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
-            bad = int((~torch.isfinite(value)).sum())
+        bad = _non_finite(value)
+        if bad:
             raise CheckpointError(
                 f"{where} holds {bad} NaN or inf value(s) of {value.numel()} (a diverged "
                 "training run?)"

@@ -32,31 +32,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from sa_arm.errors import InvalidCommandError
-from sa_arm.policy.blend import angle_ur
+from sa_arm.policy.blend import angle_ur, planar_commands
 
 MIN_SPEED = 1e-4
 """Commands slower than this have no direction [m/s]."""
 MIN_ANGLE = np.radians(1.0)
 """Below this angle between ``a_u`` and ``a_r`` alpha is undefined [rad]."""
-
-
-def _commands(*commands: np.ndarray) -> list[np.ndarray]:
-    """``a_u, a_r, a_h`` as float arrays of shape (..., 2) with one batch shape, or an error.
-
-    Raises:
-        InvalidCommandError: naming the command of another shape.
-    """
-    out = [np.asarray(c, dtype=float) for c in commands]
-    for name, c in zip(("a_u", "a_r", "a_h"), out):
-        if c.ndim == 0 or c.shape[-1] != 2:
-            raise InvalidCommandError(f"{name}: expected shape (..., 2), got {c.shape}")
-    try:
-        np.broadcast_shapes(*(c.shape for c in out))
-    except ValueError:
-        shapes = ", ".join(f"{n} {c.shape}" for n, c in zip(("a_u", "a_r", "a_h"), out))
-        raise InvalidCommandError(f"{shapes}: batch shapes do not broadcast") from None
-    return out
 
 
 def hindsight_alpha(
@@ -78,7 +59,7 @@ def hindsight_alpha(
     Returns:
         ``(alpha, valid)``: alpha in [0, 1] (0 where invalid) and the validity mask.
     """
-    a_u, a_r, a_h = _commands(a_u, a_r, a_h)
+    a_u, a_r, a_h = planar_commands({"a_u": a_u, "a_r": a_r, "a_h": a_h})
     t_ur = angle_ur(a_u, a_r)
     t_uh = angle_ur(a_u, a_h)
     t_rh = angle_ur(a_r, a_h)
@@ -110,7 +91,7 @@ def hindsight_alpha_linear(
     Returns:
         ``(alpha, valid)``.
     """
-    a_u, a_r, a_h = _commands(a_u, a_r, a_h)
+    a_u, a_r, a_h = planar_commands({"a_u": a_u, "a_r": a_r, "a_h": a_h})
     d = a_r - a_u
     dd = np.sum(d * d, axis=-1)
     valid = (dd > min_speed**2) & (np.linalg.norm(a_h, axis=-1) > min_speed)

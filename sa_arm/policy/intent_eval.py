@@ -144,8 +144,9 @@ def load_predictors(
     paths = cfg.checkpoints.split(",") if cfg.checkpoints else shipped_checkpoints()
     loaded = [(p.strip(), IntentPredictor.from_checkpoint(p.strip(), cfg.window)) for p in paths]
     for family in families:
+        scene = eval_scene_set(family)[0]
         for _, pred in loaded:
-            pred.check_scene(eval_scene_set(family)[0])
+            pred.check_scene(scene)
     return loaded
 
 

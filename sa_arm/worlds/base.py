@@ -39,17 +39,15 @@ def check_scene(scene: object) -> Scene:
     return scene
 
 
-def check_grasp(grasp: object) -> bool:
-    """One grasp-button flag as a bool, or an error naming its shape or type.
+def check_grasp(grasp: object, problem: str = "grasp: expected one bool") -> bool:
+    """One grasp-button flag as a bool, or an error ``problem`` naming its shape or type.
 
     Raises:
         InvalidCommandError: an array of more than one value, or not a number or bool.
     """
     g = np.asarray(grasp)
     if g.size != 1 or g.dtype.kind not in "biuf":
-        raise InvalidCommandError(
-            f"grasp: expected one bool, got {type(grasp).__name__} of shape {g.shape}"
-        )
+        raise InvalidCommandError(f"{problem}, got {type(grasp).__name__} of shape {g.shape}")
     return bool(g.reshape(()))
 
 
