@@ -183,8 +183,11 @@ EE_MAX_ACCEL: float = MAX_ACCEL
 EE_MAX_JERK: float = 30.0
 """Jerk limit of the smoothed end-effector target [m/s^3]."""
 EDGE_BRAKE_ACCEL: float = 0.5 * MAX_ACCEL
-"""Deceleration used to stop the target at the table-rectangle edge [m/s^2] (half the
-acceleration limit, leaving room for the jerk-limited ramp)."""
+"""Deceleration [m/s^2] of the ``sqrt(2 a d)`` cap on the commanded velocity towards a
+table-rectangle edge (half the acceleration limit, leaving room for the jerk-limited ramp). It
+is the cap's, not the target's: an axis whose jerk-limited stop must begin brakes within
+:data:`EE_MAX_ACCEL` and :data:`EE_MAX_JERK` (:mod:`sa_arm.worlds.arm.edge_stop`; checked in
+``tests/test_arm_edge_stop.py``), so its deceleration can reach :data:`EE_MAX_ACCEL`."""
 VERTICAL_SPEED: float = 0.15
 """Speed limit of the grasp / place descents and lifts [m/s]."""
 VERTICAL_ACCEL: float = 1.0
