@@ -294,9 +294,6 @@ class _Recorder:
         self.disagreement_sum += np.where(both, angle, 0.0)
         self.disagreement_count += both
         self.alpha_sum += np.where(live, out.alpha, 0.0)
-        self.primitive_steps += live & (
-            (view.phase == int(Phase.GRASP)) | (view.phase == int(Phase.PLACE))
-        )
         self.fallback_any |= live & out.fallback
         if out.override is not None:
             if self.override_steps is None:
@@ -338,6 +335,9 @@ class _Recorder:
             b["intent_scores"][t] = out.scores
 
     def after_step(self, world: Any) -> None:
+        # the world's own count: the press step of a grasp or place holds the gripper too,
+        # though its view shows the phase before the press (as the arm counts its primitives)
+        self.primitive_steps += world.held_by_primitive
         if self._last_pos is not None:
             moved = np.linalg.norm(world.position - self._last_pos, axis=1)
             self.path_length += moved

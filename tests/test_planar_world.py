@@ -133,20 +133,30 @@ def test_grasp_and_place_last_grasp_duration():
     world = PlanarWorldBatch([scene])
     world.position[:] = scene.objects[1]  # at rest over the target
     still, press = np.zeros((1, 2)), np.array([True])
+    held = []  # held_by_primitive after each step: the press step and the next 3 are holds
     world.step(still, press)
+    held.append(bool(world.held_by_primitive[0]))
     for _ in range(2):
         assert world.phase[0] == Phase.GRASP
         world.step(still, ~press)
+        held.append(bool(world.held_by_primitive[0]))
     assert world.phase[0] == Phase.GRASP
     world.step(still, ~press)
+    held.append(bool(world.held_by_primitive[0]))
     assert world.phase[0] == Phase.CARRY
+    assert held == [True] * 4
+    world.step(np.array([[0.01, 0.0]]), ~press)
+    assert not world.held_by_primitive[0]
     drive_to(world, scene.place)
     world.step(still, press)
+    assert world.held_by_primitive[0]
     for _ in range(2):
         assert world.phase[0] == Phase.PLACE and not world.done[0]
         world.step(still, ~press)
+        assert world.held_by_primitive[0]
     assert world.phase[0] == Phase.PLACE and not world.done[0]
     world.step(still, ~press)
+    assert world.held_by_primitive[0]
     assert world.done[0] and world.outcome[0] == Outcome.SUCCESS
 
 

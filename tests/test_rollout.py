@@ -289,6 +289,22 @@ def test_direct_control_has_exactly_zero_disagreement():
     assert [r.attrs["disagreement_deg_mean"] for r in res] == [0.0, 0.0, 0.0]
 
 
+def test_a_planar_success_holds_the_gripper_for_two_grasp_durations():
+    """Its grasp and its place hold the gripper GRASP_DURATION each, the press step included
+    (as the arm counts its primitives from the press): ``primitive_time`` is 0.4 s whatever
+    the episode, and ``completion_time_planar`` the rest."""
+    from sa_arm.constants import GRASP_DURATION
+
+    res = run_rollouts(make_jobs("planar", "direct", specs(4)), backend="serial", progress=False)
+    for r in res:
+        a = r.attrs
+        assert a["success"]
+        assert a["primitive_time"] == pytest.approx(2 * GRASP_DURATION, abs=1e-12)
+        assert a["completion_time_planar"] == pytest.approx(
+            a["completion_time"] - 2 * GRASP_DURATION, abs=1e-12
+        )
+
+
 def test_episode_metrics_are_those_of_the_recorded_steps():
     """``alpha_mean``, ``completion_time``, ``disagreement_deg_mean`` and ``path_length`` of an
     assisted episode, recomputed from its own recorded steps by independent formulas: the mean

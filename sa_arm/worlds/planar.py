@@ -62,6 +62,10 @@ class PlanarWorldBatch:
     Args:
         scenes: One scene per episode.
         max_steps: Time limit [steps] (default ``MAX_STEPS``).
+
+    Attributes:
+        held_by_primitive: (N,) bool, the rows whose gripper a grasp or place held during the
+            last step, the press step included (``GRASP_STEPS`` steps per grasp or place).
     """
 
     dt: float = DT
@@ -110,6 +114,7 @@ class PlanarWorldBatch:
         self.timer = np.zeros(n, dtype=np.int64)
         self.outcome = np.full(n, int(Outcome.RUNNING), dtype=np.int64)
         self.contact = np.zeros(n, dtype=bool)
+        self.held_by_primitive = np.zeros(n, dtype=bool)
         self.done = np.zeros(n, dtype=bool)
         return self.view()
 
@@ -167,6 +172,9 @@ class PlanarWorldBatch:
         # of the batch).
         self._apply_grasp(grasp & running)
         phase = self.phase
+        # The steps a grasp or place holds the gripper, the press step included: GRASP_STEPS
+        # each (the view of the press step still shows the phase before it).
+        self.held_by_primitive = running & ((phase == _GRASP) | (phase == _PLACE))
         # Command: speed-limited; zero while closing/opening or done. Computed on x and y
         # columns (the same values as on (N, 2) rows, without broadcasting over an axis of 2).
         moving = (phase == _REACH) | (phase == _CARRY)
