@@ -134,3 +134,26 @@ def test_correct_at_fractions_per_episode_by_hand() -> None:
     assert {f: v.tolist() for f, v in ok.items()} == want
     acc = intent_metrics(scores, target, reach, 2)["accuracy"]
     assert acc == {"0.1": 1.0, "0.25": 0.5, "0.5": 0.5, "0.75": 0.0, "0.9": 1.0}
+
+
+def test_tied_scores_are_right_one_time_in_four_not_always_for_object_0() -> None:
+    """Uniform scores (a baseline before the gripper moves) carry no information: over 2,000
+    episodes whose target is object 0, g* must be object 0 about a quarter of the time
+    (binomial sd 1 %; plain argmax gave 100 %), and with targets spread over the objects the
+    accuracy is about 25 % whatever the spread. A tie left unequal by the running sums' rounding
+    (4e-16) still ties; a real lead of 1e-6 wins."""
+    n = 2000
+    uniform = np.full((n, 3, 4), 0.25)
+    reach = np.full(n, 3)
+    acc = intent_metrics(uniform, np.zeros(n, dtype=int), reach, 2)["accuracy"]
+    assert all(0.21 < a < 0.29 for a in acc.values())
+    spread = np.arange(n) % 4
+    acc = intent_metrics(uniform, spread, reach, 2)["accuracy"]
+    assert all(0.21 < a < 0.29 for a in acc.values())
+    rounded = uniform.copy()
+    rounded[:, :, 3] += 4e-16
+    ok = correct_at_fractions(rounded, np.full(n, 3), reach, 1)["0.9"]
+    assert 0.21 < ok.mean() < 0.29
+    lead = uniform.copy()
+    lead[:, :, 3] += 1e-6
+    assert correct_at_fractions(lead, np.full(n, 3), reach, 1)["0.9"].all()

@@ -5,6 +5,13 @@ For an episode with a reach phase of ``R`` steps (steps ``0 .. R-1``, until the 
 ``t_f = ceil(f R) - 1`` (at least 0), having seen steps ``0 .. t_f``.
 
 - **top-1 accuracy at f**: mean over episodes of ``[g*_{t_f} = target]``.
+- **ties**: ``g*`` here is the argmax of the window sums with exact ties (within a relative
+  :data:`TIE_TOLERANCE`, the rounding of the running sums) broken by a random order of the
+  four objects drawn once per episode (:data:`TIE_SEED`, the same order for every predictor
+  and step of that episode). A predictor with uniform scores, as the baselines are before the
+  gripper moves, is then right one time in four in expectation; ``argmax`` alone always chose
+  object 0, so its accuracy was the share of episodes whose target is object 0. Scores that
+  do not tie give the live ``g*`` (:func:`~sa_arm.policy.intent.predict_goal`).
 - **ECE** (expected calibration error, top label; Guo et al. 2017): over every reach step of
   every episode, the confidence ``max_i S_i / sum_i S_i`` of the normalised window scores and
   whether ``g*`` is right; with ``M = 10`` equal-width bins ``B_m`` of confidence,
@@ -27,11 +34,40 @@ from typing import Any
 
 import numpy as np
 
-from sa_arm.policy.intent import predict_goal
+from sa_arm.constants import N_OBJECTS
+from sa_arm.policy.intent import goal_and_confidence, window_sums
 
 FRACTIONS: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 0.9)
 """Observed fractions of the reach at which accuracy is reported."""
 ECE_BINS = 10
+TIE_TOLERANCE = 1e-9
+"""Window sums within this fraction of the largest one tie with it (the running sums of
+:func:`~sa_arm.policy.intent.window_sums` leave ~1e-16 of rounding between equal scores)."""
+TIE_SEED = 0
+"""Seed of the per-episode object orders that break ties (:func:`evaluated_goals`)."""
+
+
+def evaluated_goals(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """``g*`` (B, T) with ties broken at random, and the confidence (B, T), of scores (B, T, 4).
+
+    As :func:`~sa_arm.policy.intent.predict_goal`, except that the objects whose window sum is
+    within :data:`TIE_TOLERANCE` (relative) of the largest tie, and episode ``b`` picks among
+    them the first in its own random order of the objects (row ``b`` of
+    ``default_rng(TIE_SEED)``'s permutations).
+    """
+    scores = np.asarray(scores, dtype=float)
+    sums = window_sums(scores, window)
+    g, conf = goal_and_confidence(sums)
+    top = sums.max(-1, keepdims=True)
+    tied = sums >= top - TIE_TOLERANCE * np.abs(top)
+    several = tied.sum(-1) > 1
+    if several.any():
+        rng = np.random.default_rng(TIE_SEED)
+        order = np.stack([rng.permutation(N_OBJECTS) for _ in range(scores.shape[0])])
+        rank = np.argsort(order, axis=-1)  # rank[b, i]: place of object i in episode b's order
+        ranked = np.where(tied, rank[:, None, :], N_OBJECTS)
+        g = np.where(several, np.argmin(ranked, axis=-1), g)
+    return g, conf
 
 
 def fraction_step(fraction: float, reach_length: int) -> int:
@@ -63,8 +99,9 @@ def correct_at_fractions(
     window: int,
     fractions: Sequence[float] = FRACTIONS,
 ) -> dict[str, np.ndarray]:
-    """Per episode, whether ``g*`` at each fraction of the reach is the target: {f: (B,) bool}."""
-    g, _ = predict_goal(scores, window)
+    """Per episode, whether ``g*`` at each fraction of the reach is the target: {f: (B,) bool}
+    (ties broken as in :func:`evaluated_goals`)."""
+    g, _ = evaluated_goals(scores, window)
     return _correct(g, np.asarray(target), reach_lengths, fractions)
 
 
@@ -110,7 +147,7 @@ def intent_metrics(
     fractions: Sequence[float] = FRACTIONS,
 ) -> dict[str, Any]:
     """Accuracy at each fraction, ECE and last change fraction of per-step scores (B, T, 4)."""
-    g, conf = predict_goal(scores, window)
+    g, conf = evaluated_goals(scores, window)
     target = np.asarray(target)
     acc = {f: float(np.mean(ok)) for f, ok in _correct(g, target, reach_lengths, fractions).items()}
     confs, oks, last = [], [], []
