@@ -105,6 +105,32 @@ class StraightLine:
         return OperatorCommand(np.clip(3 * d, -0.2, 0.2), bool(near))
 
 
+class Proportional:
+    """A proportional reach with gain ``4 / s``, commanding up to ~1.6 m/s far from the goal;
+    ``Capped`` scales the same command down to MAX_SPEED itself."""
+
+    capped = False
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def reset(self, scene):
+        self.scene = scene
+
+    def act(self, view):
+        goal = self.scene.place if view.phase >= 2 else self.scene.target_position
+        d = goal - view.position
+        v = 4.0 * d
+        speed = float(np.linalg.norm(v))
+        if self.capped and speed > MAX_SPEED:
+            v = v * (MAX_SPEED / speed)
+        return OperatorCommand(v, bool(np.linalg.norm(d) < 0.008))
+
+
+class Capped(Proportional):
+    capped = True
+
+
 def test_custom_operator_satisfies_protocol():
     assert isinstance(StraightLine(0), Operator)
 

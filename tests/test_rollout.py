@@ -81,6 +81,26 @@ def test_custom_operator_plugin_runs():
     assert all(r.attrs["success"] for r in res)
 
 
+def test_a_command_above_max_speed_is_one_at_max_speed_for_the_assistance_too():
+    """The world moves the gripper at most MAX_SPEED whatever the command; the networks and
+    the blend must see the same: an operator commanding up to ~1.6 m/s gives the same episodes
+    as its own twin that caps at MAX_SPEED, in a linear mode where (1 - alpha) a_u would
+    otherwise outweigh a_r, and its recorded a_u never exceeds MAX_SPEED."""
+    from sa_arm.constants import MAX_SPEED
+
+    runs = []
+    for name in ("Proportional", "Capped"):
+        op = OperatorSpec(factory=f"test_operators:{name}")
+        jobs = make_jobs("planar", "linear-aggressive", specs(3), op)
+        runs.append(run_rollouts(jobs, backend="serial", progress=False))
+    fast, capped = runs
+    assert max(np.linalg.norm(r.steps["a_u"], axis=1).max() for r in fast) <= MAX_SPEED + 1e-12
+    for a, b in zip(fast, capped):
+        np.testing.assert_allclose(a.steps["a_s"], b.steps["a_s"], atol=1e-12)
+        np.testing.assert_allclose(a.steps["alpha"], b.steps["alpha"], atol=1e-9)
+        assert a.attrs["completion_time"] == b.attrs["completion_time"]
+
+
 def test_bad_operator_output_is_named():
     op = OperatorSpec(factory="_bad_operator:factory")
     with pytest.raises(InvalidCommandError, match="a_u"):

@@ -21,8 +21,10 @@ What a plugged-in operator must know:
 - ``act`` is called on **every** step of the episode, in every phase (``view.phase``: reach,
   grasp, carry, place; in a planar batch also after its own episode is done, while others run),
   and must always return a finite velocity of shape (2,). The worlds ignore the velocity during
-  the grasp and place primitives and once done, and cap its norm at
-  :data:`~sa_arm.constants.MAX_SPEED`. A NaN, inf or wrongly shaped command raises
+  the grasp and place primitives and once done. A velocity faster than
+  :data:`~sa_arm.constants.MAX_SPEED` is scaled down to it, direction kept (a device at full
+  deflection), before the assistance reads it, so ``a_u`` as recorded and blended never
+  exceeds it. A NaN, inf or wrongly shaped command raises
   :class:`~sa_arm.errors.InvalidCommandError`, naming the row.
 - The grasp press follows the task's rules (:mod:`sa_arm.worlds.task`): during reach, pressing
   within an object's grasp radius grasps the nearest such object (the wrong one ends the
