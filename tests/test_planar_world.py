@@ -379,3 +379,20 @@ def test_a_world_refuses_a_scene_that_is_not_one_and_a_grasp_of_many_values(make
     assert world.step(np.zeros(2), np.bool_(False)).done is False  # numpy bools are bools
     with pytest.raises(TypeError, match=r"scene: expected a sa_arm.scene.Scene, got dict"):
         PlanarWorldBatch([sample_scene("open", 0).to_dict()])
+
+
+def test_a_reader_of_the_view_cannot_change_the_scene_the_world_and_networks_see():
+    """The scene's fixed arrays are shared by every view (no copy per step): writing into them,
+    batched or through ``row``, is an error, and the world's obstacles stay as they were."""
+    scene = sample_scene("obstacles", 3)
+    world = PlanarWorldBatch([scene])
+    before = scene.obstacle_array().copy()
+    view = world.view()
+    fixed = ("obstacles", "place", "object_sides", "start")
+    for arrays, names in ((view, (*fixed, "place_radius")), (view.row(0), fixed)):
+        for name in names:  # (a row's place_radius is a scalar, a copy)
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(arrays, name)[...] = 0.0
+    np.testing.assert_array_equal(world.view().obstacles[0], before)
+    view.objects[0, 0] = 9.0  # the state's arrays are the view's own copies
+    assert world.objects[0, 0, 0] != 9.0

@@ -83,6 +83,11 @@ class PlanarWorldBatch:
         self._obstacles = np.stack([s.obstacle_array() for s in scenes])
         self._start = np.stack([s.start for s in scenes])
         self.target = np.array([s.target for s in scenes])
+        # The scene's fixed arrays go into every view as they are: read-only, so an operator
+        # (or any reader of the view) cannot change what the world and the networks see.
+        for fixed in (self._object_sides, self._place, self._place_radius, self._obstacles):
+            fixed.flags.writeable = False
+        self._start.flags.writeable = False
         self._has_obstacles = bool(self._obstacles[..., 0].any())
         # Broad phase: a bounding circle per obstacle slot (radius -inf for empty slots).
         self._cx = self._obstacles[..., 2].copy()
@@ -119,7 +124,8 @@ class PlanarWorldBatch:
         return self.view()
 
     def view(self) -> PlanarView:
-        """The current batched view (arrays are copies)."""
+        """The current batched view: the state's arrays are copies, the scene's fixed arrays
+        (``object_sides``, ``place``, ``place_radius``, ``obstacles``, ``start``) read-only."""
         return PlanarView(
             time=self.steps * DT,
             position=self.position.copy(),
