@@ -1,7 +1,9 @@
 """The field's standard operator corruptions, as wrappers around any operator.
 
 - **laggy** (``laggy:P``): with probability ``P`` per step the command is the previous step's
-  command again (a dropped or late input, as with a laggy interface).
+  command again (a dropped or late input, as with a laggy interface). The operator underneath
+  still acts on every step (its own command is dropped, not delayed), and the grasp button is
+  left as the person pressed it.
 - **noisy** (``noisy:EPS``): with probability ``EPS`` per step the command is replaced by a
   random one: a uniformly random direction at a speed uniform in [0, MAX_SPEED] (epsilon-random
   inputs, as in Reddy, Dragan & Levine 2018). The grasp button is left as the person pressed it.

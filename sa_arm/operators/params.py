@@ -15,7 +15,7 @@ before any method was evaluated, and are not tuned to make any arbitration look 
 | feedback_gain | 1.5-3.5 | 1/s | gain of corrective steering toward the intended path (Saunders & Knill 2003) |
 | path_margin | 0.020-0.032 | m | clearance the person keeps from obstacles along a curved path |
 | path_curvature | 0.02-0.08 | - | SD of the sideways bulge of a free-space path, as a fraction of its length (Morasso 1981) |
-| peak_speed | 0.70-0.95 | x MAX_SPEED | fastest command the person uses on this device |
+| peak_speed | 0.70-0.95 | x MAX_SPEED | fastest planned submovement peak (commands with corrections can exceed it) |
 | dwell | 0.05-0.15 | s | verification pause between submovements (Meyer et al. 1988) |
 | caution | 0.6-1.0 | - | planned endpoint SD / tolerance: how much precision the person plans for (Meyer et al. 1988) |
 | accuracy | 0.50-0.80 | x radius | the person presses grasp when the gripper looks within this fraction of the radius |

@@ -9,7 +9,10 @@ The model (parameters in :mod:`sa_arm.operators.params`):
   follows a private path (:mod:`sa_arm.operators.paths`: curved, around obstacles) with the
   minimum-jerk timing ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (bell-shaped speed profile;
   Flash & Hogan 1985). Its duration is ``duration_ref (L / 0.1 m)^duration_exponent`` [s], longer
-  if the peak speed would exceed ``peak_speed``, and longer still where the goal is small: the
+  if the planned peak speed would exceed ``peak_speed`` (the planned one: corrective steering,
+  endpoint noise and the next submovement's onset add to it: in direct control on the
+  evaluation scenes commands exceed it on 10-16 % of the steps, by up to 1.42 x; the command
+  itself is capped at ``MAX_SPEED``), and longer still where the goal is small: the
   person slows down until the expected endpoint SD is at most ``caution`` x the tolerance
   (the speed-accuracy trade-off of the optimized-submovement model, Meyer et al. 1988).
 - **Signal-dependent noise** (Harris & Wolpert 1998): the planned endpoint misses the goal by a

@@ -258,10 +258,10 @@ def plan_via_point(
     """A via point for paths that no single curve clears (R rows).
 
     Candidates lie around each obstacle's bounding circle, ``1.5 x clearance`` out, at the
-    angles :data:`VIA_ANGLES`. The shortest two-leg route ``p0 -> q -> p2`` whose first leg clears
-    by ``clearance`` wins (the second leg is planned again from ``q``); failing that, the
-    candidate whose first leg has the most clearance. Routes whose second leg is also clear
-    (by half the clearance) are preferred.
+    angles :data:`VIA_ANGLES`, and at least ``2 x clearance`` from ``p0``. The shortest two-leg
+    route ``p0 -> q -> p2`` whose first leg clears every obstacle by :data:`MIN_SAFE_CLEARANCE`
+    wins, routes whose straight second leg clears by it too first (the second leg is planned
+    again from ``q``); failing that, the candidate whose first leg has the most clearance.
 
     Returns:
         Via points (R, 2) [m].

@@ -9,7 +9,12 @@ Splits:
 - ``train``: 19 participants (as in the paper: intent data from 19 people), seed
   :data:`TRAIN_SEED`, named ``T01`` ... ``T19``. Everything is trained on these.
 - ``heldout``: 12 participants from another seed, named ``H01`` ... ``H12``. Every reported
-  figure is measured on these; no code was tuned on them.
+  figure is measured on these. No network is trained, and no operator, baseline or arbiter
+  parameter fitted, on them. Some design choices were compared on their figures before being
+  fixed, and are checked elsewhere: the default intent model (``training/intent.md``; the
+  comparison on training participants in its last section makes the same choice), the motion
+  deadlock rescue (written on deadlocks of the evaluation scenes, checked on 200 fresh scenes;
+  README, "Modes") and the arm's control settings (``sa_arm/worlds/arm/README.md``).
 - ``all``: both.
 """
 
