@@ -166,10 +166,18 @@ def paired_comparisons(per_mode: Mapping[str, Sequence[dict[str, Any]]]) -> dict
     return paired
 
 
+RANK_DECIMALS = 9
+"""Decimals the paired differences are rounded to before ranking (:func:`paired_field`)."""
+
+
 def paired_field(
     a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]], field: str, successful_only: bool
 ) -> dict[str, float]:
-    """Mean, 95 % CI, pairs and Wilcoxon p of ``a[field] - b[field]`` over finite pairs."""
+    """Mean, 95 % CI, pairs and Wilcoxon p of ``a[field] - b[field]`` over finite pairs.
+
+    The signed-rank test ranks the differences rounded to :data:`RANK_DECIMALS` decimals:
+    times are whole steps (or ticks), and ``length * DT`` leaves differences equal in steps
+    unequal in the last bits, which would skip the tie correction."""
 
     def values(episodes: Sequence[dict[str, Any]]) -> dict[Any, float]:
         return {
@@ -184,7 +192,8 @@ def paired_field(
     common = sorted(set(va) & set(vb))
     d = np.array([va[i] - vb[i] for i in common])
     mean, ci = mean_ci95(d)
-    p = float(stats.wilcoxon(d).pvalue) if d.size > 1 and np.any(d != 0) else math.nan
+    r = np.round(d, RANK_DECIMALS)
+    p = float(stats.wilcoxon(r).pvalue) if r.size > 1 and np.any(r != 0) else math.nan
     return {"pairs": int(d.size), "difference_mean": mean, "difference_ci95": ci, "wilcoxon_p": p}
 
 

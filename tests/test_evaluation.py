@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
 from sa_arm.evaluation import STALL_TIME, mean_ci95, summarize
@@ -202,3 +203,22 @@ def test_each_mean_is_over_the_episodes_its_definition_names() -> None:
     # Ten successes of 1 ... 10 s: the 90th percentile is 1 + 0.9 * 9 = 9.1 s.
     ten = [_episode("success", float(t), 0.5) for t in range(1, 11)]
     assert summarize(ten, "planar", "open", "direct")["completion_time_p90"] == pytest.approx(9.1)
+
+
+def test_the_signed_rank_test_sees_time_differences_equal_in_steps_as_ties() -> None:
+    """``length * DT`` gives 0.05 s differences that differ in their last bits (101 * 0.05 -
+    100 * 0.05 != 21 * 0.05 - 20 * 0.05); ranked as floats they are distinct and scipy skips the
+    tie correction. The p-value must be that of the same test on whole steps."""
+    from scipy import stats
+
+    from sa_arm.constants import DT
+    from sa_arm.evaluation import paired_comparison
+
+    rng = np.random.default_rng(0)
+    steps_b = rng.integers(20, 200, 80).tolist()  # > 50 pairs: the normal approximation
+    steps_a = [n + int(k) for n, k in zip(steps_b, rng.integers(-2, 5, 80))]
+    assert len({(x * DT) - (y * DT) for x, y in zip(steps_a, steps_b) if x - y == 1}) > 1
+    a = [_pair(i, True, n * DT, 1.0) for i, n in enumerate(steps_a)]
+    b = [_pair(i, True, n * DT, 1.0) for i, n in enumerate(steps_b)]
+    whole = stats.wilcoxon([x - y for x, y in zip(steps_a, steps_b)]).pvalue
+    assert paired_comparison(a, b)["wilcoxon_p"] == pytest.approx(whole, rel=1e-12)
