@@ -24,6 +24,7 @@ With ``--reuse`` the JSON results already in ``out/`` are read instead of recomp
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import sys
@@ -399,6 +400,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         f"\n![Fig. 4]({Path(figs['fig4']).relative_to(out)})\n",
         "## E2: after each aggregation round\n",
         markdown_table(e2["results"]),
+        *_round_trend(e2, cfg.rounds),
         f"\n![Fig. 5]({Path(figs['fig5']).relative_to(out)})\n",
     ]
     if "fig3_note" in figs:
@@ -470,7 +472,12 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
             ]
     text = "\n".join(sections)
     write_text(out / "report.md", text)
-    return {"report": str(out / "report.md"), "figures": figs}
+    trend = round_trend(e2, cfg.rounds)
+    return {
+        "report": str(out / "report.md"),
+        "figures": figs,
+        "e2_non_increasing": {mode: t["non_increasing"] for mode, t in trend.items()},
+    }
 
 
 def _episodes(result: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
@@ -486,6 +493,61 @@ def _against(result: dict[str, Any], modes: Sequence[str], base: str) -> dict[st
         for m in modes
         if m in episodes and base in episodes
     }
+
+
+def round_trend(result: dict[str, Any], rounds: int) -> dict[str, dict[str, Any]]:
+    """Whether completion time is non-increasing from round 1 to round ``rounds``, within CI.
+
+    Per learned mode (``learned``, ``learned-linear``) of an E2 evaluation: the paired
+    comparisons (:func:`~sa_arm.evaluation.paired_comparison`) of each round ``r`` against
+    round ``r - 1`` for ``r = 2 .. rounds``, and of the last round against round 1, and
+    ``non_increasing``: no round is slower than the one before with a 95 % interval above 0
+    (``difference_mean - difference_ci95 > 0``). A mode without every round is left out.
+    """
+    episodes = _episodes(result)
+    out: dict[str, dict[str, Any]] = {}
+    for mode in ("learned", "learned-linear"):
+        names = [f"{mode}@{r}" for r in range(1, rounds + 1)]
+        if rounds < 2 or not all(n in episodes for n in names):
+            continue
+        steps = {
+            f"{b}-vs-{a}": paired_comparison(episodes[b], episodes[a])
+            for a, b in itertools.pairwise(names)
+        }
+        up = [
+            k
+            for k, p in steps.items()
+            if math.isfinite(p["difference_mean"])
+            and math.isfinite(p["difference_ci95"])
+            and p["difference_mean"] - p["difference_ci95"] > 0
+        ]
+        last = {
+            f"{names[-1]}-vs-{names[0]}": paired_comparison(episodes[names[-1]], episodes[names[0]])
+        }
+        out[mode] = {
+            "steps": steps,
+            "last_vs_first": last,
+            "non_increasing": not up,
+            "increases": up,
+        }
+    return out
+
+
+def _round_trend(result: dict[str, Any], rounds: int) -> list[str]:
+    """E2's paired round-to-round table and verdict (:func:`round_trend`)."""
+    lines = []
+    for mode, t in round_trend(result, rounds).items():
+        verdict = (
+            "non-increasing within CI"
+            if t["non_increasing"]
+            else f"increases beyond its CI: {', '.join(t['increases'])}"
+        )
+        lines += [
+            f"\n{mode}, each round - the one before ({PAIRED_CAPTION}): {verdict} from round 1 "
+            f"to round {rounds}.\n",
+            _paired({**t["steps"], **t["last_vs_first"]}),
+        ]
+    return lines
 
 
 def _rescue_section(cfg: ReportConfig, out: Path, rescued: dict[str, Any]) -> list[str]:

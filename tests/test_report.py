@@ -168,3 +168,44 @@ def test_reuse_keeps_a_result_without_config_like_the_loss_comparison(tmp_path) 
     path.write_text(json.dumps({"results": ["old"], "paired": {}, "checkpoints": {}}))
     kept = _cached(path, True, lambda: {"results": ["new"]}, {"episodes": 4})
     assert kept["results"] == ["old"]
+
+
+def _rounds_result(times: dict[str, list[float]]) -> dict:
+    """An E2-like result: per mode, episodes 0..n-1 all successful with these times [s]."""
+    return {
+        "episodes": {
+            mode: {
+                "index": list(range(len(t))),
+                "success": [True] * len(t),
+                "completion_time": t,
+                "disagreement_deg_mean": [1.0] * len(t),
+            }
+            for mode, t in times.items()
+        }
+    }
+
+
+def test_round_trend_flags_only_a_round_slower_than_the_one_before_beyond_its_ci() -> None:
+    from sa_arm.report import round_trend
+
+    base = [4.0, 4.5, 5.0, 5.5, 6.0, 4.2, 4.8, 5.1]
+    jitter = [0.05, -0.05, 0.0, 0.05, -0.05, 0.0, 0.05, -0.05]  # mean 0: within its CI
+    times = {
+        "learned@1": base,
+        "learned@2": [t + j for t, j in zip(base, jitter)],
+        "learned@3": [t + 0.5 for t in base],  # every episode 0.5 s slower than round 2
+        "learned@4": [t + 0.5 for t in base],
+        "learned-linear@1": base,
+        "learned-linear@2": [t - 0.2 for t in base],
+        "learned-linear@3": [t - 0.2 + j for t, j in zip(base, jitter)],
+        "learned-linear@4": [t - 0.3 for t in base],
+    }
+    trend = round_trend(_rounds_result(times), 4)
+    assert trend["learned"]["increases"] == ["learned@3-vs-learned@2"]
+    assert not trend["learned"]["non_increasing"]
+    assert trend["learned-linear"]["non_increasing"]
+    last = trend["learned-linear"]["last_vs_first"]["learned-linear@4-vs-learned-linear@1"]
+    assert last["difference_mean"] == pytest.approx(-0.3) and last["pairs"] == 8
+    # a mode missing a round is left out
+    del times["learned@2"]
+    assert set(round_trend(_rounds_result(times), 4)) == {"learned-linear"}
