@@ -47,3 +47,14 @@ def test_segment_hits_iff_it_passes_inside(px, py, dx, dy, box):
         assert t <= s[np.argmax(inside), 0] + 1e-9
     if np.isfinite(t):
         assert scene_sdf(p + t * d, obs) <= 1e-6
+
+
+def test_hypothesis_writes_nothing_into_the_checkout() -> None:
+    """Its storage (constants, unicode data) is the conftest's temporary folder."""
+    from pathlib import Path
+
+    from hypothesis.configuration import storage_directory
+
+    home = storage_directory("x", intent_to_write=False).home_directory.resolve()
+    root = Path(__file__).resolve().parents[1]
+    assert root not in home.parents and home != root / ".hypothesis"
