@@ -22,6 +22,7 @@ from sa_arm.data import Episode, EpisodeWriter
 from sa_arm.evaluation import paired_comparisons, summarize
 from sa_arm.modes import ModeConfig, check_mode, parse_modes, preflight_modes
 from sa_arm.operators.population import participants_of
+from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import (
     EpisodeResult,
     EpisodeSpec,
@@ -29,6 +30,7 @@ from sa_arm.rollout import (
     episode_seed,
     iter_rollouts,
     make_jobs,
+    run_job,
 )
 from sa_arm.scene import Scene, check_family, evaluation_scenes, sample_scenes
 
@@ -330,10 +332,12 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
     preflight_modes(modes, mode_config(cfg))
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
-    per_mode: dict[str, list[dict[str, Any]]] = {}
-    rows = []
-    for mode in modes:
-        jobs = make_jobs(
+    # Every mode's jobs in one pool, as transfer does: one worker start-up, and no worker idle
+    # at the end of each mode (jobs are pure, so the results do not depend on the grouping).
+    jobs = [
+        job
+        for mode in modes
+        for job in make_jobs(
             cfg.world,
             mode,
             specs,
@@ -342,9 +346,12 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
             record=False,
             world_options=options,
         )
-        attrs = [r.attrs for r in iter_rollouts(jobs, cfg.backend, cfg.workers, mode, progress)]
-        per_mode[mode] = attrs
-        rows.append(summarize(attrs, cfg.world, cfg.scenes, mode))
+    ]
+    per_mode: dict[str, list[dict[str, Any]]] = {mode: [] for mode in modes}
+    done = imap_jobs(run_job, jobs, cfg.backend, cfg.workers, "evaluate (jobs)", progress)
+    for job, episodes in zip(jobs, done, strict=True):
+        per_mode[job.mode] += [r.attrs for r in episodes]
+    rows = [summarize(per_mode[mode], cfg.world, cfg.scenes, mode) for mode in modes]
     paired = paired_comparisons(per_mode)
     config = {
         **cfg.__dict__,
