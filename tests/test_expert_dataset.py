@@ -115,7 +115,11 @@ def test_solver_settings_the_optimizer_cannot_run_with_are_refused_naming_the_fl
     bad = [
         (
             SolverConfig(problem=ProblemConfig(horizon=0)),
-            "--solver.problem.horizon: expected at least 1",
+            "--solver.problem.horizon: expected at least 2",
+        ),
+        (  # no free position x_1 .. x_(T-1): crashed in a worker on an empty array
+            SolverConfig(problem=ProblemConfig(horizon=1)),
+            "--solver.problem.horizon: expected at least 2",
         ),
         (SolverConfig(problem=ProblemConfig(max_speed=-1.0)), "--solver.problem.max-speed"),
         (SolverConfig(problem=ProblemConfig(w_clear=float("nan"))), "--solver.problem.w-clear"),

@@ -181,7 +181,7 @@ def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
     """Optimize ``cfg.trajectories`` trajectories and write them to ``cfg.out`` atomically.
 
     Returns:
-        Summary: ``path``, ``trajectories``, ``converged_fraction``, ``optimize_ms_median``.
+        Summary: ``path``, ``trajectories``, ``converged_fraction``.
     """
     check_family(cfg.scenes)
     _check_seed(cfg)

@@ -74,8 +74,10 @@ class SolverConfig:
         ftol: Stop when the relative cost decrease of an accepted step is below this [-].
         xtol: Stop when the largest position update is below this [m].
         damping: Initial Marquardt damping, relative to the diagonal of J^T J [-].
-        line_search_steps: Step halvings tried before the damping is raised [-].
-        detours: Try via-point initialisations around blocking obstacles.
+        line_search_steps: Damping increases tried per LM iteration before it gives up [-]
+            (each try multiplies the damping by 4 and solves again; no step is halved).
+        detours: When the straight initialisation fails, restart from the shortest free
+            polyline around the obstacles, re-timed (:mod:`sa_arm.expert.detour`).
         fallback: When the direct and the detour attempts both fail, try the brake-then-detour
             initialisation with capped steps and limit-weight escalation (module docstring);
             only with ``detours``.
@@ -122,8 +124,12 @@ class SolverConfig:
             "fallback-max-step": self.fallback_max_step,
             "escalation-factor": self.escalation_factor,
         }
+        if p.horizon < 2:  # x_1 .. x_{T-1} are the unknowns: none below 2
+            raise ValueError(
+                f"--solver.problem.horizon: expected at least 2 steps (the positions x_1 .. "
+                f"x_(T-1) are the unknowns), got {p.horizon}"
+            )
         at_least_one = {
-            "problem.horizon": p.horizon,
             "max-iterations": self.max_iterations,
             "line-search-steps": self.line_search_steps,
             "fallback-iterations": self.fallback_iterations,

@@ -15,12 +15,15 @@ Residuals (Gauss-Newton minimises half their squared sum):
 - goal tracking: ``w_goal * (x_t - goal)`` for ``t = 1..T-1``; a time-invariant running cost that
   makes the optimal motion (nearly) a *stationary* feedback law, which a state-space policy can
   represent (with ``w_goal = 0`` the problem is pure minimum acceleration);
-- limits (hinges): ``w_limit * max(0, |u_t| - v_max)`` and ``w_limit * max(0, |a_t| - a_max)``;
-  bounding the command also bounds the velocity (a convex combination of command and velocity);
+- limits (hinges): ``w_limit * max(0, |u_t| - s v_max)`` and
+  ``w_accel_limit * max(0, |a_t| - s a_max)``, ``s`` = ``limit_slack`` (0.97: the limits are
+  aimed at from just inside); bounding the command also bounds the velocity (a convex
+  combination of command and velocity);
 - preferred clearance (soft hinge): ``w_prefer * max(0, prefer - sdf_k(x_t))``: keeps the
   path a few centimetres off obstacles where that costs little, so that a policy imitating it
   is not one small error away from contact;
-- clearance (hinge): ``w_clear * max(0, margin - sdf_k(x_t))`` for every obstacle ``k``, with the
+- clearance (hinge): ``w_clear * max(0, margin + margin_slack - sdf_k(x_t))`` for every obstacle
+  ``k`` (the slack so that the soft hinge leaves ``margin`` itself clear), with the
   analytic gradient of the disc / box signed distance;
 - workspace (hinge): ``w_limit * max(0, lo - x_t, x_t - hi)`` per coordinate.
 """

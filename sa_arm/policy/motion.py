@@ -466,7 +466,7 @@ class MotionPolicy:
         check_obstacles(o)
         if p.shape == v.shape == g.shape == (1, 2) and o.shape[0] == 1 and o.ndim == 3:
             # A batch of one (the live loops): the one-state path, 4-5x faster here; equal to
-            # the batched path to float32 rounding (~1e-7 m/s: vector-matrix products).
+            # the batched path to float32 rounding (within ~3e-6 m/s: vector-matrix products).
             return self.act(p[0], v[0], g[0], o[0], check, shield)[None]
         if p.shape == (2,) and v.shape == (2,) and g.shape == (2,) and o.ndim == 2:
             x = self._features_one(p, v, g, o)
