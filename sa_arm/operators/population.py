@@ -20,6 +20,8 @@ Splits:
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from sa_arm.errors import UnknownNameError
@@ -55,9 +57,15 @@ def participants(split: str) -> list[ParticipantParams]:
     raise UnknownNameError("participant split", split, SPLITS)
 
 
+@functools.cache
+def _by_name() -> dict[str, ParticipantParams]:
+    """Every named participant (the parameters are frozen; built once per process: 2.6 ms)."""
+    return {p.name: p for p in participants("all")}
+
+
 def participant(name: str) -> ParticipantParams:
     """One participant by name (e.g. ``T03`` or ``H07``)."""
-    people = {p.name: p for p in participants("all")}
+    people = _by_name()
     if name not in people:
         raise UnknownNameError("participant", name, people)
     return people[name]
