@@ -22,11 +22,17 @@ from typing import Any
 import numpy as np
 
 from sa_arm import __version__
-from sa_arm.constants import DT, MAX_SPEED, MAX_STEPS, N_OBJECTS
+from sa_arm.constants import DT, MAX_STEPS, N_OBJECTS
 from sa_arm.errors import InvalidCommandError, OperatorError, UnknownNameError
 from sa_arm.geometry import signed_angle
 from sa_arm.modes import ModeConfig, build_mode
-from sa_arm.operators.base import BatchOfOperators, Operator, OperatorBatch, describe
+from sa_arm.operators.base import (
+    BatchOfOperators,
+    Operator,
+    OperatorBatch,
+    describe,
+    device_speed,
+)
 from sa_arm.operators.corruptions import corrupt, parse_corruption
 from sa_arm.operators.participant import SimulatedParticipants
 from sa_arm.operators.population import participant
@@ -220,9 +226,8 @@ def _safe(out: Any, a_u: np.ndarray) -> Any:
 
 
 def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.ndarray:
-    """The operator's commands (n, 2) [m/s], checked, with norms above ``MAX_SPEED`` scaled
-    down to it (direction kept): a device at full deflection. The assistance, the recorder
-    and the world all get this ``a_u``; a command within the limit is returned unchanged."""
+    """The operator's commands (n, 2) [m/s], checked, at most ``MAX_SPEED`` fast
+    (:func:`~sa_arm.operators.base.device_speed`)."""
     a_u = np.asarray(a_u, dtype=float)
     if a_u.shape != (n, 2):
         raise InvalidCommandError(f"a_u: operator returned shape {a_u.shape}, expected ({n}, 2)")
@@ -233,12 +238,7 @@ def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.n
     if not np.isfinite(a_u).all():
         rows = np.flatnonzero(~np.isfinite(a_u).all(axis=1))[:5].tolist()
         raise InvalidCommandError(f"a_u: operator returned NaN or inf in rows {rows}")
-    speed = np.sqrt(a_u[:, 0] ** 2 + a_u[:, 1] ** 2)
-    fast = speed > MAX_SPEED
-    if fast.any():
-        a_u = a_u.copy()
-        a_u[fast] *= (MAX_SPEED / speed[fast])[:, None]
-    return a_u
+    return device_speed(a_u)
 
 
 class _Recorder:

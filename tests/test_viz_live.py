@@ -43,3 +43,40 @@ def test_the_live_view_takes_a_plugged_in_operator(monkeypatch) -> None:
         make_operator("_bad_operator:no_reset", "H01", 3)
     with pytest.raises(InvalidCommandError, match="NaN"):
         view(ViewConfig(operator="_bad_operator:factory", realtime=False, hold=0, max_steps=5))
+
+
+def test_the_live_loop_gives_the_assistance_a_command_capped_at_max_speed() -> None:
+    """As in batch rollouts: an operator commanding up to ~1.6 m/s (``test_operators``'s
+    ``Proportional``) reaches the blend and the renderer at most MAX_SPEED fast."""
+    import sys
+
+    import numpy as np
+
+    from sa_arm.constants import MAX_SPEED
+    from sa_arm.scene import sample_scene
+    from sa_arm.viz.live import run_episode
+    from sa_arm.worlds.planar import PlanarWorld
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_operators import Proportional
+
+    seen: list[float] = []
+
+    class Live:  # what run_episode sets on the live scene
+        world = None
+
+    def render(live, view, a_u, out) -> None:
+        seen.append(float(np.linalg.norm(a_u)))
+        seen.append(float(np.linalg.norm(out.a_s[0])))
+
+    info = run_episode(
+        PlanarWorld(),
+        sample_scene("open", 3),
+        Proportional(0),
+        "linear-aggressive",
+        render,
+        Live(),
+        realtime=False,
+    )
+    assert info["outcome"] == "success"
+    assert seen and max(seen) <= MAX_SPEED + 1e-12

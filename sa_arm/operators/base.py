@@ -45,6 +45,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from sa_arm.constants import MAX_SPEED
 from sa_arm.errors import InvalidCommandError, OperatorError
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import PlanarView, check_grasp
@@ -116,6 +117,17 @@ def validate_command(velocity: object, grasp: object, field: str = "a_u") -> Ope
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
     return OperatorCommand(v, check_grasp(grasp, f"{field}: grasp must be one bool"))
+
+
+def device_speed(a_u: np.ndarray) -> np.ndarray:
+    """Commands (..., 2) [m/s] with norms above ``MAX_SPEED`` scaled down to it, direction kept:
+    a device at full deflection. What the assistance, the recorder and the world get from an
+    operator; a command within the limit is returned unchanged (the same array)."""
+    speed = np.sqrt(a_u[..., 0] ** 2 + a_u[..., 1] ** 2)
+    fast = speed > MAX_SPEED
+    if not fast.any():
+        return a_u
+    return np.where(fast[..., None], a_u * (MAX_SPEED / np.maximum(speed, 1e-300))[..., None], a_u)
 
 
 def validated_act(cmd: object, who: str) -> OperatorCommand:

@@ -23,7 +23,7 @@ import numpy as np
 from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode, check_mode
-from sa_arm.operators.base import Operator, OperatorCommand, validated_act
+from sa_arm.operators.base import Operator, OperatorCommand, device_speed, validated_act
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.constants import FPS, HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
@@ -199,13 +199,14 @@ def run_episode(
     while True:
         cmd = operator.act(view)
         checked = validated_act(cmd, type(operator).__name__)
+        a_u = device_speed(checked.velocity[None, :])
         networks_view = PlanarView.stack([assistance_view(world, view)])
-        out = assist.step(networks_view, checked.velocity[None, :])
+        out = assist.step(networks_view, a_u)
         press = checked.grasp or bool(out.grasp is not None and out.grasp[0])
         result = world.step(out.a_s[0], press)
         steps += 1
         if render is not None and live is not None:
-            render(live, result.view, checked.velocity, out)
+            render(live, result.view, a_u[0], out)
         view = result.view
         if result.done:
             break
