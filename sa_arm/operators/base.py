@@ -119,12 +119,19 @@ def validate_command(velocity: object, grasp: object, field: str = "a_u") -> Ope
     return OperatorCommand(v, check_grasp(grasp, f"{field}: grasp must be one bool"))
 
 
+SPEED_CAP_TOLERANCE = 1e-9
+"""Relative excess over ``MAX_SPEED`` that :func:`device_speed` lets through: a command an
+operator scaled to the limit itself comes out a few ulp either side of it (the worlds clip
+those), and scaling it again would change the episode in its last bits."""
+
+
 def device_speed(a_u: np.ndarray) -> np.ndarray:
     """Commands (..., 2) [m/s] with norms above ``MAX_SPEED`` scaled down to it, direction kept:
     a device at full deflection. What the assistance, the recorder and the world get from an
-    operator; a command within the limit is returned unchanged (the same array)."""
+    operator; a command within the limit (:data:`SPEED_CAP_TOLERANCE`) is returned unchanged
+    (the same array)."""
     speed = np.sqrt(a_u[..., 0] ** 2 + a_u[..., 1] ** 2)
-    fast = speed > MAX_SPEED
+    fast = speed > MAX_SPEED * (1.0 + SPEED_CAP_TOLERANCE)
     if not fast.any():
         return a_u
     return np.where(fast[..., None], a_u * (MAX_SPEED / np.maximum(speed, 1e-300))[..., None], a_u)
