@@ -271,8 +271,7 @@ def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
     from sa_arm.report import ReportConfig
     from sa_arm.study import CollectConfig, EvaluateConfig
     from sa_arm.transfer_eval import TransferConfig
-    from sa_arm.viz.live import ViewConfig
-    from sa_arm.viz.replay import ReplayConfig
+    from sa_arm.viz.commands import ReplayConfig, ViewConfig
 
     return {
         "collect": (CollectConfig, cmd_collect),

@@ -355,3 +355,18 @@ def test_a_mismatched_arbiter_is_refused_before_any_episode(tmp_path, capsys, mo
         assert main([*argv, "--episodes", "2", "--backend", "serial", "--json", str(out)]) == 2
         assert message in capsys.readouterr().err
     assert ran == [] and not (tmp_path / "o.json").exists()
+
+
+def test_building_the_commands_imports_no_viewer() -> None:
+    """Every sa-arm start builds all command configurations; meshcat (and IPython with it)
+    loads only when a viewer runs."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sa_arm.cli as c; c._commands(); "
+        "print(sorted(m for m in ('meshcat', 'IPython') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "[]"

@@ -3,7 +3,8 @@ view, and static figures.
 
 Public names (imported lazily: meshcat and matplotlib load only when used):
 
-- :class:`ViewConfig`, :func:`view` -- ``sa-arm view``, a live episode (``live.py``);
+- :class:`ViewConfig`, :func:`view` -- ``sa-arm view``, a live episode (``live.py``; the
+  configurations of both commands are in ``commands.py``, which imports no meshcat);
 - :class:`ReplayConfig`, :func:`replay`, :func:`build_replay` -- ``sa-arm replay`` (``replay.py``);
 - :class:`PlanarViewer`, :class:`ArmViewer` -- the scene drawers (``planar_viewer.py``,
   ``arm_viewer.py``); :class:`OverlayState` -- what the overlay shows (``overlay.py``);
@@ -19,9 +20,9 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "ViewConfig": "sa_arm.viz.live",
+    "ViewConfig": "sa_arm.viz.commands",
     "view": "sa_arm.viz.live",
-    "ReplayConfig": "sa_arm.viz.replay",
+    "ReplayConfig": "sa_arm.viz.commands",
     "replay": "sa_arm.viz.replay",
     "build_replay": "sa_arm.viz.replay",
     "PlanarViewer": "sa_arm.viz.planar_viewer",

@@ -15,17 +15,16 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from sa_arm.constants import MAX_STEPS
 from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode, check_mode
 from sa_arm.operators.base import Operator, OperatorCommand, device_speed, validated_act
 from sa_arm.scene import Scene, check_family, sample_scene
-from sa_arm.viz.constants import FPS, HEATMAP_RATE
+from sa_arm.viz.commands import ViewConfig
+from sa_arm.viz.constants import HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
 from sa_arm.viz.overlay import OverlayState
 from sa_arm.worlds.base import PlanarView, assistance_view
@@ -33,45 +32,6 @@ from sa_arm.worlds.base import PlanarView, assistance_view
 OPERATORS = ("participant", "scripted")
 TRAIL_PERIOD = 0.5
 """Wall time [s] between redraws of the live alpha trail."""
-
-
-@dataclass(frozen=True)
-class ViewConfig:
-    """``sa-arm view``: run one live episode and watch it in meshcat (the URL is printed).
-
-    Attributes:
-        world: ``planar`` or ``arm``.
-        scenes: Scene family of the sampled scene (``open`` or ``obstacles``).
-        scene_seed: Seed of the scene.
-        operator: ``participant`` (a simulated participant), ``scripted``, or your own model as
-            ``module:factory`` (``factory(seed)`` returns an Operator, as for ``sa-arm
-            evaluate --operator``).
-        participant: Name of the simulated participant (e.g. ``H01``).
-        mode: Shared-control mode.
-        seed: Seed of the operator's randomness.
-        realtime: Pace the episode to wall-clock time (else as fast as possible).
-        fps: Rendering rate [1/s] (frames are dropped, never waited for).
-        collision: Also draw the compiled MuJoCo geoms of the robot (arm).
-        debug_target: Colour the operator's hidden target (debugging only).
-        wait: Wait for a browser to connect before starting the episode.
-        hold: Seconds to keep the server up after the episode (negative: until Ctrl-C).
-        max_steps: Episode time limit [steps].
-    """
-
-    world: str = "planar"
-    scenes: str = "open"
-    scene_seed: int = 0
-    operator: str = "participant"
-    participant: str = "H01"
-    mode: str = "direct"
-    seed: int = 0
-    realtime: bool = True
-    fps: float = FPS
-    collision: bool = False
-    debug_target: bool = False
-    wait: bool = False
-    hold: float = 5.0
-    max_steps: int = MAX_STEPS
 
 
 class ScriptedAdapter:

@@ -14,15 +14,14 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import meshcat
 import numpy as np
-from tyro.conf import Positional
 
 from sa_arm.data import EpisodeFile
 from sa_arm.errors import DataFileError
+from sa_arm.viz.commands import ReplayConfig
 from sa_arm.viz.constants import FPS, HEATMAP_RATE, TRAIL_CHUNK
 from sa_arm.viz.frame import SHAPE, AnimationRecorder, Frame, apply
 from sa_arm.viz.html import write_html
@@ -32,35 +31,6 @@ from sa_arm.viz.server import MeshcatServer
 from sa_arm.viz.track import Track, track_of
 from sa_arm.worlds.arm.constants import TABLE_TOP_Z
 from sa_arm.worlds.arm.table_frame import base_to_planar
-
-
-@dataclass(frozen=True)
-class ReplayConfig:
-    """``sa-arm replay``: replay a recorded episode in meshcat, optionally export it as HTML.
-
-    Attributes:
-        episodes: The HDF5 episode file.
-        episode: Index of the episode in the file (0-based).
-        html: Write a self-contained HTML page here (opens in a browser with no Python).
-        fps: Frame rate of the animation [1/s]; steps are throttled to it.
-        collision: Also draw the compiled MuJoCo geoms of the robot (arm episodes).
-        debug_target: Colour the operator's hidden target (debugging only).
-        hold: Seconds to keep the live server up after loading (URL printed); default: until
-            Ctrl-C without ``--html``, not at all with it. Negative: until Ctrl-C.
-        compress: Gzip the commands inside the HTML page (about 3x smaller for the arm).
-        autoplay: Start the animation when the page opens (else press play in the
-            Animations panel).
-    """
-
-    episodes: Positional[str]
-    episode: int = 0
-    html: str | None = None
-    fps: float = FPS
-    collision: bool = False
-    debug_target: bool = False
-    hold: float | None = None
-    compress: bool = True
-    autoplay: bool = True
 
 
 def load_track(path: str, index: int) -> Track:
