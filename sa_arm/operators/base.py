@@ -23,9 +23,9 @@ What a plugged-in operator must know:
   and must always return a finite velocity of shape (2,). The worlds ignore the velocity during
   the grasp and place primitives and once done. A velocity faster than
   :data:`~sa_arm.constants.MAX_SPEED` is scaled down to it, direction kept (a device at full
-  deflection), before the assistance reads it, so ``a_u`` as recorded and blended never
-  exceeds it. A NaN, inf or wrongly shaped command raises
-  :class:`~sa_arm.errors.InvalidCommandError`, naming the row.
+  deflection), before the assistance reads it (:func:`device_speed`), so ``a_u`` as recorded
+  and blended exceeds it by at most :data:`SPEED_CAP_TOLERANCE`. A NaN, inf or wrongly
+  shaped command raises :class:`~sa_arm.errors.InvalidCommandError`, naming the row.
 - The grasp press follows the task's rules (:mod:`sa_arm.worlds.task`): during reach, pressing
   within an object's grasp radius grasps the nearest such object (the wrong one ends the
   episode as ``WRONG_OBJECT``), elsewhere it does nothing; during carry, pressing within the
