@@ -402,7 +402,17 @@ def sample_scenes(family: str, n: int, seed: int) -> list[Scene]:
 
 # --- scene sets on disk ------------------------------------------------------------------------
 def save_scene_set(path: str | os.PathLike[str], scenes: Sequence[Scene], **meta: Any) -> None:
-    """Write scenes to a JSON file atomically (temporary file, then rename)."""
+    """Write scenes to a JSON file atomically (temporary file, then rename).
+
+    Raises:
+        TypeError: ``path`` is not a path, or an entry of ``scenes`` is not a :class:`Scene`
+            (e.g. the arguments given the other way round).
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise TypeError(f"save_scene_set(path, scenes): path is a {type(path).__name__}")
+    bad = [i for i, x in enumerate(scenes) if not isinstance(x, Scene)][:5]
+    if bad or isinstance(scenes, str | os.PathLike):
+        raise TypeError(f"save_scene_set(path, scenes): scenes {bad} are not Scene objects")
     payload = {"version": SCENE_FORMAT_VERSION, **meta, "scenes": [s.to_dict() for s in scenes]}
     write_text(path, json.dumps(payload, indent=1))
 

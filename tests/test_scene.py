@@ -155,3 +155,14 @@ def test_sampling_and_json_refuse_bad_arguments_naming_them():
     for text, message in ((None, "scene JSON: "), ("[1, 2]", "expected an object, got a list")):
         with pytest.raises(SceneError, match=message):
             Scene.from_json(text)
+
+
+def test_save_scene_set_with_its_arguments_swapped_says_so(tmp_path) -> None:
+    from sa_arm.scene import sample_scenes, save_scene_set
+
+    scenes = sample_scenes("open", 2, 0)
+    with pytest.raises(TypeError, match="path is a list"):
+        save_scene_set(scenes, str(tmp_path / "s.json"))  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"scenes \[1\] are not Scene"):
+        save_scene_set(tmp_path / "s.json", [scenes[0], "open"])  # type: ignore[list-item]
+    assert not (tmp_path / "s.json").exists()
