@@ -284,3 +284,27 @@ def test_shared_control_episodes_given_as_data_are_refused(assisted: str, tmp_pa
     with pytest.raises(DataFileError, match=r"holds 5 linear-aggressive episodes; the intent"):
         train_intent(IntentTrainConfig(data=assisted, out=str(out), progress=False))
     assert not out.exists()
+
+
+def test_episodes_of_one_unnamed_operator_still_get_a_validation_split(
+    episodes: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A plug-in operator's episodes record no participant (all ""): whole participants cannot
+    be held out, so a tenth of the episodes are (at least one), with a warning; named
+    participants are still split by person."""
+    import dataclasses
+    import logging
+
+    from sa_arm.policy.intent_train import split_participants
+
+    s = load_sequences(episodes)
+    assert len(np.unique(s.participant)) > 1
+    train, val = split_participants(s, 1, 0)
+    assert not set(s.participant[train]) & set(s.participant[val])  # by person
+    unnamed = dataclasses.replace(s, participant=np.array([""] * len(s)))
+    with caplog.at_level(logging.WARNING):
+        train, val = split_participants(unnamed, 2, 0)
+    assert len(val) == 1 and len(train) == len(s) - 1  # max(1, round(0.1 * 6))
+    assert sorted([*train, *val]) == list(range(len(s)))
+    assert "holds out 1 of 6 episodes" in caplog.text
+    assert split_participants(unnamed, 0, 0)[1].size == 0  # none asked for: none held out

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -92,7 +93,8 @@ class IntentTrainConfig:
         score_weight: Weight of the read-out term of the loss (:func:`heatmap_loss`) [-].
         window: ``k`` of the goal prediction, stored for the predictor [steps]; 0 chooses it
             from :data:`WINDOW_CHOICES` by the mean validation accuracy over the reach fractions.
-        val_participants: Training participants held out for validation [-].
+        val_participants: Training participants held out for validation [-] (episodes of one
+            unnamed operator: a tenth of the episodes, :func:`split_participants`).
         mirror: Reflect each sequence about the workspace's vertical midline with
             probability 1/2 per epoch (module docstring).
         shift: Translate each sequence (gripper, objects, place, obstacles and goal) by an
@@ -285,10 +287,36 @@ def evaluate_sequences(
     return {str(k): intent_metrics(scores, s.target, s.reach_lengths, k) for k in windows}
 
 
+VAL_EPISODE_FRACTION = 0.1
+"""Share of the episodes held out for validation when the data names fewer than two
+participants (:func:`split_participants`)."""
+
+log = logging.getLogger(__name__)
+
+
 def split_participants(s: IntentSequences, n_val: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row indices (train, validation), holding out ``n_val`` whole participants."""
+    """Row indices (train, validation), holding out ``n_val`` whole participants.
+
+    Episodes of a plug-in operator (``collect --operator``) record no participant, so all of
+    them carry one name: then ``n_val > 0`` holds out :data:`VAL_EPISODE_FRACTION` of the
+    episodes instead (at least one, never all), with a warning; before, nothing was held out
+    and the window ``k`` was not chosen on validation figures.
+    """
     people = np.unique(s.participant)
     rng = np.random.default_rng([seed, 0x1A7E])
+    if len(people) < 2 and n_val > 0 and len(s) > 1:
+        k = min(max(1, round(VAL_EPISODE_FRACTION * len(s))), len(s) - 1)
+        is_val = np.zeros(len(s), dtype=bool)
+        is_val[rng.choice(len(s), size=k, replace=False)] = True
+        log.warning(
+            "the episodes name %s participant(s) (%s); validation holds out %d of %d episodes "
+            "instead of whole participants",
+            len(people),
+            ", ".join(repr(str(p)) for p in people),
+            k,
+            len(s),
+        )
+        return np.flatnonzero(~is_val), np.flatnonzero(is_val)
     val_people = rng.choice(people, size=min(n_val, len(people) - 1), replace=False)
     is_val = np.isin(s.participant, val_people)
     return np.flatnonzero(~is_val), np.flatnonzero(is_val)
@@ -325,7 +353,11 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
         extra = load_sequences(path)
         if cfg.max_episodes:
             extra = extra.subset(np.arange(min(cfg.max_episodes, len(extra))))
-        not_val = ~np.isin(extra.participant, np.unique(val.participant))
+        # the validation participants' assisted episodes stay out (none when validation holds
+        # out episodes, not people: split_participants)
+        by_people = len(np.unique(seqs.participant)) > 1
+        held = np.unique(val.participant) if by_people else np.array([], dtype=str)
+        not_val = ~np.isin(extra.participant, held)
         train = concat_sequences(train, extra.subset(np.flatnonzero(not_val)))
     if cfg.init:
         net = IntentNet.load(cfg.init)
