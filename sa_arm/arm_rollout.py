@@ -37,6 +37,8 @@ class _OneRow:
         self.target = np.array([scene.target])
         self.done = np.zeros(1, dtype=bool)
         self.contact = np.zeros(1, dtype=bool)
+        # the recorder's planar primitive count; the arm's primitive time is the world's own
+        # tick count (primitive_time below), which replaces it in the attributes
         self.held_by_primitive = np.zeros(1, dtype=bool)
         self.position = scene.start[None, :].copy()
         self.outcome = np.zeros(1, dtype=np.int64)
@@ -88,7 +90,6 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
         row.done[0] = result.done
         row.outcome[0] = int(result.outcome)
         row.contact[0] = bool(info.get("arm_contacts", 0))
-        row.held_by_primitive[0] = float(info.get("primitive_time", 0.0)) > 0.0
         row.position = result.view.position[None, :]
         batch_view = PlanarView.stack([result.view])
         networks_view = PlanarView.stack([world.assistance_view(result.view)])

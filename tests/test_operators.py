@@ -105,17 +105,11 @@ class StraightLine:
         return OperatorCommand(np.clip(3 * d, -0.2, 0.2), bool(near))
 
 
-class Proportional:
+class Proportional(StraightLine):
     """A proportional reach with gain ``4 / s``, commanding up to ~1.6 m/s far from the goal;
     ``Capped`` scales the same command down to MAX_SPEED itself."""
 
     capped = False
-
-    def __init__(self, seed: int) -> None:
-        self.seed = seed
-
-    def reset(self, scene):
-        self.scene = scene
 
     def act(self, view):
         goal = self.scene.place if view.phase >= 2 else self.scene.target_position
