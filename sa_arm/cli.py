@@ -263,53 +263,93 @@ class TrainHelp:
     """``sa-arm train {motion,intent} ...``: train the motion or the intent network."""
 
 
-def _commands() -> dict[str, tuple[Any, Callable[[Any], None]]]:
-    from sa_arm.aggregation import AggregateConfig
-    from sa_arm.expert.dataset import ExpertDatasetConfig
-    from sa_arm.fitts import FittsConfig
-    from sa_arm.policy.intent_eval import IntentEvalConfig
-    from sa_arm.report import ReportConfig
-    from sa_arm.study import CollectConfig, EvaluateConfig
-    from sa_arm.transfer_eval import TransferConfig
-    from sa_arm.viz.commands import ReplayConfig, ViewConfig
+COMMANDS: dict[str, tuple[str, str]] = {
+    "collect": ("sa_arm.study", "CollectConfig"),
+    "evaluate": ("sa_arm.study", "EvaluateConfig"),
+    "expert": ("sa_arm.expert.dataset", "ExpertDatasetConfig"),
+    "train": ("sa_arm.cli", "TrainHelp"),
+    "evaluate-intent": ("sa_arm.policy.intent_eval", "IntentEvalConfig"),
+    "aggregate": ("sa_arm.aggregation", "AggregateConfig"),
+    "transfer": ("sa_arm.transfer_eval", "TransferConfig"),
+    "report": ("sa_arm.report", "ReportConfig"),
+    "view": ("sa_arm.viz.commands", "ViewConfig"),
+    "replay": ("sa_arm.viz.commands", "ReplayConfig"),
+    "bench": ("sa_arm.cli", "BenchConfig"),
+    "fitts": ("sa_arm.fitts", "FittsConfig"),
+    "check-kinematics": ("sa_arm.cli", "CheckKinematicsConfig"),
+    "arm-tracking": ("sa_arm.cli", "ArmTrackingConfig"),
+    "arm-reachability": ("sa_arm.cli", "ArmReachabilityConfig"),
+}
+"""Each subcommand: (module, name of its config dataclass); its handler is ``cmd_<name>``
+(dashes as underscores). Only the chosen command's module is imported, so ``sa-arm --help``
+and the light commands start without torch."""
 
-    return {
-        "collect": (CollectConfig, cmd_collect),
-        "evaluate": (EvaluateConfig, cmd_evaluate),
-        "expert": (ExpertDatasetConfig, cmd_expert),
-        "train": (TrainHelp, cmd_train),
-        "evaluate-intent": (IntentEvalConfig, cmd_evaluate_intent),
-        "aggregate": (AggregateConfig, cmd_aggregate),
-        "transfer": (TransferConfig, cmd_transfer),
-        "report": (ReportConfig, cmd_report),
-        "view": (ViewConfig, cmd_view),
-        "replay": (ReplayConfig, cmd_replay),
-        "bench": (BenchConfig, cmd_bench),
-        "fitts": (FittsConfig, cmd_fitts),
-        "check-kinematics": (CheckKinematicsConfig, cmd_check_kinematics),
-        "arm-tracking": (ArmTrackingConfig, cmd_arm_tracking),
-        "arm-reachability": (ArmReachabilityConfig, cmd_arm_reachability),
-    }
+
+def _handler(name: str) -> Callable[[Any], None]:
+    """The function that runs subcommand ``name``, looked up when it runs."""
+    handler: Callable[[Any], None] = globals()["cmd_" + name.replace("-", "_")]
+    return handler
+
+
+def _config(name: str) -> Any:
+    """The config dataclass of subcommand ``name`` (imports its module)."""
+    import importlib
+
+    module, cls = COMMANDS[name]
+    return getattr(importlib.import_module(module), cls)
+
+
+def _docstring(name: str) -> str:
+    """The docstring of subcommand ``name``'s config class, read from its module's source
+    without importing it (for the command list of ``sa-arm --help``)."""
+    import ast
+    import importlib.util
+
+    module, cls = COMMANDS[name]
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:  # pragma: no cover (an installed module)
+        return ""
+    with open(spec.origin, encoding="utf-8") as f:
+        tree = ast.parse(f.read())
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef) and node.name == cls:
+            return ast.get_docstring(node) or ""
+    raise RuntimeError(f"{module} has no class {cls}")  # pragma: no cover (a bug of COMMANDS)
+
+
+def _command_list() -> dict[str, Any]:
+    """Stand-ins of every subcommand's config with its docstring: enough for tyro to print the
+    top-level help and the error for a missing or unknown subcommand."""
+    from dataclasses import make_dataclass
+
+    listing = {}
+    for name in COMMANDS:
+        stub = make_dataclass(name.replace("-", "_") + "_command", [], frozen=True)
+        stub.__doc__ = _docstring(name)
+        listing[name] = stub
+    return listing
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``sa-arm``; returns the exit code."""
     import tyro
 
-    commands = _commands()
-    configs = {name: cls for name, (cls, _) in commands.items()}
     args = sys.argv[1:] if argv is None else argv
-    if args[:1] == ["train"]:
+    name = args[0] if args else ""
+    if name == "train":
         cfg = tyro.cli(_train_type(), args=args[1:], prog="sa-arm train")
-        return _run("train", commands["train"][1], cfg)
-    cfg = tyro.extras.subcommand_cli_from_dict(
-        configs,
+        return _run("train", _handler("train"), cfg)
+    if name in COMMANDS:
+        cfg = tyro.cli(_config(name), args=args[1:], prog=f"sa-arm {name}")
+        return _run(name, _handler(name), cfg)
+    # no subcommand, --help or an unknown one: tyro prints the list (and exits)
+    tyro.extras.subcommand_cli_from_dict(
+        _command_list(),
         args=args,
         prog="sa-arm",
         description="sa_arm: shared autonomy for robot teleoperation.",
     )
-    name = next(n for n, c in configs.items() if isinstance(cfg, c))
-    return _run(name, commands[name][1], cfg)
+    raise AssertionError("tyro returned a stand-in command")  # pragma: no cover
 
 
 OUTPUT_FLAGS = ("json", "markdown", "html", "out")

@@ -357,16 +357,31 @@ def test_a_mismatched_arbiter_is_refused_before_any_episode(tmp_path, capsys, mo
     assert ran == [] and not (tmp_path / "o.json").exists()
 
 
-def test_building_the_commands_imports_no_viewer() -> None:
-    """Every sa-arm start builds all command configurations; meshcat (and IPython with it)
-    loads only when a viewer runs."""
+def test_command_configs_import_no_viewer_and_the_command_list_imports_no_torch() -> None:
+    """Every command's configuration builds without meshcat (and IPython with it), which loads
+    only when a viewer runs; ``sa-arm --help`` lists the commands without importing torch."""
     import subprocess
     import sys
 
     code = (
-        "import sys, sa_arm.cli as c; c._commands(); "
+        "import sys, sa_arm.cli as c\n"
+        "try:\n    c.main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print('torch' in sys.modules)\n"
+        "[c._config(n) for n in c.COMMANDS]\n"
         "print(sorted(m for m in ('meshcat', 'IPython') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip() == "[]"
+    assert out.stdout.strip().splitlines()[-2:] == ["False", "[]"]
+
+
+def test_the_command_list_shows_each_config_docstring() -> None:
+    """The top-level help reads each config's docstring from source without importing it;
+    it must be the docstring the imported class has."""
+    import inspect
+
+    from sa_arm import cli
+
+    for name in cli.COMMANDS:
+        assert cli._docstring(name) == inspect.cleandoc(cli._config(name).__doc__ or ""), name
+        assert callable(cli._handler(name)), name
