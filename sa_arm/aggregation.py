@@ -147,7 +147,8 @@ def check_config(cfg: AggregateConfig) -> None:
 
     Raises:
         UnknownNameError: an unknown scene family, blend, loss or participant.
-        ValueError: the held-out (or the whole) split as the people to train on.
+        ValueError: the held-out (or the whole) split as the people to train on, or
+            ``install`` of a run on other people than the training participants.
         CheckpointError: ``start`` unreadable, or trained for another blend, intent grid or
             motion obstacle encoding.
     """
@@ -163,6 +164,12 @@ def check_config(cfg: AggregateConfig) -> None:
             f"H01), so that the held-out split stays unseen"
         )
     participants_of(cfg.participants)  # an unknown name is refused here
+    if cfg.install and cfg.participants != "train":
+        raise ValueError(
+            f"--install with --participants {cfg.participants}: the shipped arbiters are the "
+            f"shared model of the training participants; a per-user run keeps its checkpoints "
+            f"in --out (pass them with --arbitration)"
+        )
     if cfg.start is not None:
         _, trained_with = ArbitrationNet.load(cfg.start)  # names cfg.start if unreadable
         blend = trained_with.get("blend", "geometric")
@@ -214,6 +221,7 @@ class Aggregation:
         self.motion_path = default_checkpoint("motion", cfg.scenes, overrides)
         self.intent = IntentNet.load(self.intent_path)
         self.motion = MotionPolicy.from_checkpoint(self.motion_path)
+        self._check_resumed_networks()
         self.episodes_path = self.out / "episodes.h5"
         self.env_args = {
             "world": "planar",
@@ -237,6 +245,29 @@ class Aggregation:
 
     def checkpoint(self, r: int) -> Path:
         return self.out / f"round_{r}.pt"
+
+    def _check_resumed_networks(self) -> None:
+        """Refuse to resume a run whose rounds were collected and labelled with other intent or
+        motion weights than the files this run would use (the same path, other contents).
+
+        Raises:
+            CheckpointError: naming the round checkpoint, the network and both hashes.
+        """
+        now = {"intent": file_hash(self.intent_path), "motion": file_hash(self.motion_path)}
+        first = 0 if self.cfg.start is None else 1  # a --start copy records its own run's
+        for path in sorted(self.out.glob("round_*.pt")):
+            m = re.fullmatch(r"round_(\d+)\.pt", path.name)
+            if m is None or int(m.group(1)) < first:
+                continue
+            _, trained_with = ArbitrationNet.load(path)
+            for net, path_now in (("intent", self.intent_path), ("motion", self.motion_path)):
+                recorded = trained_with.get(f"{net}_hash")
+                if recorded is not None and recorded != now[net]:
+                    raise CheckpointError(
+                        f"{path}: its round was run with another {net} network "
+                        f"(hash {recorded[:12]}) than {path_now} (hash {now[net][:12]}); resume "
+                        f"with the {net} checkpoint that run used, or give another --out"
+                    )
 
     def trained_with(self, r: int, n_shared: int) -> dict[str, Any]:
         return {

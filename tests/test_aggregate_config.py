@@ -20,6 +20,9 @@ def test_an_unknown_blend_or_a_held_out_split_writes_nothing(tmp_path) -> None:
         Aggregation(_cfg(tmp_path, blend="foo"))
     with pytest.raises(ValueError, match="--participants heldout: aggregation trains on"):
         Aggregation(_cfg(tmp_path, participants="heldout"))
+    # a per-user run (a held-out person's own episodes) never becomes the shared default
+    with pytest.raises(ValueError, match="--install with --participants H01: the shipped"):
+        Aggregation(_cfg(tmp_path, participants="H01", install=True))
     assert not (tmp_path / "run").exists()
 
 

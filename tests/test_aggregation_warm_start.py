@@ -86,3 +86,23 @@ def test_a_run_killed_in_round_1_keeps_round_0_s_report_and_its_config(tmp_path,
     resumed = agg.aggregate(cfg, progress=False)  # the same settings resume
     assert resumed["rounds"][0]["training"] == round_0["training"]
     assert [e["round"] for e in resumed["rounds"]] == [0, 1]
+
+
+def test_a_resume_with_other_weights_at_the_same_path_is_refused(tmp_path, monkeypatch):
+    """Round 0 ran with one intent network; the file at the same path now holds other weights.
+    The finished rounds' episodes and labels came from the old weights, so resuming is refused
+    (before, it went on and relabelled the old episodes with the new network)."""
+    import pytest
+
+    from sa_arm.errors import CheckpointError
+
+    cfg = _tiny_run(tmp_path, monkeypatch)
+    agg.aggregate(agg.AggregateConfig(**{**cfg.__dict__, "rounds": 0}), progress=False)
+    torch.manual_seed(1)
+    IntentNet(IntentNetConfig(hidden=16, channels=(4, 4))).save(cfg.intent, {}, "test")
+    before = sorted(p.name for p in (tmp_path / "run").iterdir())
+    with pytest.raises(
+        CheckpointError, match=r"round_0\.pt: its round was run with another intent"
+    ):
+        agg.aggregate(cfg, progress=False)
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == before

@@ -120,6 +120,20 @@ def test_torch_geometric_blend_with_a_zero_robot_command_is_the_person_command()
     assert torch.equal(tu.grad, torch.tensor([[1.0, 0.0]] * 4, dtype=torch.float64))
 
 
+def test_numpy_geometric_blend_masks_vanishingly_small_commands_like_torch():
+    """The numpy twin follows the same rule: a_r = (0, 1e-13) against a_u = (0.3, 0) has
+    cross 3e-14 and dot 0, both below 1e-12, so a_u is left as it is at alpha 1 (before, numpy
+    turned it by the exact 90 deg while torch did not)."""
+    u = np.array([[0.3, 0.0], [0.3, 0.0]])
+    r = np.array([[0.0, 1e-13], [0.0, 1e-5]])  # the second: cross 3e-6, a real direction
+    a = np.ones(2)
+    out = geometric_blend(u, r, a)
+    np.testing.assert_array_equal(out[0], u[0])
+    np.testing.assert_allclose(out[1], [0.0, 0.3], atol=1e-15)
+    twin = geometric_blend_torch(torch.tensor(u), torch.tensor(r), torch.tensor(a)).numpy()
+    np.testing.assert_allclose(out, twin, atol=1e-15)
+
+
 def test_linear_hindsight_alpha_is_the_least_squares_blend():
     from sa_arm.policy.hindsight import hindsight_alpha_linear
 

@@ -14,12 +14,16 @@ For every step of a recorded episode (direct or shared control):
 3. the **hindsight alpha** (Eq. 3) from ``a_u``, ``a_r`` and ``a_h``, and its validity mask;
 4. the arbitration features.
 
-Steps are also masked where the gripper is not steerable (grasp and place phases) and where the
-person gives no command. On direct-control data the assistance was off, so ``a_u`` is what the
-person did without help; there ``g*`` is usually right once the reach is under way, ``a_r`` and
-``a_h`` coincide and the label is mostly 1 (the paper: "alpha becomes close to 1 when the user
-intent inference is correct"). Only shared-control rounds show the arbiter the states its own
-assistance creates, and the person fighting a wrong prediction.
+Steps are also masked where the gripper is not steerable (grasp and place phases). Under the
+geometric blend a step where the person gives no command is masked too (a zero ``a_u`` has no
+direction to rotate); under the linear blend it keeps its label, since ``alpha a_r`` still moves
+the gripper there (:func:`~sa_arm.policy.hindsight.hindsight_alpha_linear`).
+
+On direct-control data the assistance was off, so ``a_u`` is what the person did without help; there
+``g*`` is usually right once the reach is under way, ``a_r`` and ``a_h`` coincide and the label is
+mostly 1 (the paper: "alpha becomes close to 1 when the user intent inference is correct"). Only
+shared-control rounds show the arbiter the states its own assistance creates, and the person
+fighting a wrong prediction.
 """
 
 from __future__ import annotations

@@ -79,10 +79,13 @@ def _linear(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 
 def angle_ur(a_u: np.ndarray, a_r: np.ndarray) -> np.ndarray:
-    """Signed angle ``theta_ur`` from ``a_u`` to ``a_r`` [rad] in (-pi, pi]."""
+    """Signed angle ``theta_ur`` from ``a_u`` to ``a_r`` [rad] in (-pi, pi]; 0 where both
+    ``|cross|`` and ``|dot|`` are below ``1e-12`` (a zero or vanishingly small vector), like
+    :func:`angle_ur_torch`."""
     cross = a_u[..., 0] * a_r[..., 1] - a_u[..., 1] * a_r[..., 0]
     dot = a_u[..., 0] * a_r[..., 0] + a_u[..., 1] * a_r[..., 1]
-    return np.arctan2(cross, dot)
+    degenerate = (np.abs(cross) < _EPS) & (np.abs(dot) < _EPS)
+    return np.where(degenerate, 0.0, np.arctan2(cross, dot))
 
 
 def geometric_blend(a_u: np.ndarray, a_r: np.ndarray, alpha: np.ndarray) -> np.ndarray:
