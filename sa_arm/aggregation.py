@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from sa_arm import __version__
@@ -52,6 +53,8 @@ from sa_arm.study import to_episode
 
 AGGREGATE_SCENE_SEED = 300
 """Scenes of aggregation rounds are sampled from this seed + round (never the eval sets)."""
+VALIDATION_SEED = 301
+"""Seed of each round's draw of its validation episodes (:func:`validation_indices`)."""
 
 
 @dataclass(frozen=True)
@@ -102,15 +105,37 @@ def _people(name: str) -> list[str]:
 
 
 def round_specs(cfg: AggregateConfig, r: int, n: int) -> list[EpisodeSpec]:
-    """The episodes of round ``r`` (0: the direct-control pretraining episodes)."""
+    """The episodes of round ``r`` (0: the direct-control pretraining episodes).
+
+    The people take turns in one cycle that runs on across the rounds (round ``r`` starts where
+    round ``r - 1`` stopped), so every person has the same number of episodes, give or take
+    one, in the whole run and not only within a round.
+    """
     people = _people(cfg.participants)
     scenes = sample_scenes(cfg.scenes, n, AGGREGATE_SCENE_SEED + 1000 * cfg.seed + r)
+    first = 0 if r == 0 else cfg.pretrain_episodes + (r - 1) * cfg.episodes_per_round
     return [
         EpisodeSpec(
-            i, scenes[i].to_json(), people[i % len(people)], episode_seed(cfg.seed * 100 + r, i)
+            i,
+            scenes[i].to_json(),
+            people[(first + i) % len(people)],
+            episode_seed(cfg.seed * 100 + r, i),
         )
         for i in range(n)
     ]
+
+
+def validation_indices(cfg: AggregateConfig, r: int, n: int) -> set[int]:
+    """The episodes of round ``r`` (of ``n``) that are validation episodes in every training
+    of the run: ``round(valid_fraction n)`` of them (none when ``n`` <= 4), drawn once per round.
+    Fixed for good, so the warm-started arbiter of a later round is never selected on episodes
+    it trained on before (a split drawn afresh each round put 26 of 33 such episodes into round
+    4's validation set)."""
+    if n <= 4:
+        return set()
+    rng = np.random.default_rng([VALIDATION_SEED, cfg.seed, r])
+    k = max(1, round(ArbiterTraining.valid_fraction * n))
+    return {int(i) for i in rng.permutation(n)[:k]}
 
 
 def _copy_atomic(src: Path, target: Path) -> None:
@@ -321,6 +346,18 @@ class Aggregation:
 
     def labelled(self, upto: int) -> list[LabelledEpisode]:
         """Labels of every stored episode of rounds 0 ... ``upto`` (cached)."""
+        return [label for _, label in self._labelled_items(upto)]
+
+    def is_validation(self, key: str) -> bool:
+        """Whether the episode of ``key`` (``direct/<i>``, ``round<r>/<i>``) is a validation
+        episode (:func:`validation_indices`)."""
+        head, i = key.split("/")
+        r = 0 if head == "direct" else int(head.removeprefix("round"))
+        n = self.cfg.pretrain_episodes if r == 0 else self.cfg.episodes_per_round
+        return int(i) in validation_indices(self.cfg, r, n)
+
+    def _labelled_items(self, upto: int) -> list[tuple[str, LabelledEpisode]]:
+        """``(key, labels)`` of every stored episode of rounds 0 ... ``upto`` (cached)."""
         out = []
         with EpisodeFile(self.episodes_path) as f:
             for name in f.names:
@@ -339,16 +376,17 @@ class Aggregation:
                         self.cfg.blend,
                         recorded_a_r=live_a_r(ep.steps, ep.attrs),
                     )
-                out.append(self._labels[key])
+                out.append((key, self._labels[key]))
         return out
 
     # --- rounds ----------------------------------------------------------------------------
     def train(self, r: int, warm: ArbitrationNet | None, epochs: int) -> dict[str, Any]:
-        data = self.labelled(r)
+        items = self._labelled_items(r)
         settings = ArbiterTraining(
             epochs=epochs, loss=self.cfg.loss, blend=self.cfg.blend, seed=self.cfg.seed + r
         )
-        net, report = train_arbiter(data, settings, warm)
+        validation = [self.is_validation(key) for key, _ in items]
+        net, report = train_arbiter([e for _, e in items], settings, warm, validation=validation)
         n_shared = sum(1 for k in self._labels if k.startswith("round"))
         net.save(
             self.checkpoint(r),

@@ -40,11 +40,11 @@ def test_round_r_is_trained_from_the_checkpoint_of_round_r_minus_1(tmp_path, mon
     started_from: list[dict[str, torch.Tensor] | None] = []
     real = agg.train_arbiter
 
-    def recording(episodes, settings, net=None, progress=None):
+    def recording(episodes, settings, net=None, progress=None, validation=None):
         started_from.append(
             None if net is None else {k: v.clone() for k, v in net.state_dict().items()}
         )
-        return real(episodes, settings, net, progress)
+        return real(episodes, settings, net, progress, validation=validation)
 
     monkeypatch.setattr(agg, "train_arbiter", recording)
     agg.aggregate(cfg, progress=False)
@@ -106,3 +106,45 @@ def test_a_resume_with_other_weights_at_the_same_path_is_refused(tmp_path, monke
     ):
         agg.aggregate(cfg, progress=False)
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == before
+
+
+def test_a_validation_episode_stays_one_in_every_later_round(tmp_path, monkeypatch):
+    """Each training of the run sees the same episodes as validation: round 0's validation
+    episode is still one in rounds 1 and 2, and each round adds its own (before, the split was
+    drawn afresh each round, so a warm-started arbiter was selected on episodes it had trained
+    on)."""
+    cfg = _tiny_run(tmp_path, monkeypatch)
+    cfg = agg.AggregateConfig(
+        **{**cfg.__dict__, "rounds": 2, "pretrain_episodes": 6, "episodes_per_round": 5}
+    )
+    seen: list[tuple[list, list[bool]]] = []
+    real = agg.train_arbiter
+
+    def recording(episodes, settings, net=None, progress=None, validation=None):
+        seen.append((list(episodes), list(validation)))
+        return real(episodes, settings, net, progress, validation=validation)
+
+    monkeypatch.setattr(agg, "train_arbiter", recording)
+    agg.aggregate(cfg, progress=False)
+    assert [len(e) for e, _ in seen] == [6, 11, 16]
+    assert [sum(v) for _, v in seen] == [1, 2, 3]  # round(0.15 n) of each round's n >= 5
+
+    def valid_alphas(episodes, flags):
+        return [e.alpha.tobytes() + e.a_u.tobytes() for e, f in zip(episodes, flags) if f]
+
+    first = valid_alphas(*seen[0])
+    assert set(first) <= set(valid_alphas(*seen[1])) and set(first) <= set(valid_alphas(*seen[2]))
+    assert set(valid_alphas(*seen[1])) <= set(valid_alphas(*seen[2]))
+
+
+def test_the_people_take_turns_across_rounds():
+    """The shipped recipe's 100 + 4 x 30 episodes by the 19 training participants: every person
+    has 11 or 12 (before, each round restarted at the first person: 8 episodes for the first
+    eleven, 4 for the rest in rounds 1-4)."""
+    from collections import Counter
+
+    cfg = agg.AggregateConfig()
+    n = [cfg.pretrain_episodes] + [cfg.episodes_per_round] * cfg.rounds
+    people = Counter(s.participant for r, k in enumerate(n) for s in agg.round_specs(cfg, r, k))
+    assert len(people) == 19 and sum(people.values()) == 220
+    assert set(people.values()) == {11, 12}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -87,12 +88,26 @@ def train_arbiter(
     settings: ArbiterTraining,
     net: ArbitrationNet | None = None,
     progress: Any = None,
+    validation: Sequence[bool] | None = None,
 ) -> tuple[ArbitrationNet, dict[str, Any]]:
-    """Train (or warm-start ``net``) on labelled episodes; returns the best net and a report."""
+    """Train (or warm-start ``net``) on labelled episodes; returns the net of the epoch with
+    the lowest validation loss and a report.
+
+    Args:
+        validation: Which episodes are the validation set (one flag per episode). Give it when
+            training is repeated on a growing dataset (aggregation rounds), so an episode stays
+            on its side for good: a warm-started net is then never selected on episodes it
+            trained on in an earlier round. ``None``: a random ``valid_fraction`` of the
+            episodes (none when there are 4 or fewer), drawn with ``seed``.
+    """
     if settings.loss not in LOSSES:
         raise ValueError(f"loss: expected one of {LOSSES}, got {settings.loss!r}")
     if not episodes:
         raise ValueError("train_arbiter: no episodes")
+    if validation is not None and len(validation) != len(episodes):
+        raise ValueError(
+            f"validation: {len(validation)} flags for {len(episodes)} episodes (one each)"
+        )
     torch.manual_seed(settings.seed)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -100,9 +115,16 @@ def train_arbiter(
     try:
         net = net or ArbitrationNet()
         rng = np.random.default_rng(settings.seed)
-        order = rng.permutation(len(episodes))
-        n_valid = max(1, round(settings.valid_fraction * len(episodes))) if len(episodes) > 4 else 0
-        valid_idx, train_idx = order[:n_valid], order[n_valid:]
+        if validation is None:
+            order = rng.permutation(len(episodes))
+            n_valid = (
+                max(1, round(settings.valid_fraction * len(episodes))) if len(episodes) > 4 else 0
+            )
+            valid_idx, train_idx = order[:n_valid], order[n_valid:]
+        else:
+            flags = np.asarray(validation, dtype=bool)
+            valid_idx, train_idx = np.flatnonzero(flags), np.flatnonzero(~flags)
+            n_valid = len(valid_idx)
         valid = pad([episodes[i] for i in valid_idx]) if n_valid else None
         opt = torch.optim.Adam(net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
         best = (math.inf, {k: v.clone() for k, v in net.state_dict().items()})
