@@ -65,3 +65,15 @@ def test_probe_is_timed_among_the_calls_and_its_spread_is_reported() -> None:
     spread = bench.probe_spread({"a": fig, "b": {**fig, "probe_us": 3.0}, "c": {"median": 1.0}})
     assert spread == {"min_us": 2.0, "max_us": 3.0, "ratio": 1.5}
     assert bench.probe_spread({"c": {"median": 1.0}}) is None
+
+
+def test_every_rate_figure_s_p99_is_its_slow_tail() -> None:
+    """The p99 of a rate is the rate at the 99th-percentile time (``rate_figure``): never above
+    the median rate. The motion figures took the 99th percentile of the rates, the fast tail."""
+    from sa_arm.expert.bench import bench_motion
+
+    figs = bench_motion(calls=120, batch=64, repeats=30)
+    rates = {k: v for k, v in figs.items() if v["unit"] == "1/s"}
+    assert len(rates) == 3
+    for name, fig in rates.items():
+        assert fig["p99"] <= fig["median"], name

@@ -1,6 +1,7 @@
 """Benchmarks of the expert and the motion policy, for ``sa-arm bench``.
 
-Figures (each ``{"median", "p99", "unit"}``):
+Figures (each ``{"median", "p99", "unit"}``; a rate's p99 is the rate at the 99th-percentile
+call time, the slow tail, as in :func:`sa_arm.bench.rate_figure`):
 
 - ``expert.optimize_ms``: one trajectory (horizon 60 at DT, three obstacles, random start state
   over the workspace, goal an object or the place location) [ms], on this process's core;
@@ -27,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from sa_arm.bench import rate_figure
 from sa_arm.expert.optimizer import SolverConfig, optimize_trajectory
 from sa_arm.expert.sampling import sample_goal, sample_start
 from sa_arm.scene import Scene, sample_scene
@@ -106,7 +108,7 @@ def bench_motion(
     vt = torch.rand(batch, 2) * 0.2
     gt = torch.rand(batch, 2) * 0.4
     ot = torch.as_tensor(obstacles, dtype=torch.float32).expand(batch, 3, 6)
-    rates, rates2, forward = [], [], []
+    rates, rates2, forward = [], [], []  # per-call times [us]
     with torch.inference_mode():
         net(pt, vt, gt, ot)
         net.infer(pt, vt, gt, ot)
@@ -114,24 +116,28 @@ def bench_motion(
         for _ in range(repeats):  # alternate, so all see the same machine load
             t0 = time.perf_counter()
             net.infer(pt, vt, gt, ot)
-            rates.append(batch / (time.perf_counter() - t0))
+            rates.append((time.perf_counter() - t0) * 1e6)
             t0 = time.perf_counter()
             net.infer(pt, vt, gt, ot, workers=2)
-            rates2.append(batch / (time.perf_counter() - t0))
+            rates2.append((time.perf_counter() - t0) * 1e6)
             t0 = time.perf_counter()
             net(pt, vt, gt, ot)
-            forward.append(batch / (time.perf_counter() - t0))
+            forward.append((time.perf_counter() - t0) * 1e6)
     torch.set_num_threads(previous)
     return {
         "motion.infer_us": _figure(single, "us"),
-        "motion.batch_states_per_s": {**_figure(rates, "1/s"), "batch": batch, "threads": threads},
+        "motion.batch_states_per_s": {
+            **rate_figure(np.array(rates), batch, "1/s"),
+            "batch": batch,
+            "threads": threads,
+        },
         "motion.batch_states_per_s_2threads": {
-            **_figure(rates2, "1/s"),
+            **rate_figure(np.array(rates2), batch, "1/s"),
             "batch": batch,
             "threads": 2 * threads,
         },
         "motion.forward_states_per_s": {
-            **_figure(forward, "1/s"),
+            **rate_figure(np.array(forward), batch, "1/s"),
             "batch": batch,
             "threads": threads,
         },
