@@ -357,7 +357,6 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
         **cfg.__dict__,
         "modes": modes,
         "sa_arm_version": __version__,
-        "scene_set": cfg.scene_set or cfg.scenes,
     }
     return {"results": rows, "paired": paired, "episodes": per_episode(per_mode), "config": config}
 

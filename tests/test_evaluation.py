@@ -114,6 +114,25 @@ def test_an_evaluation_runs_on_a_users_scene_set_of_its_family(tmp_path):
         evaluate(EvaluateConfig(scenes="open", episodes=1, scene_set=str(mine)), progress=False)
 
 
+def test_the_recorded_config_runs_the_same_evaluation_again():
+    """``config`` in evaluate's JSON holds the flags as given: fed back, they give the same
+    results (before, a run without --scene-set recorded ``scene_set: "open"``, a value the
+    flag refuses as no such file)."""
+    import dataclasses
+    import json
+
+    from sa_arm.study import EvaluateConfig, evaluate
+
+    cfg = EvaluateConfig(scenes="open", episodes=1, backend="serial", modes="direct")
+    first = json.loads(json.dumps(evaluate(cfg, progress=False)))
+    fields = {f.name for f in dataclasses.fields(EvaluateConfig)}
+    given = {k: v for k, v in first["config"].items() if k in fields}
+    given["modes"] = ",".join(given["modes"])  # recorded expanded, as a list
+    again = EvaluateConfig(**given)
+    assert again.scene_set is None
+    assert json.dumps(evaluate(again, progress=False)["results"]) == json.dumps(first["results"])
+
+
 def _pair(index: int, success: bool, time: float, angle: float) -> dict[str, Any]:
     return {
         "index": index,
