@@ -425,7 +425,8 @@ TRACEBACK_ENV = "SA_ARM_TRACEBACK"
 def _user_frame(exc: BaseException) -> str:
     """``file:line in function`` of the innermost frame of ``exc`` outside sa_arm, the
     standard library and installed packages: where a plug-in (an operator model) raised it;
-    "" if there is none. A worker process's traceback comes as the text of ``__cause__``."""
+    "" if there is none. The frames of the exceptions it was raised from (``__cause__``) count,
+    innermost last; a worker process's traceback comes as the text of one."""
     import re
     import sysconfig
     import traceback
@@ -434,12 +435,17 @@ def _user_frame(exc: BaseException) -> str:
     skip += [sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")]
     frames = [(f.filename, f.lineno, f.name) for f in traceback.extract_tb(exc.__traceback__)]
     cause = exc.__cause__
-    if cause is not None and type(cause).__name__ == "_RemoteTraceback":
-        text = str(cause)
-        frames += [
-            (m[0], int(m[1]), m[2])
-            for m in re.findall(r'File "([^"]+)", line (\d+), in (\S+)', text)
-        ]
+    while cause is not None:  # e.g. an OperatorError raised from the factory's own error
+        if type(cause).__name__ == "_RemoteTraceback":
+            frames += [
+                (m[0], int(m[1]), m[2])
+                for m in re.findall(r'File "([^"]+)", line (\d+), in (\S+)', str(cause))
+            ]
+        else:
+            frames += [
+                (f.filename, f.lineno, f.name) for f in traceback.extract_tb(cause.__traceback__)
+            ]
+        cause = cause.__cause__
     for filename, line, function in reversed(frames):
         path = os.path.abspath(filename)
         if not any(path.startswith(d) for d in skip if d) and not filename.startswith("<"):

@@ -116,7 +116,8 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     Like ``python -m``, the current directory is put on ``sys.path`` (first, if it is not
     there yet) so that a module next to the user's script is found; it stays there, since
     the module may import its neighbours later. Raises ``ValueError`` naming the spec if the
-    module or the name cannot be loaded, or the name is not callable.
+    module or the name cannot be loaded (a syntax error: with its file and line), or the name
+    is not callable.
     """
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
@@ -130,6 +131,11 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
         obj = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:
         raise ValueError(f"--operator {spec!r}: cannot load ({exc})") from None
+    except SyntaxError as exc:  # the module's own source; no frame of it is on the stack
+        raise ValueError(
+            f"--operator {spec!r}: cannot load: {type(exc).__name__} in {exc.filename}, line "
+            f"{exc.lineno}: {exc.msg}"
+        ) from None
     if not callable(obj):
         raise ValueError(f"--operator {spec!r}: {attr} is not callable")
     return obj

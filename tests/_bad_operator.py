@@ -103,3 +103,8 @@ def key_error(seed: int) -> KeyErrorBug:
 
 
 bare_velocity = _returning(np.zeros(2))  # a (2,) array, not (velocity, grasp)
+
+
+def factory_raises(seed: int) -> NoReset:
+    """A factory with a bug of its own."""
+    raise RuntimeError("boom in factory")

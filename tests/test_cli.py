@@ -256,6 +256,34 @@ def test_an_error_in_a_plug_in_operator_names_where_it_was_raised(
         main(argv)
 
 
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_an_error_in_a_plug_in_factory_names_where_it_was_raised(
+    tmp_path, capsys, monkeypatch, backend
+):
+    """The factory itself raises: the one-line error names its file and line, as for ``act``
+    (before, only the message: the frame was on the error it was raised from)."""
+    argv = ["evaluate", "--operator", "_bad_operator:factory_raises", "--modes", "direct"]
+    argv += ["--episodes", "2", "--json", str(tmp_path / "e.json"), "--backend", backend]
+    monkeypatch.delenv("SA_ARM_TRACEBACK", raising=False)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "failed: RuntimeError: boom in factory (raised at " in err
+    assert "_bad_operator.py:" in err and " in factory_raises)" in err
+
+
+def test_a_plug_in_with_a_syntax_error_gets_one_line_naming_its_file_and_line(
+    tmp_path, capsys, monkeypatch
+):
+    (tmp_path / "broken_op.py").write_text("def factory(seed):\n    return (\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("SA_ARM_TRACEBACK", raising=False)
+    argv = ["evaluate", "--operator", "broken_op:factory", "--episodes", "1"]
+    assert main([*argv, "--json", str(tmp_path / "e.json")]) == 2
+    err = capsys.readouterr().err
+    assert "--operator 'broken_op:factory': cannot load: SyntaxError in " in err
+    assert "broken_op.py, line 2" in err and err.count("\n") == 1
+
+
 def test_errors_raised_by_sa_arm_itself_carry_no_location(tmp_path, capsys):
     assert main(["evaluate", "--episodes", "0", "--json", str(tmp_path / "e.json")]) == 2
     err = capsys.readouterr().err
