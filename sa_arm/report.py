@@ -28,7 +28,9 @@ import itertools
 import json
 import math
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -136,10 +138,26 @@ def _cached(
     if reuse and path.exists():
         reused = _reusable(path, expect or {})
         if reused is not None:
+            _say(f"{path.name}: reused")
             return reused
-    payload = make()
+    with _section(path.name):
+        payload = make()
     write_json(path, payload)
     return json.loads(path.read_text())
+
+
+def _say(line: str) -> None:
+    """One progress line of the report on stderr."""
+    print(f"sa-arm report: {line}", file=sys.stderr, flush=True)
+
+
+@contextmanager
+def _section(name: str) -> Iterator[None]:
+    """Progress of one part of the report: a line when it starts and one with its time."""
+    _say(f"{name} ...")
+    t0 = time.perf_counter()
+    yield
+    _say(f"{name}: done in {time.perf_counter() - t0:.0f} s")
 
 
 def _reusable(path: Path, expect: dict[str, Any]) -> dict[str, Any] | None:
@@ -674,7 +692,10 @@ def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
     from sa_arm.viz.figures import plot_episodes
 
     rounds = (1, cfg.rounds) if cfg.rounds > 1 else (cfg.rounds,)
-    study = wrong_prediction_study("open", [f"learned@{r}" for r in rounds], E3_EPISODES, cfg.seed)
+    with _section("E3 (a wrong prediction)"):
+        study = wrong_prediction_study(
+            "open", [f"learned@{r}" for r in rounds], E3_EPISODES, cfg.seed
+        )
     if study["figure_episodes"]:
         figs["fig3"] = str(
             plot_episodes(

@@ -109,6 +109,20 @@ def test_reuse_recomputes_a_payload_made_with_other_settings(tmp_path, capsys) -
     assert json.loads(path.read_text())["results"] == ["new"]
 
 
+def test_each_part_of_the_report_shows_its_progress(tmp_path, capsys) -> None:
+    """A report runs for an hour or more: each part says when it starts and how long it took,
+    or that it was reused (before, nothing was printed until the end)."""
+    from sa_arm.report import _cached
+
+    path = tmp_path / "e1_open.json"
+    _cached(path, True, lambda: {"config": {"episodes": 6}, "results": ["new"]})
+    _cached(path, True, lambda: {"config": {"episodes": 6}, "results": ["newer"]})
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "sa-arm report: e1_open.json ..."
+    assert err[1].startswith("sa-arm report: e1_open.json: done in ") and err[1].endswith(" s")
+    assert err[2:] == ["sa-arm report: e1_open.json: reused"]
+
+
 def test_report_settings_that_would_fail_late_are_refused_first(tmp_path) -> None:
     from sa_arm.errors import CheckpointError, UnknownNameError
     from sa_arm.report import ReportConfig, report, transfer_families
