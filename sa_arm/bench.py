@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -190,8 +191,9 @@ BENCH_BLAS_THREADS = 1
 """BLAS (OpenBLAS / MKL) threads during ``sa-arm bench`` [-]."""
 
 
-def run_bench(only: str | None = None) -> dict[str, Any]:
-    """Run every provider (or those :func:`selected_providers` picks); returns the payload."""
+def run_bench(only: str | None = None, progress: bool = False) -> dict[str, Any]:
+    """Run every provider (or those :func:`selected_providers` picks); returns the payload.
+    With ``progress``, a line on stderr as each provider starts and one with its time."""
     from threadpoolctl import threadpool_limits
 
     figures: dict[str, Figure] = {}
@@ -199,7 +201,7 @@ def run_bench(only: str | None = None) -> dict[str, Any]:
     # One BLAS thread, as the figures are per core: a second OpenBLAS thread only spins on the
     # other core after each call (and the providers set torch's threads themselves).
     with threadpool_limits(BENCH_BLAS_THREADS, user_api="blas"):
-        _run_providers(only, figures, skipped)
+        _run_providers(only, figures, skipped, progress)
     machine = {
         "python": platform.python_version(),
         "platform": platform.platform(),
@@ -233,15 +235,32 @@ def selected_providers(only: str | None) -> list[str]:
     return [BASELINE_PROVIDER] + [p for p in chosen if p != BASELINE_PROVIDER]
 
 
-def _run_providers(only: str | None, figures: dict[str, Figure], skipped: dict[str, str]) -> None:
-    for spec in selected_providers(only):
-        module, _, attr = spec.partition(":")
-        try:
-            fn = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            skipped[spec] = f"not available: {exc}"
-            continue
-        try:
-            figures.update(fn())
-        except CheckpointError as exc:
-            skipped[spec] = f"needs a checkpoint: {exc}"
+def _run_providers(
+    only: str | None, figures: dict[str, Figure], skipped: dict[str, str], progress: bool
+) -> None:
+    chosen = selected_providers(only)
+    for i, spec in enumerate(chosen, 1):
+        if progress:
+            print(f"bench [{i}/{len(chosen)}] {spec} ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        _run_provider(spec, figures, skipped)
+        if progress:
+            print(
+                f"bench [{i}/{len(chosen)}] {spec}: {time.perf_counter() - t0:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+def _run_provider(spec: str, figures: dict[str, Figure], skipped: dict[str, str]) -> None:
+    """Add the figures of one provider (``module:function``), or its reason under ``skipped``."""
+    module, _, attr = spec.partition(":")
+    try:
+        fn = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        skipped[spec] = f"not available: {exc}"
+        return
+    try:
+        figures.update(fn())
+    except CheckpointError as exc:
+        skipped[spec] = f"needs a checkpoint: {exc}"

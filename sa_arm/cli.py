@@ -72,7 +72,7 @@ def cmd_evaluate(cfg: Any) -> None:
 def cmd_bench(cfg: BenchConfig) -> None:
     from sa_arm.bench import PROBE_SPREAD_WARN, run_bench
 
-    payload = run_bench(cfg.only)
+    payload = run_bench(cfg.only, progress=True)
     _write(cfg.json, payload)
     for name, fig in payload["figures"].items():
         probe = f"  (probe {fig['probe_us']:.1f} us)" if "probe_us" in fig else ""

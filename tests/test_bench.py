@@ -77,3 +77,13 @@ def test_every_rate_figure_s_p99_is_its_slow_tail() -> None:
     assert len(rates) == 3
     for name, fig in rates.items():
         assert fig["p99"] <= fig["median"], name
+
+
+def test_bench_shows_each_provider_as_it_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    """A full bench runs for minutes: each provider prints a line as it starts and one with its
+    time (before, nothing until the end)."""
+    payload = bench.run_bench("bench:baseline_figures", progress=True)
+    assert "baseline.numpy_us" in payload["figures"]
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "bench [1/1] sa_arm.bench:baseline_figures ..."
+    assert err[1].startswith("bench [1/1] sa_arm.bench:baseline_figures: ") and len(err) == 2
