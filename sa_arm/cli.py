@@ -448,8 +448,10 @@ def _user_frame(exc: BaseException) -> str:
         cause = cause.__cause__
     for filename, line, function in reversed(frames):
         path = os.path.abspath(filename)
-        if not any(path.startswith(d) for d in skip if d) and not filename.startswith("<"):
-            return f"{os.path.relpath(path)}:{line} in {function}"
+        # a compiled extension's frame names a source file relative to nowhere: not a plug-in
+        if any(path.startswith(d) for d in skip if d) or not os.path.isfile(path):
+            continue
+        return f"{os.path.relpath(path)}:{line} in {function}"
     return ""
 
 

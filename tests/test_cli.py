@@ -413,3 +413,17 @@ def test_the_command_list_shows_each_config_docstring() -> None:
     for name in cli.COMMANDS:
         assert cli._docstring(name) == inspect.cleandoc(cli._config(name).__doc__ or ""), name
         assert callable(cli._handler(name)), name
+
+
+def test_a_frame_of_a_compiled_extension_is_not_taken_for_a_plug_in() -> None:
+    """A Cython module's frames name a source path relative to nowhere (pyzmq's
+    ``zmq/backend/cython/_zmq.py``); such an error was reported as "raised at" that file, as if
+    it were the user's code."""
+    from sa_arm.cli import _user_frame
+
+    code = compile("raise RuntimeError('again')", "zmq/backend/cython/_zmq.py", "exec")
+    try:
+        exec(code)
+    except RuntimeError as exc:
+        only_compiled = exc.with_traceback(exc.__traceback__.tb_next)  # without this test's
+        assert _user_frame(only_compiled) == ""
