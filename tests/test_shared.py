@@ -208,6 +208,39 @@ def _view(scene, s, objects, t):
     )
 
 
+def test_a_mode_asked_for_the_heatmap_returns_the_one_its_scores_were_read_from():
+    """``return_heatmap`` (the live viewer's): each step's heatmap is a probability map whose
+    read-out under the objects (``read_scores``) is that step's scores, and asking for it
+    changes nothing else of the step."""
+    from sa_arm.policy.ceiling import CeilingAssistance
+    from sa_arm.policy.intent import read_scores
+    from sa_arm.worlds.planar import PlanarWorldBatch
+
+    intent, motion, arbiter = small_nets()
+    for make in (
+        lambda: SharedAssistance(IntentPredictor(intent), MotionPolicy(motion), arbiter),
+        lambda: CeilingAssistance(IntentPredictor(intent), MotionPolicy(motion), "linear", False),
+    ):
+        asked, plain = make(), make()
+        asked.return_heatmap = True
+        world = PlanarWorldBatch(sample_scenes("open", 2, 3))
+        view = world.view()
+        targets = np.array([0, 1])
+        asked.reset(view, targets)
+        plain.reset(view, targets)
+        a_u = np.array([[0.1, 0.05], [-0.05, 0.1]])
+        for _ in range(3):
+            out, ref = asked.step(view, a_u), plain.step(view, a_u)
+            assert ref.heatmap is None and out.heatmap is not None
+            assert out.heatmap.shape == (2, 28, 28)
+            np.testing.assert_allclose(out.heatmap.sum(axis=(1, 2)), 1.0, atol=1e-5)
+            read = read_scores(out.heatmap, view.objects, view.object_sides)
+            np.testing.assert_allclose(read, out.scores, atol=1e-5)
+            np.testing.assert_array_equal(out.a_s, ref.a_s)
+            world.step(out.a_s, np.zeros(2, dtype=bool))
+            view = world.view()
+
+
 class NaNMotion:
     window = 5
 

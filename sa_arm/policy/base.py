@@ -67,6 +67,8 @@ class AssistOutput:
             [bool] (modes ``NAME+override``, :mod:`sa_arm.policy.override`), or None.
         rescue: Rows whose a_r came from the motion policy's deadlock rescue (N,) [bool]
             (:mod:`sa_arm.policy.motion_rescue`), or None for modes without pi_r.
+        heatmap: The intent model's heatmap (N, G, G) (probabilities, ``ij`` indexing) when
+            the mode was asked for it (``return_heatmap``, e.g. by the live viewer), else None.
     """
 
     a_s: np.ndarray
@@ -78,6 +80,7 @@ class AssistOutput:
     g_star: np.ndarray | None = None
     override: np.ndarray | None = None
     rescue: np.ndarray | None = None
+    heatmap: np.ndarray | None = None
 
 
 class Assistance(Protocol):

@@ -74,6 +74,8 @@ class CeilingAssistance:
         self.perfect_intent = perfect_intent
         self.rescue = MotionRescue(motion) if rescue else None
         self.targets = np.zeros(0, dtype=np.int64)
+        self.return_heatmap = False
+        """Also return the intent heatmap (as :class:`~sa_arm.policy.shared.SharedAssistance`)."""
 
     def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
         if targets is None:
@@ -87,7 +89,7 @@ class CeilingAssistance:
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
         n = len(a_u)
-        it = self.intent.step_view(obs, a_u)
+        it = self.intent.step_view(obs, a_u, self.return_heatmap)
         goal_true, _ = true_goal(obs, self.targets)
         a_h = self.motion.act(obs.position, obs.velocity, goal_true, obs.obstacles, check=False)
         if self.perfect_intent:
@@ -111,6 +113,7 @@ class CeilingAssistance:
             fallback=np.zeros(n, dtype=bool),
             g_star=None if self.perfect_intent else it.g_star,  # perfect: the true goal
             rescue=None if self.rescue is None else self.rescue.active.copy(),
+            heatmap=it.heatmap,
         )
 
 

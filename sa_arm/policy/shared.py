@@ -81,6 +81,9 @@ class SharedAssistance:
         self.learned = StatefulArbiter(arbiter) if isinstance(arbiter, ArbitrationNet) else None
         self.blend_name = self.handcrafted.blend if self.handcrafted else blend
         self.blend = BLENDS[self.blend_name]
+        self.return_heatmap = False
+        """Also return the intent heatmap in each step's output (a viewer sets it; it costs
+        the decoder's map on every step)."""
 
     def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
         n = len(obs.position)
@@ -91,7 +94,7 @@ class SharedAssistance:
             self.learned.reset()
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
-        it = self.intent.step_view(obs, a_u)
+        it = self.intent.step_view(obs, a_u, self.return_heatmap)
         rows = np.arange(len(a_u))
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
@@ -131,6 +134,7 @@ class SharedAssistance:
             fallback=bad,
             g_star=it.g_star,
             rescue=None if self.rescue is None else self.rescue.active.copy(),
+            heatmap=it.heatmap,
         )
 
 
