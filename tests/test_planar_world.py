@@ -232,6 +232,25 @@ def test_gym_env_registered():
     assert obs.shape == env.observation_space.shape and reward == 0.0
 
 
+@pytest.mark.parametrize("env_id", ["sa_arm/PlanarPickPlace-v0", "sa_arm/BaxterPickPlace-v0"])
+def test_gym_make_takes_render_mode_none_and_names_the_others(env_id):
+    """gymnasium passes ``render_mode`` to every environment it makes: ``None`` is accepted
+    (``env.render_mode``), another one is refused by name (before, a TypeError on the keyword)."""
+    import warnings
+
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401
+
+    env = gym.make(env_id, render_mode=None)
+    assert env.unwrapped.render_mode is None
+    env.close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gymnasium's own warning of an unlisted mode
+        with pytest.raises(ValueError, match="render_mode 'rgb_array': these environments do not"):
+            gym.make(env_id, render_mode="rgb_array")
+
+
 def test_gym_observation_layout_is_the_documented_one():
     """``flatten_view``: position (2), velocity (2), time (1), phase (1), held (1), objects
     (x, y, side) x 4, place (x, y, r), obstacles (3 x 6), start (2), float32. The values of a

@@ -45,6 +45,20 @@ def flatten_view(view: PlanarView) -> np.ndarray:
     return np.concatenate([np.asarray(p, dtype=np.float32).ravel() for p in parts])
 
 
+def check_render_mode(render_mode: str | None) -> None:
+    """``None``, the only render mode of these environments (``metadata["render_modes"]`` is
+    empty: episodes are watched in meshcat with ``sa-arm view`` / ``sa-arm replay``).
+
+    Raises:
+        ValueError: any other ``render_mode``, named.
+    """
+    if render_mode is not None:
+        raise ValueError(
+            f"render_mode {render_mode!r}: these environments do not render (render_modes "
+            "[]); watch episodes in meshcat with `sa-arm view` or `sa-arm replay`"
+        )
+
+
 class PickPlaceEnv(gym.Env):
     """A :class:`~sa_arm.worlds.base.World` as a gymnasium environment.
 
@@ -58,8 +72,20 @@ class PickPlaceEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, world: World | None = None, scenes: str = "open") -> None:
+    def __init__(
+        self, world: World | None = None, scenes: str = "open", render_mode: str | None = None
+    ) -> None:
+        """Args: ``world`` (default: a :class:`~sa_arm.worlds.planar.PlanarWorld`), the
+        ``scenes`` family sampled on reset, and gymnasium's ``render_mode``: only ``None``;
+        watch episodes with ``sa-arm view`` / ``sa-arm replay`` (meshcat) instead.
+
+        Raises:
+            ValueError: another ``render_mode``.
+        """
         from sa_arm.worlds.planar import PlanarWorld
+
+        check_render_mode(render_mode)
+        self.render_mode = render_mode
 
         self.world = world if world is not None else PlanarWorld()
         self.family = check_family(scenes)

@@ -17,7 +17,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from sa_arm.worlds.gym_env import PickPlaceEnv
+from sa_arm.worlds.gym_env import PickPlaceEnv, check_render_mode
 
 ENV_ID = "sa_arm/BaxterPickPlace-v0"
 
@@ -27,13 +27,17 @@ class BaxterPickPlaceEnv(PickPlaceEnv):
 
     Args:
         scenes: Scene family sampled on reset (``open`` or ``obstacles``).
+        render_mode: Only ``None`` (as :class:`~sa_arm.worlds.gym_env.PickPlaceEnv`).
         world_kwargs: Passed to :class:`~sa_arm.worlds.arm.world.ArmWorld` (``control_rate``,
             ``substeps``, ``max_steps``, ``record``).
     """
 
-    def __init__(self, scenes: str = "open", **world_kwargs: Any) -> None:
+    def __init__(
+        self, scenes: str = "open", render_mode: str | None = None, **world_kwargs: Any
+    ) -> None:
         from sa_arm.worlds.arm.world import ArmWorld
 
+        check_render_mode(render_mode)  # before the MuJoCo model is built
         super().__init__(world=ArmWorld(**world_kwargs), scenes=scenes)
 
 
