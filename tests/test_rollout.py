@@ -129,8 +129,8 @@ def test_a_factory_that_returns_no_operator_is_named(factory, message):
         ("act_scalar", r"a_u: Returns.act must return \(velocity, grasp\), got float 0.3"),
         ("act_one_element", r"Returns.act must return \(velocity, grasp\), got tuple"),
         ("act_dict", r"Returns.act must return \(velocity, grasp\), got dict"),
-        ("grasp_two", r"a_u: grasp must be one bool, got ndarray of shape \(2,\)"),
-        ("grasp_text", r"a_u: grasp must be one bool, got str"),  # bool("False") is True
+        ("grasp_two", r"^grasp: expected one bool, got ndarray of shape \(2,\)"),
+        ("grasp_text", r"^grasp: expected one bool, got str"),  # bool("False") is True
         ("bare_velocity", r"must return \(velocity, grasp\), got ndarray of shape \(2,\)"),
     ],
 )

@@ -116,7 +116,7 @@ def validate_command(velocity: object, grasp: object, field: str = "a_u") -> Ope
         raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
-    return OperatorCommand(v, check_grasp(grasp, f"{field}: grasp must be one bool"))
+    return OperatorCommand(v, check_grasp(grasp))
 
 
 SPEED_CAP_TOLERANCE = 1e-9
