@@ -266,6 +266,7 @@ class _Recorder:
         "contact": ((), bool),
         "fallback": ((), bool),
         "intent_scores": ((N_OBJECTS,), float),
+        "g_star": ((), np.int8),
     }
 
     def __init__(self, n: int, max_steps: int, enabled: bool) -> None:
@@ -284,6 +285,7 @@ class _Recorder:
         self.reach_steps = np.zeros(n, dtype=np.int64)  # reach steps with a predicted goal
         self.goal_wrong = np.zeros(n, dtype=np.int64)  # ... where it was not the target
         self.has_scores = False
+        self.has_g_star = False
         self._last_pos: np.ndarray | None = None
         self.stillness = Stillness()  # ``still_time_at_end``: a stall is a long still timeout
         self.last_phase = np.zeros(n, dtype=np.int64)  # task phase of the last live step
@@ -323,6 +325,8 @@ class _Recorder:
             self.goal_wrong += reach & (np.asarray(out.g_star) != world.target)
         if out.scores is not None:
             self.has_scores = True
+        if out.g_star is not None:
+            self.has_g_star = True
         if not self.enabled:
             return
         t = self.t
@@ -347,6 +351,8 @@ class _Recorder:
         b["fallback"][t] = out.fallback
         if out.scores is not None:
             b["intent_scores"][t] = out.scores
+        if out.g_star is not None:
+            b["g_star"][t] = out.g_star
 
     def after_step(self, world: Any) -> None:
         # the world's own count: the press step of a grasp or place holds the gripper too,
@@ -365,8 +371,9 @@ class _Recorder:
             length = int(self.length[i])
             steps: dict[str, np.ndarray] = {}
             if self.enabled:
+                kept = {"intent_scores": self.has_scores, "g_star": self.has_g_star}
                 for k in self.FIELDS:
-                    if k == "intent_scores" and not self.has_scores:
+                    if not kept.get(k, True):
                         continue
                     steps[k] = np.ascontiguousarray(self.buf[k][:length, i])
             oc = Outcome(int(outcome[i]))

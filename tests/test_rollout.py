@@ -1,3 +1,4 @@
+import json
 import sys
 
 import numpy as np
@@ -261,8 +262,13 @@ def test_goal_error_counts_wrong_predictions_in_reach_steps_only(monkeypatch):
         reach = np.flatnonzero(r.steps["phase"] == 0)  # Phase.REACH, step indices
         assert len(reach) > 0
         assert r.attrs["goal_error_reach"] == pytest.approx(np.mean(reach % 2 == 1))
+        # every step's g* is recorded as the mode gave it
+        target = json.loads(r.attrs["scene"])["target"]
+        t = np.arange(r.attrs["num_samples"])
+        np.testing.assert_array_equal(r.steps["g_star"], np.where(t % 2, (target + 1) % 4, target))
     direct = run_rollouts(make_jobs("planar", "direct", specs(2)), backend="serial", progress=False)
     assert all("goal_error_reach" not in r.attrs for r in direct)  # no intent model ran
+    assert all("g_star" not in r.steps for r in direct)
 
 
 class StopsAfterTen:

@@ -82,6 +82,17 @@ STEP_FIELDS: dict[str, FieldSpec] = _specs(
     FieldSpec(
         "intent_scores", _F, (4,), False, "1", "Per-object intent scores (when a model ran)."
     ),
+    FieldSpec(
+        "g_star",
+        _I,
+        (),
+        False,
+        "",
+        "Predicted goal object g* (argmax of the intent window sums) the mode assisted toward "
+        "while reaching (while carrying it assists toward the place location), when the mode "
+        "predicted one.",
+        (0, 3),
+    ),
     FieldSpec("goal_position", _F, (2,), True, "m", "Position of the true current goal."),
     FieldSpec(
         "goal_index", _I, (), True, "", "True goal: 0-3 an object, 4 the place location.", (0, 4)
