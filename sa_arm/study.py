@@ -31,10 +31,18 @@ from sa_arm.rollout import (
     iter_rollouts,
     make_jobs,
     run_job,
+    run_rollouts,
 )
 from sa_arm.scene import Scene, check_family, evaluation_scenes, sample_scenes
 
 COLLECT_SCENE_SEED = 1
+RESUME_CHECK_EPISODES = 8
+"""Stored episodes a resumed ``collect`` runs again and compares (:func:`check_reproduces`).
+A change of behaviour that alters 4 in 10 episodes (the participants' speed-accuracy change
+of 2026-12 altered 539 of 1,400) goes unnoticed with probability 0.6^8 < 2 %."""
+RESUME_CHECK_TOLERANCE = 1e-6
+"""Largest gripper-position difference [m] between a stored and a rerun episode that counts as
+the same episode (the networks' float32 results depend on the batch by ~1e-7)."""
 """Seed of the scenes of collected (training) data; disjoint from the evaluation sets."""
 
 
@@ -159,6 +167,53 @@ def check_same_run(cfg: CollectConfig, specs: Sequence[EpisodeSpec], done: set[s
         )
 
 
+def check_reproduces(cfg: CollectConfig, specs: Sequence[EpisodeSpec]) -> None:
+    """Refuse to resume ``cfg.out`` if the code no longer records its episodes: the first
+    :data:`RESUME_CHECK_EPISODES` stored episodes of this run are run again and must have the
+    same length and gripper path (within :data:`RESUME_CHECK_TOLERANCE`). A file written
+    before a change of the operators, worlds or networks would otherwise be "resumed" with
+    nothing to do, and its old episodes taken for the new code's.
+
+    Raises:
+        DataFileError: naming the file and the first episode that differs, and how.
+    """
+    if not os.path.exists(cfg.out):
+        return
+    from sa_arm.data import EpisodeFile
+    from sa_arm.errors import DataFileError
+
+    with EpisodeFile(cfg.out) as f:
+        stored = dict(zip(f.attr_values("key"), f.names, strict=True))
+        wanted = [s for s in specs if episode_key(cfg.mode, s.index, s.seed) in stored]
+        wanted = wanted[:RESUME_CHECK_EPISODES]
+        if not wanted:
+            return
+        paths = {
+            s.index: f.load(stored[episode_key(cfg.mode, s.index, s.seed)]).steps["position"]
+            for s in wanted
+        }
+    jobs = make_jobs(
+        cfg.world,
+        cfg.mode,
+        wanted,
+        OperatorSpec(cfg.operator, cfg.corruption),
+        ModeConfig(scenes=cfg.scenes, checkpoints=_overrides(cfg.intent, None, cfg.arbitration)),
+    )
+    for result in run_rollouts(jobs, backend="serial", progress=False):
+        i = int(result.attrs["index"])
+        old, new = paths[i], result.steps["position"]
+        if len(old) != len(new):
+            why = f"{len(old)} steps stored, {len(new)} now"
+        elif len(old) and float(np.abs(old - new).max()) > RESUME_CHECK_TOLERANCE:
+            why = f"its gripper path differs by up to {float(np.abs(old - new).max()):.3g} m"
+        else:
+            continue
+        raise DataFileError(
+            f"{cfg.out}: episode {i} as stored is not what this code records for it ({why}): "
+            "the file was recorded by code that behaves differently; collect into a new --out"
+        )
+
+
 def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     """Run and record ``cfg.episodes`` episodes; returns a summary.
 
@@ -181,6 +236,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     }
     os.makedirs(os.path.dirname(os.path.abspath(cfg.out)), exist_ok=True)
     t0 = time.perf_counter()
+    check_reproduces(cfg, specs)
     with EpisodeWriter(cfg.out, env_args, masks=participant_masks) as writer:
         done = writer.existing_keys("key")
         check_same_run(cfg, specs, done)

@@ -132,6 +132,26 @@ def test_counts_out_of_range_are_refused_before_any_work(
     assert not (tmp_path / "agg").exists()
 
 
+def test_a_file_the_code_no_longer_reproduces_is_not_resumed(tmp_path, capsys):
+    """A file recorded by code that behaves otherwise (here: one stored path moved by 1 mm,
+    as a change of the participants would move it) is refused on resume, naming the episode,
+    and left as it was; before, the resume found every episode present and wrote nothing."""
+    import h5py
+
+    out = tmp_path / "d.h5"
+    argv = ["collect", "--episodes", "4", "--out", str(out), "--backend", "serial"]
+    assert main(argv) == 0
+    assert main(argv) == 0  # the same code: resumed
+    with h5py.File(out, "r+") as f:
+        f["data/demo_2/position"][5:] += 1e-3
+    before = out.read_bytes()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "episode 2 as stored is not what this code records for it (its gripper path " in err
+    assert "differs by up to 0.001 m)" in err and "collect into a new --out" in err
+    assert out.read_bytes() == before
+
+
 def test_console_script_runs():
     """The installed ``sa-arm`` entry point (pyproject's [project.scripts]), and the module."""
     import os
