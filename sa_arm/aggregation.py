@@ -31,7 +31,7 @@ import torch
 
 from sa_arm import __version__
 from sa_arm.constants import DT, INTENT_GRID, MAX_STEPS
-from sa_arm.data import EpisodeFile, EpisodeWriter
+from sa_arm.data import EpisodeFile, EpisodeWriter, content_hash
 from sa_arm.data.atomic import replacing
 from sa_arm.errors import CheckpointError, DataFileError, UnknownNameError
 from sa_arm.evaluation import summarize, write_json
@@ -390,7 +390,7 @@ class Aggregation:
         n_shared = sum(1 for k in self._labels if k.startswith("round"))
         net.save(
             self.checkpoint(r),
-            data_hash=file_hash(self.episodes_path),
+            data_hash=content_hash(self.episodes_path),
             extras=self.trained_with(r, n_shared),
         )
         report.pop("history", None)

@@ -583,3 +583,29 @@ def test_a_writer_left_by_an_error_before_any_episode_leaves_no_file(tmp_path: P
         w.append(make_episode(0, 3))
         raise RuntimeError("failed after one episode")
     assert len(EpisodeFile(path)) == 1
+
+
+def test_the_content_hash_is_that_of_the_data_not_of_the_file_bytes(tmp_path):
+    """The same six episodes committed one by one and all at once: other bytes (HDF5 places
+    datasets by the commits), one content hash; one changed value or attribute changes it,
+    the recording software's version does not."""
+    from sa_arm.data import content_hash
+    from sa_arm.policy.checkpoint import file_hash
+
+    paths = [tmp_path / "each.h5", tmp_path / "once.h5"]
+    for path, every in zip(paths, (1, 64)):
+        with EpisodeWriter(path, ENV_ARGS, commit_every=every, commit_seconds=None) as w:
+            for i in range(6):
+                w.append(make_episode(i))
+    assert file_hash(paths[0]) != file_hash(paths[1])
+    same = content_hash(paths[0])
+    assert content_hash(paths[1]) == same
+    with h5py.File(paths[1], "r+") as f:
+        f["data"].attrs["sa_arm_version"] = "9.9.9"
+    assert content_hash(paths[1]) == same
+    with h5py.File(paths[1], "r+") as f:
+        f["data/demo_3/alpha"][7] = 0.5 + f["data/demo_3/alpha"][7] / 4
+    assert content_hash(paths[1]) != same
+    with h5py.File(paths[0], "r+") as f:
+        f["data/demo_0"].attrs["seed"] = 12345
+    assert content_hash(paths[0]) != same

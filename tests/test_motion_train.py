@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import torch
 
+from sa_arm.data import content_hash
 from sa_arm.expert import ExpertDatasetConfig, generate_expert_dataset
-from sa_arm.policy.checkpoint import file_hash, load_checkpoint
+from sa_arm.policy.checkpoint import load_checkpoint
 from sa_arm.policy.motion import MotionNet, MotionNetConfig
 from sa_arm.policy.motion_train import MotionTrainConfig, train_motion
 
@@ -35,7 +36,7 @@ def test_training_is_deterministic_and_checkpoint_is_complete(tmp_path):
     for (k, a), (_, b) in zip(outs[0].state_dict().items(), outs[1].state_dict().items()):
         assert torch.equal(a, b), k
     ck = load_checkpoint(tmp_path / "m0.pt", "motion")
-    assert ck.data_hash == file_hash(data)
+    assert ck.data_hash == content_hash(data)
     assert ck.config["train"]["epochs"] == 2 and ck.config["net"]["hidden"] == [16, 16]
     assert "in_mean" in ck.state_dict and "in_std" in ck.state_dict
 

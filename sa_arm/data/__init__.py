@@ -14,6 +14,7 @@ Layout (robomimic-like) and per-step fields: :mod:`sa_arm.data.schema`. Usage::
         a_u, lengths = f.padded("a_u")                     # (episodes, T_max, 2), (episodes,)
 """
 
+from sa_arm.data.content_hash import content_hash
 from sa_arm.data.episode import Episode
 from sa_arm.data.errors import (
     DuplicateEpisodeError,
@@ -53,6 +54,7 @@ __all__ = [
     "FieldSpec",
     "Problem",
     "WriterBusyError",
+    "content_hash",
     "episode_name",
     "write_episodes",
 ]

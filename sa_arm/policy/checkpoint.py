@@ -89,7 +89,7 @@ def save_checkpoint(
         config: JSON-serialisable configuration that rebuilds the network.
         state_dict: Parameters and buffers.
         extras: Further tensors to keep with it.
-        data_hash: Hash of the training data (see :func:`file_hash`).
+        data_hash: Hash of the training data (:func:`sa_arm.data.content_hash` of each file).
 
     Raises:
         CheckpointError: a floating-point tensor holds NaN or inf; nothing is written.

@@ -47,8 +47,9 @@ import numpy as np
 import torch
 
 from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.data import content_hash
 from sa_arm.errors import CheckpointError, DataFileError
-from sa_arm.policy.checkpoint import check_trained, file_hash
+from sa_arm.policy.checkpoint import check_trained
 from sa_arm.policy.intent import (
     N_OBJECTS,
     IntentNet,
@@ -406,7 +407,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     )
     check_trained(cfg.out, train_loss)
     net.eval()
-    hashes = [file_hash(p) for p in (cfg.data, *assisted)]
+    hashes = [content_hash(p) for p in (cfg.data, *assisted)]
     data_hash = (
         hashes[0] if len(hashes) == 1 else hashlib.sha256(",".join(hashes).encode()).hexdigest()
     )

@@ -24,9 +24,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from sa_arm.data import content_hash
 from sa_arm.errors import DataFileError
 from sa_arm.expert.dataset import load_expert_dataset
-from sa_arm.policy.checkpoint import check_trained, file_hash
+from sa_arm.policy.checkpoint import check_trained
 from sa_arm.policy.motion import MotionNet, MotionNetConfig, motion_features
 
 
@@ -196,9 +197,9 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
         ang = _angle_error_deg(pred, val["command"])
     check_trained(cfg.out, train_loss)
     Path(cfg.out).parent.mkdir(parents=True, exist_ok=True)
-    data_hash = file_hash(cfg.data)
+    data_hash = content_hash(cfg.data)
     if cfg.extra_data:
-        data_hash = "+".join([data_hash, *(file_hash(p) for p in cfg.extra_data)])
+        data_hash = "+".join([data_hash, *(content_hash(p) for p in cfg.extra_data)])
     net.save(cfg.out, cfg.to_dict(), data_hash)
     return {
         "checkpoint": str(cfg.out),
