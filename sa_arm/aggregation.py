@@ -42,7 +42,7 @@ from sa_arm.policy.arbitration import ArbitrationNet
 from sa_arm.policy.arbitration_data import LabelledEpisode, label_episode, live_a_r
 from sa_arm.policy.arbitration_train import LOSSES, ArbiterTraining, train_arbiter
 from sa_arm.policy.blend import BLENDS
-from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.checkpoint import same_network, weights_hash
 from sa_arm.policy.defaults import checkpoint_dir, default_checkpoint
 from sa_arm.policy.intent import IntentNet
 from sa_arm.policy.motion import MotionPolicy
@@ -278,7 +278,6 @@ class Aggregation:
         Raises:
             CheckpointError: naming the round checkpoint, the network and both hashes.
         """
-        now = {"intent": file_hash(self.intent_path), "motion": file_hash(self.motion_path)}
         first = 0 if self.cfg.start is None else 1  # a --start copy records its own run's
         for path in sorted(self.out.glob("round_*.pt")):
             m = re.fullmatch(r"round_(\d+)\.pt", path.name)
@@ -287,11 +286,12 @@ class Aggregation:
             _, trained_with = ArbitrationNet.load(path)
             for net, path_now in (("intent", self.intent_path), ("motion", self.motion_path)):
                 recorded = trained_with.get(f"{net}_hash")
-                if recorded is not None and recorded != now[net]:
+                if recorded is not None and not same_network(path_now, recorded):
                     raise CheckpointError(
                         f"{path}: its round was run with another {net} network "
-                        f"(hash {recorded[:12]}) than {path_now} (hash {now[net][:12]}); resume "
-                        f"with the {net} checkpoint that run used, or give another --out"
+                        f"(hash {recorded[:12]}) than {path_now} (hash "
+                        f"{weights_hash(path_now)[:12]}); resume with the {net} checkpoint "
+                        "that run used, or give another --out"
                     )
 
     def trained_with(self, r: int, n_shared: int) -> dict[str, Any]:
@@ -303,8 +303,8 @@ class Aggregation:
             "loss": self.cfg.loss,
             "intent_grid": INTENT_GRID,
             "motion_encoding": motion_encoding(),
-            "intent_hash": file_hash(self.intent_path),
-            "motion_hash": file_hash(self.motion_path),
+            "intent_hash": weights_hash(self.intent_path),
+            "motion_hash": weights_hash(self.motion_path),
             "participants": self.cfg.participants,
         }
 

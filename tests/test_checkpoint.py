@@ -224,3 +224,22 @@ def test_malformed_config_values_are_named_with_the_file(tmp_path, name, key_pat
     with pytest.raises(CheckpointError, match=message) as info:
         load(path)
     assert path in str(info.value)
+
+
+def test_the_same_weights_saved_with_other_recorded_paths_are_the_same_network(tmp_path) -> None:
+    """Two trainings that differ only in --out record other configs (their paths): other file
+    bytes, one weights hash, so an arbiter aggregated with one accepts the other (before, it
+    warned that it was aggregated with another checkpoint). Other weights are another network;
+    the file hash that arbiters recorded before is still accepted."""
+    import torch
+
+    from sa_arm.policy.checkpoint import file_hash, same_network, save_checkpoint, weights_hash
+
+    w = {"w": torch.arange(3.0)}
+    a, b, c = (tmp_path / f"{n}.pt" for n in "abc")
+    save_checkpoint(a, "motion", {"hidden": [4], "out": str(a)}, w)
+    save_checkpoint(b, "motion", {"hidden": [4], "out": str(b)}, w)
+    save_checkpoint(c, "motion", {"hidden": [4], "out": str(a)}, {"w": torch.arange(3.0) + 1e-6})
+    assert file_hash(a) != file_hash(b) and weights_hash(a) == weights_hash(b)
+    assert same_network(b, weights_hash(a)) and same_network(a, file_hash(a))
+    assert not same_network(c, weights_hash(a)) and not same_network(b, file_hash(a))

@@ -73,6 +73,36 @@ def file_hash(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
+def weights_hash(path: str | os.PathLike[str]) -> str:
+    """SHA-256 (hex) of a checkpoint's tensors (``state_dict`` and ``extras``: name, dtype,
+    shape and values, by sorted name). Unlike :func:`file_hash` it leaves out the recorded
+    training configuration, whose output and data paths differ between two otherwise
+    bit-identical trainings.
+
+    Raises:
+        CheckpointError: the file is not a readable checkpoint.
+    """
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+        sections = [(name, dict(payload[name])) for name in ("state_dict", "extras")]
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({_load_failure(exc)})") from None
+    h = hashlib.sha256()
+    for section, tensors in sections:
+        for name in sorted(tensors):
+            t = tensors[name].detach().cpu().contiguous()
+            h.update(f"\0{section}/{name}\0{t.dtype}\0{tuple(t.shape)}\0".encode())
+            h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
+
+
+def same_network(path: str | os.PathLike[str], recorded: str) -> bool:
+    """Whether ``recorded`` (an arbiter's ``intent_hash`` / ``motion_hash``) names the network
+    in ``path``: its :func:`weights_hash`, or the :func:`file_hash` that arbiters recorded
+    before 2026-12-24."""
+    return recorded in (weights_hash(path), file_hash(path))
+
+
 def save_checkpoint(
     path: str | os.PathLike[str],
     kind: str,

@@ -29,7 +29,7 @@ from sa_arm.modes import ModeConfig, register_mode
 from sa_arm.policy.arbiter_files import arbitration_path, mode_blend
 from sa_arm.policy.arbiters import HANDCRAFTED
 from sa_arm.policy.arbitration import ArbitrationNet
-from sa_arm.policy.checkpoint import file_hash
+from sa_arm.policy.checkpoint import same_network
 from sa_arm.policy.defaults import default_checkpoint
 from sa_arm.policy.intent_predictor import IntentPredictor
 from sa_arm.policy.motion import MotionPolicy
@@ -90,7 +90,7 @@ def warn_if_trained_with_other_weights(
     differ = []
     for network, file in checkpoints.items():
         recorded = trained_with.get(f"{network}_hash")
-        if recorded is None or file_hash(file) == recorded:
+        if recorded is None or same_network(file, recorded):
             continue
         differ.append(network)
         key = (str(path), network, str(file))
