@@ -9,7 +9,9 @@ window scores ``p1 - p2``.
 - ``linear-aggressive`` (Dragan & Srinivasa 2013, "aggressive": assistance early):
   linear blend with ``alpha = ramp(confidence; 0.3, 0.5)``.
 - ``margin-gate`` (the rule of Javdani et al.'s ADA code: assist fully toward the best goal only
-  when ``p1 - p2 > 0.4``): linear blend with ``alpha = 1[margin > 0.4]``.
+  when ``p1 - p2 > 0.4``): linear blend with ``alpha = 1[margin > 0.4]``. When the gate is open
+  the robot's command replaces the person's (``a_s = a_r``), as the issue specifies; ADA's own
+  action there is the person's command *plus* the assistance, which no blend of Eq. 1 gives.
 - ``geometric-handcrafted`` (our reading of the paper's first study: "calculate a confidence
   value from intent prediction and map it to an arbitration function similar to [Dragan]"):
   geometric blend (Eq. 2) with ``alpha = ramp(confidence; 0.4, 0.8)``. The paper does not name
