@@ -6,6 +6,11 @@ meshcat 0.3's own server binds its ZeroMQ socket to ``tcp://127.0.0.1`` but its 
 :data:`LOOPBACK` as well, and exits by itself when the process that started it is gone (so a
 killed parent never leaves an orphan server behind).
 
+A browser that connects is sent the scene with every animation after every object, property
+and transform (meshcat's own bridge walks its tree root first, and keeps the animation on the
+root: a replay opened after it was built played before its objects existed, then the poses sent
+after it froze the scene at step 0).
+
 It prints ``zmq_url=...`` and ``web_url=...`` on stdout, like meshcat's server.
 """
 
@@ -18,6 +23,7 @@ from typing import Any
 
 import tornado.ioloop
 import tornado.web
+from meshcat.servers.tree import walk
 from meshcat.servers.zmqserver import (
     VIEWER_HTML,
     VIEWER_ROOT,
@@ -53,6 +59,21 @@ class LoopbackBridge(ZMQWebSocketBridge):
                 (r"/", WebSocketHandler, {"bridge": self}),
             ]
         )
+
+    def send_scene(self, websocket: Any) -> None:
+        """The scene to a new browser: objects, properties and transforms, then animations."""
+        animations = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                websocket.write_message(node.object, binary=True)
+            for p in node.properties:
+                websocket.write_message(p, binary=True)
+            if node.transform is not None:
+                websocket.write_message(node.transform, binary=True)
+            if node.animation is not None:
+                animations.append(node.animation)
+        for data in animations:
+            websocket.write_message(data, binary=True)
 
 
 def _watch_parent(parent: int) -> None:
