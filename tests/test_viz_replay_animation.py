@@ -75,6 +75,32 @@ def test_the_exported_animation_comes_after_every_scene_command(
     assert 'fetch("data:application/octet-binary' not in html.read_text()  # no racing fetches
 
 
+def _gripper_keys(commands: list[dict[str, Any]]) -> tuple[float, list[float], np.ndarray]:
+    """fps, key times [frames] and positions of the gripper's position track."""
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    for a in anim["animations"]:
+        if a["path"].endswith("/scene/gripper"):
+            (track,) = [t for t in a["clip"]["tracks"] if t["name"] == ".position"]
+            times = [k["time"] for k in track["keys"]]
+            return float(a["clip"]["fps"]), times, np.array([k["value"] for k in track["keys"]])
+    raise AssertionError("no gripper track")
+
+
+def test_replay_keys_fall_at_the_recorded_step_times(planar_file, tmp_path) -> None:
+    """Keys every 0.05 s at 30 fps (1.5 frames apart), so the replayed speed is the recorded
+    one; rounded to whole frames they were 2, 1, 2, 1 ... frames apart."""
+    html = tmp_path / "replay.html"
+    replay(ReplayConfig(str(planar_file), 0, html=str(html), fps=30.0))
+    fps, frames, positions = _gripper_keys(page_commands(html.read_text()))
+    track = load_track(str(planar_file), 0)
+    seconds = np.array(frames) / fps
+    np.testing.assert_allclose(seconds, track.time, atol=1e-9)
+    np.testing.assert_allclose(np.diff(seconds), STEP, atol=1e-9)
+    recorded = np.linalg.norm(np.diff(track.position, axis=0), axis=1) / np.diff(track.time)
+    replayed = np.linalg.norm(np.diff(positions[:, :2], axis=0), axis=1) / np.diff(seconds)
+    np.testing.assert_allclose(replayed, recorded, atol=1e-3)  # 5-decimal positions
+
+
 def test_the_live_server_sends_a_new_browser_the_animation_last(planar_file) -> None:
     """A browser that connects after the replay was built gets the scene before the
     animation (meshcat's own bridge sent the root's animation first)."""

@@ -85,6 +85,8 @@ def decompose(matrix: np.ndarray) -> tuple[list[float], list[float], list[float]
 
 
 _VECTOR_PROPS = ("position", "scale")
+FRAME_DECIMALS = 9
+"""Decimals kept of a key's (fractional) frame number: 1e-9 frame is far below a microsecond."""
 
 
 class AnimationRecorder:
@@ -94,20 +96,27 @@ class AnimationRecorder:
     scaled the node); ``visible`` becomes a boolean track; ``position`` / ``scale`` properties
     become vector tracks. Objects cannot be animated: set them before recording.
 
+    Keys are placed at the exact recorded time: a key's frame number is ``time * fps``, kept
+    fractional (meshcat sends key times as msgpack floats and three.js's
+    ``AnimationClip.parse`` divides them by the clip's fps, so a key at frame 1.5 plays at
+    1.5 / fps s). Rounding them to whole frames put 20 Hz steps 2, 1, 2, 1 ... frames apart at
+    30 fps, so the replayed speed alternated between 0.75x and 1.5x the recorded one.
+
     Args:
-        fps: Frame rate of the animation clock [1/s]; times are rounded to its frames.
+        fps: Frame rate of the animation clock [1/s] (the unit of key times; nothing is
+            snapped to it).
         decimals: Decimals kept of every animated value (smaller files).
     """
 
     def __init__(self, fps: float = 30.0, decimals: int = 5) -> None:
         self.fps = float(fps)
         self.decimals = int(decimals)
-        self._tracks: dict[str, dict[str, tuple[str, list[int], list[Any]]]] = {}
+        self._tracks: dict[str, dict[str, tuple[str, list[float], list[Any]]]] = {}
         self._scaled: set[str] = set()
         self.frames = 0
-        self.last_frame = -1
+        self.last_frame = -1.0
 
-    def _key(self, path: str, name: str, jstype: str, frame: int, value: Any) -> None:
+    def _key(self, path: str, name: str, jstype: str, frame: float, value: Any) -> None:
         tracks = self._tracks.setdefault(path, {})
         _, frames, values = tracks.setdefault(name, (jstype, [], []))
         if frames and frames[-1] == frame:
@@ -116,9 +125,9 @@ class AnimationRecorder:
             frames.append(frame)
             values.append(value)
 
-    def add(self, time: float, frame: Frame) -> int:
-        """Record ``frame`` at ``time`` [s]; returns its animation frame number."""
-        n = round(time * self.fps)
+    def add(self, time: float, frame: Frame) -> float:
+        """Record ``frame`` at ``time`` [s]; returns its (fractional) animation frame number."""
+        n = round(float(time) * self.fps, FRAME_DECIMALS)
         r = self.decimals
         for kind, path, payload in frame.commands:
             if kind == "transform":
