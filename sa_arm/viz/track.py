@@ -7,8 +7,12 @@ reconstructed from the task rules:
 - planar world: a held object moves with the gripper (the world sets it to the gripper
   position), otherwise it stays where it is;
 - arm world: a held block stays on the table until the gripper has come down to grasp it
-  (end effector within :data:`ATTACH_HEIGHT` of the table), then moves with the end effector;
-  once released it rests on the table where it was let go.
+  (end effector within :data:`ATTACH_HEIGHT` of the table), then moves with the end effector.
+  The place primitive lowers it, opens the paddles at the bottom and lifts the empty gripper
+  (:func:`sa_arm.worlds.arm.primitives.place`), while ``held`` still names the block until
+  the phase is DONE: so in PLACE the block is let go as soon as the end effector has risen
+  :data:`RISE_TOLERANCE` above the lowest point of the phase so far, and from then on (and
+  whenever ``held`` is -1) it rests on the table where it was let go.
 """
 
 from __future__ import annotations
@@ -23,9 +27,13 @@ from sa_arm.errors import DataFileError
 from sa_arm.scene import Scene
 from sa_arm.worlds.arm.constants import BLOCK_HEIGHT, GRASP_HEIGHT, TABLE_TOP_Z
 from sa_arm.worlds.arm.table_frame import base_to_planar
+from sa_arm.worlds.base import Phase
 
 ATTACH_HEIGHT = GRASP_HEIGHT + 0.01
 """End-effector height above the table [m] below which a held block is taken along."""
+RISE_TOLERANCE = 0.002
+"""Rise [m] of the end effector above its lowest point in PLACE at which the block is let go
+(the descent is monotonic; 2 mm is well above the tracking noise, 0.1 mm)."""
 HEATMAP_FIELDS = ("intent_heatmap", "heatmap")
 """Per-step (28, 28) heatmap fields a file may carry (optional)."""
 
@@ -112,7 +120,8 @@ def track_of(episode: Episode, heatmaps: np.ndarray | None = None) -> Track:
     held = np.asarray(steps["held"], dtype=int)
     position = np.asarray(steps["position"], dtype=float)
     ee = np.asarray(steps["ee_position"], dtype=float) if world == "arm" else None
-    objects, object_z, attached = reconstruct_objects(scene, position, held, ee)
+    phase = np.asarray(steps["phase"], dtype=int)
+    objects, object_z, attached = reconstruct_objects(scene, position, held, ee, phase)
     if heatmaps is None:
         heatmaps = _heatmaps(steps, n)
     elif np.shape(heatmaps) != (n, INTENT_GRID, INTENT_GRID):
@@ -130,7 +139,7 @@ def track_of(episode: Episode, heatmaps: np.ndarray | None = None) -> Track:
         a_s=np.asarray(steps["a_s"], dtype=float),
         alpha=np.asarray(steps["alpha"], dtype=float),
         grasp=np.asarray(steps["grasp"], dtype=bool),
-        phase=np.asarray(steps["phase"], int),
+        phase=phase,
         held=held,
         objects=objects,
         object_z=object_z,
@@ -143,10 +152,23 @@ def track_of(episode: Episode, heatmaps: np.ndarray | None = None) -> Track:
 
 
 def reconstruct_objects(
-    scene: Scene, position: np.ndarray, held: np.ndarray, ee_position: np.ndarray | None = None
+    scene: Scene,
+    position: np.ndarray,
+    held: np.ndarray,
+    ee_position: np.ndarray | None = None,
+    phase: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Object centres (T, 4, 2) [m], block heights (T, 4) [m] and the object moving with the
-    gripper (T,) (see the module docstring)."""
+    gripper (T,) (see the module docstring).
+
+    Args:
+        scene: The episode's scene (the objects' start positions).
+        position: Planar gripper positions (T, 2) [m].
+        held: Held object per step (T,), -1 if none.
+        ee_position: End effector in the base frame (T, 3) [m] (arm), or None (planar).
+        phase: :class:`~sa_arm.worlds.base.Phase` per step (T,) (arm: finds the release in
+            PLACE; None: a block is let go only when ``held`` becomes -1).
+    """
     n = len(held)
     rest_z = TABLE_TOP_Z + BLOCK_HEIGHT / 2
     objects = np.empty((n, len(scene.objects), 2))
@@ -155,6 +177,8 @@ def reconstruct_objects(
     current = scene.objects.astype(float).copy()
     z = heights[0].copy()
     attached = -1
+    released = -1  # block let go in the current PLACE phase (held still names it)
+    lowest = np.inf  # lowest end-effector height [m] of the current PLACE phase so far
     for t in range(n):
         k = int(held[t])
         if ee_position is None:
@@ -162,14 +186,21 @@ def reconstruct_objects(
                 current[k] = position[t]
             attached = k
         else:
-            if k < 0 and attached >= 0:
+            ee_z = float(ee_position[t, 2])
+            placing = phase is not None and int(phase[t]) == Phase.PLACE
+            lowest = min(lowest, ee_z) if placing else np.inf
+            if not placing:
+                released = -1
+            if placing and attached >= 0 and ee_z > lowest + RISE_TOLERANCE:
+                released = attached
+            if (k < 0 or released >= 0) and attached >= 0:
                 z[attached] = rest_z
                 attached = -1
-            if k >= 0 and attached != k and ee_position[t, 2] - TABLE_TOP_Z <= ATTACH_HEIGHT:
+            if k >= 0 and attached != k and released != k and ee_z - TABLE_TOP_Z <= ATTACH_HEIGHT:
                 attached = k
             if attached >= 0:
                 current[attached] = base_to_planar(ee_position[t, :2])
-                z[attached] = max(rest_z, float(ee_position[t, 2]))
+                z[attached] = max(rest_z, ee_z)
         objects[t] = current
         heights[t] = z
         attached_at[t] = attached
