@@ -7,12 +7,29 @@ The command line builds every command's configuration at start; here they import
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from tyro.conf import Positional
 
 from sa_arm.constants import MAX_STEPS
 from sa_arm.viz.constants import FPS
+
+
+def check_hold(hold: float | None) -> None:
+    """Refuse a ``--hold`` [s] that is not a finite number (None: the command's default).
+
+    Negative values mean "until Ctrl-C" (documented), so only NaN and infinities are refused;
+    they used to fail after the episode or the export, as an ``OverflowError`` traceback (inf)
+    or a message naming no flag (NaN).
+
+    Raises:
+        ValueError: naming ``--hold`` and the value given.
+    """
+    if hold is not None and not math.isfinite(hold):
+        raise ValueError(
+            f"--hold: expected a finite number of seconds (negative: until Ctrl-C), got {hold!r}"
+        )
 
 
 @dataclass(frozen=True)

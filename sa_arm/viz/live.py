@@ -23,7 +23,7 @@ from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode, check_mode
 from sa_arm.operators.base import Operator, OperatorCommand, device_speed, validated_act
 from sa_arm.scene import Scene, check_family, sample_scene
-from sa_arm.viz.commands import ViewConfig
+from sa_arm.viz.commands import ViewConfig, check_hold
 from sa_arm.viz.constants import HEATMAP_RATE
 from sa_arm.viz.frame import SHAPE, Frame
 from sa_arm.viz.overlay import OverlayState
@@ -210,10 +210,12 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
     from sa_arm.viz.render_worker import RenderWorker
     from sa_arm.viz.server import MeshcatServer
 
+    # every check before the server starts: a typo costs nothing
     check_family(cfg.scenes)
-    check_mode(cfg.mode)  # before the server starts: a typo costs nothing
+    check_mode(cfg.mode)
     if not (math.isfinite(cfg.fps) and cfg.fps > 0):
-        raise ValueError(f"fps: expected a finite rate > 0, got {cfg.fps}")
+        raise ValueError(f"--fps: expected a finite rate > 0, got {cfg.fps}")
+    check_hold(cfg.hold)
     scene = sample_scene(cfg.scenes, cfg.scene_seed)
     operator = make_operator(cfg.operator, cfg.participant, cfg.seed)
     world = make_world(cfg.world, cfg.max_steps)

@@ -21,7 +21,7 @@ import numpy as np
 
 from sa_arm.data import EpisodeFile
 from sa_arm.errors import DataFileError
-from sa_arm.viz.commands import ReplayConfig
+from sa_arm.viz.commands import ReplayConfig, check_hold
 from sa_arm.viz.constants import FPS, HEATMAP_RATE, TRAIL_CHUNK
 from sa_arm.viz.frame import SHAPE, AnimationRecorder, Frame, apply
 from sa_arm.viz.html import write_html
@@ -174,6 +174,7 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
         "export_s"}`` (``html*`` only with ``--html``; ``url`` only if the server was held
         open, since it is shut down when this returns).
     """
+    check_hold(cfg.hold)  # before any work: a bad value costs nothing
     track = load_track(cfg.episodes, cfg.episode)
     t0 = time.perf_counter()
     with MeshcatServer() as server:
@@ -200,11 +201,23 @@ def replay(cfg: ReplayConfig) -> dict[str, Any]:
     return info
 
 
+HOLD_SLICE = 3600.0
+"""Longest single sleep [s] of :func:`_hold` (``time.sleep`` overflows above ~9.2e9 s)."""
+
+
 def _hold(seconds: float) -> None:
+    """Sleep ``seconds`` [s] (negative: until Ctrl-C); Ctrl-C ends it quietly.
+
+    Raises:
+        ValueError: ``seconds`` is not finite (:func:`sa_arm.viz.commands.check_hold`).
+    """
+    check_hold(seconds)
     try:
         if seconds < 0:
             while True:
-                time.sleep(3600)
-        time.sleep(seconds)
+                time.sleep(HOLD_SLICE)
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            time.sleep(min(left, HOLD_SLICE))
     except KeyboardInterrupt:
         pass
