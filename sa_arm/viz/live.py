@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm.errors import UnknownNameError
-from sa_arm.modes import ModeConfig, build_live_mode, check_mode
+from sa_arm.modes import ModeConfig, build_live_mode, check_mode, preflight_modes
 from sa_arm.operators.base import Operator, OperatorCommand, device_speed, validated_act
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.commands import ViewConfig, check_hold
@@ -210,12 +210,15 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
     from sa_arm.viz.render_worker import RenderWorker
     from sa_arm.viz.server import MeshcatServer
 
-    # every check before the server starts: a typo costs nothing
+    # every check before the server starts: a typo or a missing checkpoint costs nothing
     check_family(cfg.scenes)
     check_mode(cfg.mode)
     if not (math.isfinite(cfg.fps) and cfg.fps > 0):
         raise ValueError(f"--fps: expected a finite rate > 0, got {cfg.fps}")
     check_hold(cfg.hold)
+    # refused like `sa-arm evaluate --modes` refuses it (the loop's build_live_mode would
+    # fall back to direct control, silently for the summary)
+    preflight_modes([cfg.mode], ModeConfig(scenes=cfg.scenes))
     scene = sample_scene(cfg.scenes, cfg.scene_seed)
     operator = make_operator(cfg.operator, cfg.participant, cfg.seed)
     world = make_world(cfg.world, cfg.max_steps)
