@@ -11,7 +11,9 @@ Nodes (under ``sa_arm/``):
   primitives and placeholders), hidden unless ``collision`` is set.
 - ``env/<geom>``: the table, obstacles, place marker and blocks, one group per compiled geom,
   posed from ``geom_xpos/geom_xmat`` as well.
-- ``workspace``: the planar workspace frame on the table top; the overlay lives below it.
+- ``workspace``: the planar workspace frame on the table top; the outline of the operator's
+  region (``workspace/outline``, :mod:`sa_arm.viz.workspace_outline`) and the overlay live
+  below it.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from sa_arm.viz.frame import SHAPE, Frame
 from sa_arm.viz.overlay import Overlay, OverlayState
 from sa_arm.viz.pose import pose, table_frame
 from sa_arm.viz.stage import setup_stage
+from sa_arm.viz.workspace_outline import draw_outline
 
 ENV_GEOMS = ("table", "place")
 """Environment geoms besides ``obstacle_<i>`` and ``block_<i>``."""
@@ -129,6 +132,7 @@ class ArmViewer:
             )
         vis[f"{self.root}/mujoco"].set_property("visible", bool(self.collision))
         vis[self.workspace].set_transform(table_frame())
+        draw_outline(vis, self.workspace)
         self.overlay.setup(vis)
         static = Frame()
         for link in self.links:
