@@ -16,7 +16,7 @@ import umsgpack
 
 from sa_arm.scene import sample_scene
 from sa_arm.viz.arm_viewer import ArmViewer
-from sa_arm.viz.constants import ARROW_SCALE
+from sa_arm.viz.constants import ARROW_SCALE, COLOR_TARGET
 from sa_arm.viz.frame import apply
 from sa_arm.viz.overlay import OverlayState
 from sa_arm.viz.planar_viewer import PlanarViewer
@@ -162,12 +162,13 @@ def test_planar_nodes_and_arrow_direction(server) -> None:
     gripper = world_pose(transforms, f"{PREFIX}workspace/scene/gripper")
     origin = world_pose(transforms, f"{PREFIX}workspace")
     np.testing.assert_allclose(gripper[:2, 3] - origin[:2, 3], scene.start, atol=1e-12)
-    # the hidden target looks like every other object unless debugging
+    # each object has its own block colour (test_viz_planar_colours); none is the target's
+    # debugging colour unless debugging
     colors = [
         objects[f"{PREFIX}workspace/scene/object_{i}/shape"]["materials"][0]["color"]
         for i in range(4)
     ]
-    assert len(set(colors)) == 1
+    assert len(set(colors)) == 4 and COLOR_TARGET not in colors
 
 
 def test_urdf_colours_are_validated_naming_the_visual() -> None:

@@ -35,11 +35,11 @@ COLOR_A_R = 0xFF7F0E
 """The robot's command a_r: orange."""
 COLOR_A_S = 0x2CA02C
 """The shared command a_s: green."""
-COLOR_OBJECT = 0x8C8C8C
 COLOR_TARGET = 0xD62728
 COLOR_PLACE = 0x2CA02C
 COLOR_OBSTACLE = 0x4D4D59
 COLOR_GRIPPER = 0x202020
 COLOR_WORKSPACE = 0xEDE6D6
 OBJECT_COLORS = (0xD94033, 0x3373D9, 0xE6BF33, 0x994DBF)
-"""Block colours of the arm world's MJCF (block_0 ... block_3), reused in the planar world."""
+"""Block colours of the arm world's MJCF (block_0 ... block_3: the rgba of
+:func:`sa_arm.worlds.arm.scene_mjcf.add_blocks`), used for the planar world's objects 0 ... 3."""

@@ -1,8 +1,10 @@
 """The planar world in meshcat: workspace, objects, place location, obstacles, gripper, and the
 shared-control overlay (:mod:`sa_arm.viz.overlay`).
 
-The workspace ``[0, W] x [0, H]`` lies in the world's z = 0 plane, centred at the origin. The
-operator's hidden target is drawn like every other object unless ``debug_target`` is set.
+The workspace ``[0, W] x [0, H]`` lies in the world's z = 0 plane, centred at the origin. Object
+``i`` has the colour of the arm world's ``block_i`` (:data:`~sa_arm.viz.constants.OBJECT_COLORS`),
+so the same object can be found in both views; the operator's hidden target is not marked
+unless ``debug_target`` is set.
 """
 
 from __future__ import annotations
@@ -15,11 +17,11 @@ from sa_arm.scene import Box, Disc, Scene
 from sa_arm.viz import shapes
 from sa_arm.viz.constants import (
     COLOR_GRIPPER,
-    COLOR_OBJECT,
     COLOR_OBSTACLE,
     COLOR_PLACE,
     COLOR_TARGET,
     COLOR_WORKSPACE,
+    OBJECT_COLORS,
     PLANAR_HEIGHT,
     ROOT,
 )
@@ -84,7 +86,9 @@ class PlanarViewer:
             vis[path].set_object(geom, shapes.material(COLOR_OBSTACLE))
             vis[path].set_transform(translation(*obs.center, OBJECT_HEIGHT))
         for i, side in enumerate(s.object_sides):
-            color = COLOR_TARGET if self.debug_target and i == s.target else COLOR_OBJECT
+            color = OBJECT_COLORS[i % len(OBJECT_COLORS)]
+            if self.debug_target and i == s.target:
+                color = COLOR_TARGET
             vis[self.node(f"object_{i}/{SHAPE}")].set_object(
                 meshcat.geometry.Box([side, side, OBJECT_HEIGHT]), shapes.material(color)
             )
