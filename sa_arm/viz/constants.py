@@ -25,6 +25,9 @@ BAR_SIZE: tuple[float, float, float] = (0.012, 0.012, 0.10)
 """Footprint (x, y) and full-scale height [m] of the alpha bar and the intent score bars."""
 TRAIL_CHUNK: float = 1.0
 """Duration [s] of one chunk of a replay's alpha trail (revealed chunk by chunk)."""
+CARRY_CONFIDENCE: float = 1.0
+"""Intent confidence while carrying: the goal is the single place location, certain
+(:mod:`sa_arm.policy.shared`, README "Confidence")."""
 HEATMAP_RATE: float = 5.0
 """Rate [1/s] at which heatmap textures are refreshed (live) or keyed (replay)."""
 
