@@ -53,32 +53,60 @@ def completion_boxplots(
     return _save(fig, out)
 
 
+SERIES_OFFSET = 0.12
+"""Horizontal distance [rounds] between the series of Fig. 5 at one round (error bars apart)."""
+ROUND_SERIES = (("learned", "learned (geometric)"), ("learned-linear", "learned-linear"))
+"""The ``learned@R`` series of Fig. 5: mode base name and legend label."""
+
+
+def _round_label(r: int, episodes: set[int | None]) -> str:
+    """Tick label of round ``r``; the shared-episode count only when every series agrees."""
+    n = next(iter(episodes)) if len(episodes) == 1 else None
+    if n is None:
+        return f"round {r}"
+    return f"round {r}\npretrained\n(direct)" if n == 0 else f"round {r}\n{n} shared\nepisodes"
+
+
 def rounds_figure(payload: dict[str, Any], out: str | os.PathLike[str]) -> Path:
-    """Fig. 5: completion time (mean, 95 % CI) of ``learned@R`` after each aggregation round."""
+    """Fig. 5: completion time (mean, 95 % CI) of ``learned@R`` after each aggregation round.
+
+    The series are offset by :data:`SERIES_OFFSET` so their error bars do not overlap; the
+    legend sits below the axes, off the data; each round's tick gives the shared-control
+    episodes its arbiters were trained on, read from their checkpoints
+    (:func:`sa_arm.viz.round_episodes.shared_episodes`).
+    """
+    from sa_arm.viz.round_episodes import shared_episodes
+
     plt = _plt()
     rows = {r["mode"]: r for r in payload["results"]}
-    fig, ax = plt.subplots(figsize=(5.6, 3.8))
-    xs: list[int] = []
-    for base, label in (("learned", "learned (geometric)"), ("learned-linear", "learned-linear")):
+    fig, ax = plt.subplots(figsize=(6.0, 4.4))
+    series = []
+    for base, label in ROUND_SERIES:
         rounds = sorted(
-            (int(m.split("@")[1]), r)
+            (int(m.split("@")[1]), m, r)
             for m, r in rows.items()
             if "@" in m and m.split("@")[0] == base
         )
-        if not rounds:
-            continue
-        xs = [r for r, _ in rounds]
-        ys = [row["completion_time_mean"] for _, row in rounds]
-        es = [row["completion_time_ci95"] or 0.0 for _, row in rounds]
+        if rounds:
+            series.append((label, rounds))
+    episodes: dict[int, set[int | None]] = {}
+    for j, (label, rounds) in enumerate(series):
+        shift = (j - (len(series) - 1) / 2) * SERIES_OFFSET
+        xs = [r + shift for r, _, _ in rounds]
+        ys = [row["completion_time_mean"] for _, _, row in rounds]
+        es = [row["completion_time_ci95"] or 0.0 for _, _, row in rounds]
         ax.errorbar(xs, ys, yerr=es, marker="o", capsize=4, label=label)
-    labels = [f"{30 * r} shared\nepisodes" if r else "pretrained\n(direct)" for r in xs]
-    ax.set_xticks(xs, labels)
+        for r, mode, _ in rounds:
+            episodes.setdefault(r, set()).add(shared_episodes(payload, mode))
+    ticks = sorted(episodes)
+    ax.set_xticks(ticks, [_round_label(r, episodes[r]) for r in ticks], fontsize=8)
     if "direct" in rows:
         d = rows["direct"]["completion_time_mean"]
-        ax.axhline(d, color="0.4", ls="--", label="direct control")
-    ax.set_ylabel("completion time [s]")
-    ax.set_title("After each aggregation round")
-    ax.legend()
+        ax.axhline(d, color="0.4", ls="--", label=f"direct control ({d:.2f} s)")
+    ax.set_xlabel("aggregation round")
+    ax.set_ylabel("completion time [s] (mean, 95 % CI)")
+    ax.set_title("Completion time after each aggregation round")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=3, fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
     return _save(fig, out)
 
