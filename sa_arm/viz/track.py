@@ -32,8 +32,9 @@ from sa_arm.worlds.base import Phase
 ATTACH_HEIGHT = GRASP_HEIGHT + 0.01
 """End-effector height above the table [m] below which a held block is taken along."""
 RISE_TOLERANCE = 0.002
-"""Rise [m] of the end effector above its lowest point in PLACE at which the block is let go
-(the descent is monotonic; 2 mm is well above the tracking noise, 0.1 mm)."""
+"""Rise [m] of the end effector above its lowest point in PLACE at which the block is let go.
+Measured on open scene 0 (H01, direct): every step of the descent is lower than the one before,
+and while the paddles open the end effector stays within 0.26 mm of its lowest point."""
 HEATMAP_FIELDS = ("intent_heatmap", "heatmap")
 """Per-step (28, 28) heatmap fields a file may carry (optional)."""
 
