@@ -25,6 +25,9 @@ BAR_SIZE: tuple[float, float, float] = (0.012, 0.012, 0.10)
 """Footprint (x, y) and full-scale height [m] of the alpha bar and the intent score bars."""
 TRAIL_CHUNK: float = 1.0
 """Duration [s] of one chunk of a replay's alpha trail (revealed chunk by chunk)."""
+CARRY_CONFIDENCE: float = 1.0
+"""Intent confidence while carrying: the goal is the single place location, certain
+(:mod:`sa_arm.policy.shared`, README "Confidence")."""
 HEATMAP_RATE: float = 5.0
 """Rate [1/s] at which heatmap textures are refreshed (live) or keyed (replay)."""
 
@@ -35,11 +38,11 @@ COLOR_A_R = 0xFF7F0E
 """The robot's command a_r: orange."""
 COLOR_A_S = 0x2CA02C
 """The shared command a_s: green."""
-COLOR_OBJECT = 0x8C8C8C
 COLOR_TARGET = 0xD62728
 COLOR_PLACE = 0x2CA02C
 COLOR_OBSTACLE = 0x4D4D59
 COLOR_GRIPPER = 0x202020
 COLOR_WORKSPACE = 0xEDE6D6
 OBJECT_COLORS = (0xD94033, 0x3373D9, 0xE6BF33, 0x994DBF)
-"""Block colours of the arm world's MJCF (block_0 ... block_3), reused in the planar world."""
+"""Block colours of the arm world's MJCF (block_0 ... block_3: the rgba of
+:func:`sa_arm.worlds.arm.scene_mjcf.add_blocks`), used for the planar world's objects 0 ... 3."""
