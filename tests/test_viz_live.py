@@ -80,3 +80,45 @@ def test_the_live_loop_gives_the_assistance_a_command_capped_at_max_speed() -> N
     )
     assert info["outcome"] == "success"
     assert seen and max(seen) <= MAX_SPEED + 1e-12
+
+
+def test_the_live_view_draws_the_intent_heatmap_of_an_intent_mode() -> None:
+    """A mode that reads the intent network hands its (1, 28, 28) heatmap to the renderer, and
+    the live scene turns it into the workspace texture; direct control has none to draw."""
+    import numpy as np
+
+    from sa_arm.constants import INTENT_GRID
+    from sa_arm.scene import sample_scene
+    from sa_arm.viz.live import LiveScene, make_operator, run_episode
+    from sa_arm.worlds.planar import PlanarWorld
+
+    scene = sample_scene("open", 3)
+    world = PlanarWorld(12)
+    live = LiveScene(world, scene, False, False)
+    heatmaps: dict[str, list] = {}
+    for mode in ("geometric-handcrafted", "direct"):
+        seen: list = []
+        heatmaps[mode] = seen
+
+        def render(live, view, a_u, out, seen=seen) -> None:
+            seen.append((getattr(out, "heatmap", None), live.extras(out)))
+
+        operator = make_operator("participant", "H01", 0)
+        run_episode(world, scene, operator, mode, render, live, False)
+    heat, frame = heatmaps["geometric-handcrafted"][-1]
+    assert heat is not None and np.asarray(heat).shape == (1, INTENT_GRID, INTENT_GRID)
+    assert np.isfinite(np.asarray(heat)).all()
+    assert any(kind == "object" and "heatmap" in path for kind, path, _ in frame.commands)
+    assert all(h is None for h, _ in heatmaps["direct"])
+
+
+def test_the_heatmap_texture_lies_above_both_place_markers() -> None:
+    """Coplanar faces z-fight: the texture must lie strictly above the planar place disc's top
+    and the arm's place marker (both stand on the workspace plane)."""
+    from sa_arm.viz.constants import OVERLAY_LIFT, PLACE_DISC_HEIGHT
+    from sa_arm.viz.overlay import Overlay
+    from sa_arm.worlds.arm.constants import PLACE_MARKER_HEIGHT
+
+    z = Overlay.heatmap_pose()[2, 3]
+    assert z == OVERLAY_LIFT
+    assert z > PLACE_DISC_HEIGHT + 1e-3 and z > PLACE_MARKER_HEIGHT + 1e-3

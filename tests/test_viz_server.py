@@ -82,3 +82,49 @@ def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
     if alive:
         os.killpg(pid, 9)
     assert not alive, "the meshcat server outlived its parent"
+
+
+def test_waiting_for_a_browser_ends_when_one_connects() -> None:
+    """``view --wait`` returns once a websocket client opens the page (here tornado's)."""
+    import asyncio
+    import threading
+
+    import tornado.ioloop
+    import tornado.websocket
+
+    with MeshcatServer() as server:
+        vis = server.visualizer()
+        ws_url = server.web_url.replace("http://", "ws://").replace("/static/", "/")
+
+        def browser() -> None:
+            time.sleep(1.5)  # the wait has begun
+
+            async def connect() -> None:
+                conn = await tornado.websocket.websocket_connect(ws_url)
+                await asyncio.sleep(1.0)  # a browser stays; the server checks every 0.1 s
+                conn.close()
+
+            tornado.ioloop.IOLoop().run_sync(connect, timeout=30)
+
+        t = threading.Thread(target=browser)
+        start = time.monotonic()
+        t.start()
+        server.wait_for_browser(vis, timeout=60)
+        waited = time.monotonic() - start
+        t.join(30)
+        assert 1.0 < waited < 30
+        vis.delete()  # the socket is usable again after the wait
+
+
+def test_waiting_for_a_browser_that_never_comes_is_a_viewer_error() -> None:
+    """No bare zmq.Again (meshcat's wait on a 30 s reply timeout): a ViewerError names the URL."""
+    from sa_arm.viz.server import ViewerError
+
+    with MeshcatServer() as server:
+        vis = server.visualizer()
+        start = time.monotonic()
+        with pytest.raises(ViewerError, match=r"no browser opened http://127\.0\.0\.1:\d+"):
+            server.wait_for_browser(vis, timeout=2.0)
+        assert time.monotonic() - start < 10
+        with pytest.raises(ValueError, match="timeout"):
+            server.wait_for_browser(vis, timeout=float("nan"))

@@ -50,7 +50,8 @@ class ViewConfig:
         fps: Rendering rate [1/s] (frames are dropped, never waited for).
         collision: Also draw the compiled MuJoCo geoms of the robot (arm).
         debug_target: Colour the operator's hidden target (debugging only).
-        wait: Wait for a browser to connect before starting the episode.
+        wait: Wait for a browser to connect before starting the episode (at most 600 s,
+            :data:`sa_arm.viz.server.BROWSER_TIMEOUT`; then a ViewerError).
         hold: Seconds to keep the server up after the episode (negative: until Ctrl-C).
         max_steps: Episode time limit [steps].
     """

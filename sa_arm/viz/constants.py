@@ -17,8 +17,13 @@ ARROW_HEAD: tuple[float, float] = (0.016, 0.008)
 """Length and radius of an arrow head [m]."""
 MIN_ARROW: float = 1e-4
 """Arrows shorter than this [m] are drawn with zero length (hidden)."""
-OVERLAY_LIFT: float = 0.002
-"""Height of the heatmap texture above the workspace plane [m]."""
+PLACE_DISC_HEIGHT: float = 0.002
+"""Thickness of the planar viewer's place disc [m] (it stands on the workspace plane)."""
+OVERLAY_LIFT: float = 0.004
+"""Height of the heatmap texture above the workspace plane [m]: above the planar place disc's top
+(:data:`PLACE_DISC_HEIGHT`) and the arm's place marker (``PLACE_MARKER_HEIGHT``, 0.001 m), so the
+texture is coplanar with neither (at 0.002 m it lay on the planar disc's top face and the two
+flickered, z-fighting). The trail is drawn at twice this height."""
 PLANAR_HEIGHT: float = 0.02
 """Height above the plane at which the planar world draws its arrows [m]."""
 BAR_SIZE: tuple[float, float, float] = (0.012, 0.012, 0.10)

@@ -153,6 +153,8 @@ def run_episode(
         live.world = world
     operator.reset(scene)
     assist = build_live_mode(mode, ModeConfig(scenes=scene.family))
+    if live is not None and hasattr(assist, "return_heatmap"):
+        assist.return_heatmap = True  # the viewer draws the intent heatmap (LiveScene.extras)
     assist.reset(PlanarView.stack([assistance_view(world, view)]), targets=np.array([scene.target]))
     start = time.perf_counter()
     steps, result = 0, None
@@ -231,7 +233,8 @@ def view(cfg: ViewConfig) -> dict[str, Any]:
         live = LiveScene(world, scene, cfg.collision, cfg.debug_target)
         live.setup(vis)
         if cfg.wait:
-            vis.wait()
+            print("waiting for a browser to open it (--wait)", file=sys.stderr)
+            server.wait_for_browser(vis)
         worker = RenderWorker(server.zmq_url)
         throttle = Throttle(worker, cfg.fps)
         info = run_episode(world, scene, operator, cfg.mode, throttle, live, cfg.realtime)

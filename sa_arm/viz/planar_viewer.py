@@ -22,6 +22,7 @@ from sa_arm.viz.constants import (
     COLOR_TARGET,
     COLOR_WORKSPACE,
     OBJECT_COLORS,
+    PLACE_DISC_HEIGHT,
     PLANAR_HEIGHT,
     ROOT,
 )
@@ -73,9 +74,12 @@ class PlanarViewer:
         )
         vis[self.node("area")].set_transform(translation(w / 2, h / 2, -0.001))
         vis[self.node("place")].set_object(
-            shapes.cylinder_z(s.place_radius, 0.001), shapes.material(COLOR_PLACE, opacity=0.7)
+            shapes.cylinder_z(s.place_radius, PLACE_DISC_HEIGHT / 2),
+            shapes.material(COLOR_PLACE, opacity=0.7),
         )
-        vis[self.node("place")].set_transform(translation(s.place[0], s.place[1], 0.001))
+        vis[self.node("place")].set_transform(
+            translation(s.place[0], s.place[1], PLACE_DISC_HEIGHT / 2)
+        )
         for i, obs in enumerate(s.obstacles):
             path = self.node(f"obstacle_{i}")
             if isinstance(obs, Disc):

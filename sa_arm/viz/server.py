@@ -16,6 +16,7 @@ SIGKILL). The server also exits by itself if this process dies. Usage::
 from __future__ import annotations
 
 import atexit
+import math
 import os
 import selectors
 import signal
@@ -35,6 +36,10 @@ STARTUP_TIMEOUT = 30.0
 """Time [s] the server has to print its URLs."""
 REPLY_TIMEOUT_MS = 30_000
 """Time [ms] a command may wait for the server's reply before it fails (never hang forever)."""
+BROWSER_TIMEOUT = 600.0
+"""Time [s] ``sa-arm view --wait`` waits for a browser to open the page before it gives up."""
+WAIT_POLL = 1.0
+"""Period [s] at which a wait for a browser checks that the server is still alive."""
 TERMINATE_TIMEOUT = 3.0
 """Time [s] between SIGTERM and SIGKILL when shutting the server down."""
 
@@ -106,6 +111,41 @@ class MeshcatServer:
         vis = connect(self.zmq_url, self.web_url)
         self._windows.append(vis.window)
         return vis
+
+    def wait_for_browser(self, vis: meshcat.Visualizer, timeout: float = BROWSER_TIMEOUT) -> None:
+        """Block until a browser has opened :attr:`web_url` (meshcat's ``wait``).
+
+        meshcat's own ``Visualizer.wait`` blocks on one receive, which the command socket's
+        reply timeout (:data:`REPLY_TIMEOUT_MS`) ends with a bare ``zmq.Again``. Here the reply
+        is polled every :data:`WAIT_POLL` s, so a dead server and ``timeout`` [s] both end the
+        wait with a :class:`ViewerError` that names the URL.
+        """
+        if self.process is None:
+            raise ViewerError("the meshcat server is closed")
+        if not (math.isfinite(timeout) and timeout > 0):
+            raise ValueError(f"browser wait: expected a finite timeout > 0 s, got {timeout}")
+        sock = vis.window.zmq_socket
+        sock.send(b"wait")
+        deadline = time.monotonic() + timeout
+        sock.setsockopt(zmq.RCVTIMEO, int(WAIT_POLL * 1000))
+        try:
+            while True:
+                try:
+                    sock.recv()
+                    return
+                except zmq.Again:
+                    pass
+                if self.process.poll() is not None:
+                    raise ViewerError(
+                        f"the meshcat server exited (code {self.process.returncode}) while "
+                        f"waiting for a browser at {self.web_url}"
+                    )
+                if time.monotonic() >= deadline:
+                    raise ViewerError(
+                        f"no browser opened {self.web_url} within {timeout:g} s (--wait)"
+                    )
+        finally:
+            sock.setsockopt(zmq.RCVTIMEO, REPLY_TIMEOUT_MS)
 
     @property
     def pid(self) -> int | None:
