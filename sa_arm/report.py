@@ -425,12 +425,7 @@ def report(cfg: ReportConfig) -> dict[str, Any]:
         sections += ["## E3: a wrong prediction\n", figs["fig3_note"]]
     if "fig3" in figs:
         sections.append(f"\n![Fig. 3]({Path(figs['fig3']).relative_to(out)})\n")
-    for key, title in (
-        ("fig2_heatmaps", "Fig. 2 (top): intent heatmaps"),
-        ("fig2_quiver", "Fig. 2 (bottom): the motion policy"),
-    ):
-        if key in figs:
-            sections.append(f"## {title}\n\n![{title}]({Path(figs[key]).relative_to(out)})\n")
+    sections += fig2_sections(figs, out)
     if cfg.loss_comparison:
         from sa_arm.loss_comparison import compare_losses
 
@@ -659,36 +654,64 @@ def _paired(paired: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
-    figs: dict[str, str] = {}
+FIG2 = (
+    ("fig2_heatmaps", "Fig. 2 (top): intent heatmaps"),
+    ("fig2_quiver", "Fig. 2 (bottom): the motion policy"),
+)
+"""Keys and titles of the report's Fig. 2 panels (``figs[key]`` the PNG, ``key + "_error"``
+what stopped it)."""
+
+
+def _heatmap_panel(out: Path) -> Path:
     from sa_arm.policy.defaults import default_checkpoint
+    from sa_arm.viz.heatmaps import heatmap_figure
 
-    try:
-        from sa_arm.viz.heatmaps import heatmap_figure
+    return heatmap_figure(
+        str(default_checkpoint("intent", "open")), out / "figures" / "fig2_heatmaps.png"
+    )
 
-        figs["fig2_heatmaps"] = str(
-            heatmap_figure(
-                str(default_checkpoint("intent", "open")), out / "figures" / "fig2_heatmaps.png"
-            )
-        )
-    except Exception as exc:  # a missing optional piece must not sink the report
-        figs["fig2_heatmaps_error"] = repr(exc)
-    try:
-        from sa_arm.policy.motion import MotionPolicy
-        from sa_arm.scene import eval_scene_set
-        from sa_arm.viz.quiver import plot_motion_quiver_pair
 
-        figs["fig2_quiver"] = str(
-            plot_motion_quiver_pair(
-                MotionPolicy.from_checkpoint(default_checkpoint("motion", "open")),
-                MotionPolicy.from_checkpoint(default_checkpoint("motion", "obstacles")),
-                eval_scene_set("open")[0],
-                eval_scene_set("obstacles")[0],
-                out / "figures" / "fig2_quiver.png",
-            )
-        )
-    except Exception as exc:
-        figs["fig2_quiver_error"] = repr(exc)
+def _quiver_panel(out: Path) -> Path:
+    from sa_arm.policy.defaults import default_checkpoint
+    from sa_arm.policy.motion import MotionPolicy
+    from sa_arm.scene import eval_scene_set
+    from sa_arm.viz.quiver import plot_motion_quiver_pair
+
+    return plot_motion_quiver_pair(
+        MotionPolicy.from_checkpoint(default_checkpoint("motion", "open")),
+        MotionPolicy.from_checkpoint(default_checkpoint("motion", "obstacles")),
+        eval_scene_set("open")[0],
+        eval_scene_set("obstacles")[0],
+        out / "figures" / "fig2_quiver.png",
+    )
+
+
+def fig2_figures(out: Path) -> dict[str, str]:
+    """Draw Fig. 2's panels; a panel that fails is reported (stderr, and the markdown says
+    why it is missing) and does not sink the report, whose tables took minutes."""
+    figs: dict[str, str] = {}
+    for (key, title), draw in zip(FIG2, (_heatmap_panel, _quiver_panel)):
+        try:
+            figs[key] = str(draw(out))
+        except Exception as exc:  # any failure of one figure is reported, not raised
+            figs[f"{key}_error"] = f"{type(exc).__name__}: {exc}"
+            _say(f"{title} not drawn: {figs[f'{key}_error']}")
+    return figs
+
+
+def fig2_sections(figs: dict[str, str], out: Path) -> list[str]:
+    """The markdown of Fig. 2's panels: the image, or the error that stopped it."""
+    sections = []
+    for key, title in FIG2:
+        if key in figs:
+            sections.append(f"## {title}\n\n![{title}]({Path(figs[key]).relative_to(out)})\n")
+        elif f"{key}_error" in figs:
+            sections.append(f"## {title}\n\nNot drawn: {figs[f'{key}_error']}\n")
+    return sections
+
+
+def _paper_figures(cfg: ReportConfig, out: Path) -> dict[str, str]:
+    figs = fig2_figures(out)
     from sa_arm.viz.figures import plot_episodes
 
     rounds = (1, cfg.rounds) if cfg.rounds > 1 else (cfg.rounds,)

@@ -223,3 +223,28 @@ def test_round_trend_flags_only_a_round_slower_than_the_one_before_beyond_its_ci
     # a mode missing a round is left out
     del times["learned@2"]
     assert set(round_trend(_rounds_result(times), 4)) == {"learned-linear"}
+
+
+def test_a_fig2_panel_that_fails_is_said_in_the_report_not_dropped(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    """The heatmap panel's intent checkpoint is unreadable: the quiver panel is still drawn,
+    and the report's markdown and stderr both say why the heatmaps are missing."""
+    import sa_arm.policy.defaults as defaults
+    from sa_arm.report import fig2_figures, fig2_sections
+
+    real = defaults.default_checkpoint
+    bad = tmp_path / "intent.pt"
+    bad.write_bytes(b"not a checkpoint")
+
+    def broken_intent(kind: str, scenes: str) -> Path:
+        return bad if kind == "intent" else real(kind, scenes)
+
+    monkeypatch.setattr(defaults, "default_checkpoint", broken_intent)
+    figs = fig2_figures(tmp_path)
+    assert "fig2_heatmaps" not in figs and Path(figs["fig2_quiver"]).is_file()
+    assert str(bad) in figs["fig2_heatmaps_error"]
+    text = "\n".join(fig2_sections(figs, tmp_path))
+    assert "Fig. 2 (top): intent heatmaps\n\nNot drawn: " in text
+    assert "![Fig. 2 (bottom): the motion policy](figures/fig2_quiver.png)" in text
+    assert "intent heatmaps not drawn" in capsys.readouterr().err
