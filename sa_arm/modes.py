@@ -106,9 +106,11 @@ def parse_modes(modes: str) -> list[str]:
     return names
 
 
-def preflight_modes(names: list[str], config: ModeConfig) -> None:
+def preflight_modes(names: list[str], config: ModeConfig, participants: str | None = None) -> None:
     """Refuse a missing or mismatched checkpoint of any mode before the first mode's episodes
-    run.
+    run; with ``participants`` (the split or name to be evaluated), also warn of a learned
+    arbiter aggregated on episodes of any of them (its figures are then not held-out:
+    :func:`sa_arm.policy.shared_modes.warn_if_trained_on`).
 
     The paths are resolved first (the intent and motion checkpoints if any mode has networks,
     the arbiter of every learned mode, ``learned@R`` included); then, if any mode has
@@ -134,6 +136,10 @@ def preflight_modes(names: list[str], config: ModeConfig) -> None:
         from sa_arm.policy.shared_modes import preflight_networks
 
         preflight_networks(config, learned)
+        if participants is not None:
+            from sa_arm.policy.shared_modes import warn_if_trained_on
+
+            warn_if_trained_on(config, learned, participants)
 
 
 def build_mode(name: str, config: ModeConfig | None = None) -> Assistance:

@@ -386,7 +386,7 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     participants_of(cfg.participants)  # validates the split or participant name
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles, cfg.world)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
-    preflight_modes(modes, mode_config(cfg))
+    preflight_modes(modes, mode_config(cfg), cfg.participants)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode's jobs in one pool, as transfer does: one worker start-up, and no worker idle
     # at the end of each mode (jobs are pure, so the results do not depend on the grouping).

@@ -172,7 +172,7 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     participants(cfg.participants)
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
-    preflight_modes(modes, mode_config(cfg))
+    preflight_modes(modes, mode_config(cfg), cfg.participants)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
     # each mode's arm episodes (jobs are pure, so the results do not depend on the grouping).

@@ -514,3 +514,24 @@ def test_arbiter_of_the_other_blend_is_refused_naming_both(tmp_path):
         with pytest.raises(CheckpointError, match=f"trained for the {blend} blend"):
             build_mode(wrong_mode, config)
         assert build_mode(right_mode, config).blend_name == blend
+
+
+def test_evaluating_the_people_an_arbiter_was_aggregated_on_is_warned(caplog):
+    """The shipped arbiters were aggregated on the 19 training participants
+    (``participants: train`` in the checkpoint): evaluating them, or one of them, is flagged as
+    not held-out; the held-out people, or one of them, are not."""
+    import logging
+
+    from sa_arm.modes import ModeConfig, preflight_modes
+    from sa_arm.policy.shared_modes import _WARNED, warn_if_trained_on
+
+    cfg = ModeConfig(scenes="open")
+    assert warn_if_trained_on(cfg, ["learned", "learned-linear"], "heldout") == []
+    assert warn_if_trained_on(cfg, ["learned"], "H03") == []
+    _WARNED.clear()
+    with caplog.at_level(logging.WARNING, logger="sa_arm.policy.shared_modes"):
+        assert warn_if_trained_on(cfg, ["learned", "learned@2"], "T05") == ["learned", "learned@2"]
+        preflight_modes(["direct", "learned"], cfg, "train")
+    assert "aggregated on episodes of T05 (participants 'train')" in caplog.text
+    assert "T01, T02, T03, T04, T05 ..." in caplog.text  # the run on the whole split
+    assert "not held-out" in caplog.text

@@ -23,7 +23,7 @@ import logging
 from typing import Any
 
 from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES
-from sa_arm.errors import CheckpointError
+from sa_arm.errors import CheckpointError, SaArmError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.modes import ModeConfig, register_mode
 from sa_arm.policy.arbiter_files import arbitration_path, mode_blend
@@ -107,6 +107,43 @@ def warn_if_trained_with_other_weights(
                 file,
             )
     return differ
+
+
+def warn_if_trained_on(config: ModeConfig, learned: list[str], evaluated: str) -> list[str]:
+    """Warn (once per process and file) for each learned mode whose arbiter was aggregated on
+    shared-control episodes of someone among ``evaluated`` (a split or a participant's name),
+    e.g. a per-user arbiter (``sa-arm aggregate --participants H03``) evaluated on
+    ``heldout``; returns those modes. Its figures on them are training-set figures, not
+    held-out ones. An arbiter recording no ``participants`` counts as ``train``."""
+    from sa_arm.operators.population import participants_of
+
+    people = {p.name for p in participants_of(evaluated)}
+    leaking = []
+    for name in dict.fromkeys(learned):
+        path = arbitration_path(config, name)
+        _, trained_with = ArbitrationNet.load(path)
+        split = str(trained_with.get("participants", "train"))
+        try:
+            trained_on = {p.name for p in participants_of(split)}
+        except SaArmError:  # a name this version does not know: nobody evaluated here
+            continue
+        both = sorted(people & trained_on)
+        if not both:
+            continue
+        leaking.append(name)
+        key = (str(path), "participants", evaluated)
+        if key not in _WARNED:
+            _WARNED.add(key)
+            shown = ", ".join(both[:5]) + (" ..." if len(both) > 5 else "")
+            log.warning(
+                "%s: mode %s's arbiter was aggregated on episodes of %s (participants %r), "
+                "who are evaluated here: its figures for them are not held-out",
+                path,
+                name,
+                shown,
+                split,
+            )
+    return leaking
 
 
 def _handcrafted(config: ModeConfig, name: str) -> SharedAssistance:
