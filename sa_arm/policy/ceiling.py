@@ -89,7 +89,12 @@ class CeilingAssistance:
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
         n = len(a_u)
-        it = self.intent.step_view(obs, a_u, self.return_heatmap)
+        # the heatmap only when asked: an intent predictor of the two-argument protocol
+        # (``step_view(obs, a_u)``, e.g. a user's) serves every other caller
+        if self.return_heatmap:
+            it = self.intent.step_view(obs, a_u, True)
+        else:
+            it = self.intent.step_view(obs, a_u)
         goal_true, _ = true_goal(obs, self.targets)
         a_h = self.motion.act(obs.position, obs.velocity, goal_true, obs.obstacles, check=False)
         if self.perfect_intent:
@@ -113,7 +118,7 @@ class CeilingAssistance:
             fallback=np.zeros(n, dtype=bool),
             g_star=None if self.perfect_intent else it.g_star,  # perfect: the true goal
             rescue=None if self.rescue is None else self.rescue.active.copy(),
-            heatmap=it.heatmap,
+            heatmap=getattr(it, "heatmap", None) if self.return_heatmap else None,
         )
 
 

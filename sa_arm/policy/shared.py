@@ -94,7 +94,12 @@ class SharedAssistance:
             self.learned.reset()
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
-        it = self.intent.step_view(obs, a_u, self.return_heatmap)
+        # the heatmap only when asked: an intent predictor of the two-argument protocol
+        # (``step_view(obs, a_u)``, e.g. a user's) serves every other caller
+        if self.return_heatmap:
+            it = self.intent.step_view(obs, a_u, True)
+        else:
+            it = self.intent.step_view(obs, a_u)
         rows = np.arange(len(a_u))
         carry = obs.phase >= CARRY
         goal = np.where(carry[:, None], obs.place, obs.objects[rows, it.g_star])
@@ -134,7 +139,7 @@ class SharedAssistance:
             fallback=bad,
             g_star=it.g_star,
             rescue=None if self.rescue is None else self.rescue.active.copy(),
-            heatmap=it.heatmap,
+            heatmap=getattr(it, "heatmap", None) if self.return_heatmap else None,
         )
 
 
