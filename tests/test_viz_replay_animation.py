@@ -141,6 +141,10 @@ _PROBE = """
     if (loaded === null) return;
     const a = viewer.animator;
     if (atLoad === null) atLoad = a.time;
+    // Headless Chromium under --virtual-time-budget does not always run requestAnimationFrame
+    // callbacks (3 of 10 runs of this page: playing, time stuck at 0), which drive meshcat's
+    // animator; advance it from this timer too (it plays by the clock's elapsed time).
+    a.update();
     if (a.playing || a.duration === 0) return;
     clearInterval(timer);
     const out = {atLoad: atLoad, time: a.time, duration: a.duration, gripper: node("gripper"),
