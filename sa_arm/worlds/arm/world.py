@@ -63,7 +63,7 @@ from sa_arm.worlds.arm.footprint import configuration_space_obstacles, hand_foot
 from sa_arm.worlds.arm.gripper import Gripper
 from sa_arm.worlds.arm.ik import solve_pose
 from sa_arm.worlds.arm.primitives import Primitive, PrimitiveContext
-from sa_arm.worlds.arm.scene_mjcf import ik_mjcf, physics_mjcf
+from sa_arm.worlds.arm.scene_models import build_scene_models
 from sa_arm.worlds.arm.table_frame import (
     base_to_planar,
     base_vector_to_planar,
@@ -155,14 +155,22 @@ class ArmWorld:
 
     # --- reset ---------------------------------------------------------------------------------
     def reset(self, scene: Scene) -> PlanarView:
-        """Build the scene's models, put the gripper at hover height over ``scene.start``."""
-        self.scene = check_scene(scene)
-        model = mujoco.MjModel.from_xml_string(physics_mjcf(scene))
+        """Build the scene's models, put the gripper at hover height over ``scene.start``.
+
+        Raises:
+            TypeError: ``scene`` is not a :class:`~sa_arm.scene.Scene`.
+            sa_arm.errors.SceneError: the scene cannot be built on the table
+                (:func:`~sa_arm.worlds.arm.scene_models.build_scene_models`). The world is
+                then unchanged: the episode before it (if any) goes on.
+        """
+        models = build_scene_models(check_scene(scene))
+        self.scene = scene
+        model = models.physics
         model.opt.timestep = self.tick_dt / self.substeps
         self.model = model
         self.data = mujoco.MjData(model)
         self._warnings_seen = [0] * len(_DIVERGENCE_WARNINGS)
-        self.ik_model = mujoco.MjModel.from_xml_string(ik_mjcf(scene))
+        self.ik_model = models.ik
         jids = [model.joint(n).id for n in ARM_JOINTS]
         self._qadr = _as_slice([model.jnt_qposadr[j] for j in jids])
         self._dadr = _as_slice([model.jnt_dofadr[j] for j in jids])

@@ -1,0 +1,64 @@
+"""A scene's two MuJoCo models (physics and IK), built or refused as a whole.
+
+:class:`~sa_arm.scene.Scene` checks the points of a scene (objects, place, start) against the
+planar workspace, but not the obstacles built directly as :class:`~sa_arm.scene.Disc` /
+:class:`~sa_arm.scene.Box` (only :meth:`~sa_arm.scene.Scene.from_dict` checks theirs). On the
+table an obstacle with a non-finite centre became a column at NaN (MuJoCo only printed a
+warning), one with a size <= 0 a bare MuJoCo ``ValueError`` from deep in the model compiler.
+:func:`build_scene_models` refuses both with a :class:`~sa_arm.errors.SceneError` naming the
+obstacle, and turns any other compile error (e.g. a block too small to have a mass) into one
+naming the scene, before anything of the world is changed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+
+from sa_arm.errors import SceneError
+from sa_arm.scene import Box, Disc, Scene
+from sa_arm.worlds.arm.scene_mjcf import ik_mjcf, physics_mjcf
+
+
+class SceneModels(NamedTuple):
+    """The physics model (blocks, fingers actuated) and the lean IK model of one scene."""
+
+    physics: mujoco.MjModel
+    ik: mujoco.MjModel
+
+
+def check_obstacles(scene: Scene) -> None:
+    """Refuse an obstacle whose centre [m] is not finite or whose size [m] is not a finite
+    positive number (disc radius, box half extents).
+
+    Raises:
+        SceneError: naming ``obstacles[i]`` and the bad value.
+    """
+    for i, obs in enumerate(scene.obstacles):
+        centre = tuple(float(c) for c in obs.center)
+        if len(centre) != 2 or not all(math.isfinite(c) for c in centre):
+            raise SceneError(f"obstacles[{i}].center: expected two finite numbers, got {centre}")
+        if isinstance(obs, Disc):
+            sizes, what = (float(obs.radius),), "radius"
+        elif isinstance(obs, Box):
+            sizes, what = tuple(float(h) for h in obs.half_extents), "half_extents"
+        else:
+            raise SceneError(f"obstacles[{i}]: expected a Disc or a Box, got {type(obs).__name__}")
+        if not all(math.isfinite(s) and s > 0.0 for s in sizes):
+            raise SceneError(f"obstacles[{i}].{what}: expected finite sizes > 0 m, got {sizes}")
+
+
+def _compile(xml: str, what: str) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        message = " ".join(str(exc).split())
+        raise SceneError(f"scene: MuJoCo cannot build its {what} model: {message}") from None
+
+
+def build_scene_models(scene: Scene) -> SceneModels:
+    """Both models of ``scene``, or a :class:`~sa_arm.errors.SceneError` (module docstring)."""
+    check_obstacles(scene)
+    return SceneModels(_compile(physics_mjcf(scene), "physics"), _compile(ik_mjcf(scene), "IK"))

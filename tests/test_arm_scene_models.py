@@ -1,0 +1,56 @@
+"""A scene the table cannot hold is refused by name, and the arm world's reset is then a no-op."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sa_arm.errors import SceneError
+from sa_arm.scene import Box, Disc, Scene, sample_scene
+from sa_arm.worlds.arm.world import ArmWorld, ArmWorldError
+
+
+def _with(scene: Scene, **fields: object) -> Scene:
+    return Scene(**{**scene.__dict__, **fields})
+
+
+BASE = sample_scene("open", 1)
+BAD_SCENES = {
+    "nan_centre": (_with(BASE, obstacles=(Disc((math.nan, 0.2), 0.03),)), r"obstacles\[0\]"),
+    "negative_radius": (_with(BASE, obstacles=(Disc((0.2, 0.2), -0.03),)), r"obstacles\[0\]"),
+    "zero_box": (
+        _with(BASE, obstacles=(Disc((0.1, 0.2), 0.02), Box((0.3, 0.2), (0.0, 0.02)))),
+        r"obstacles\[1\]",
+    ),
+    "massless_block": (_with(BASE, object_sides=np.array([1e-6, 0.03, 0.03, 0.03])), "block_0"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_SCENES))
+def test_a_scene_the_table_cannot_hold_is_refused_and_the_episode_goes_on(name: str) -> None:
+    bad, match = BAD_SCENES[name]
+    world = ArmWorld()
+    world.reset(BASE)
+    for _ in range(3):
+        world.step(np.array([0.1, 0.0]), False)
+    before = world.view()
+    with pytest.raises(SceneError, match=match):
+        world.reset(bad)
+    # the scene of the running episode, not the refused one (its place and obstacles differ)
+    assert world.scene is BASE
+    after = world.step(np.array([0.1, 0.0]), False)
+    assert world.steps == 4
+    np.testing.assert_array_equal(after.view.obstacles, BASE.obstacle_array())
+    np.testing.assert_array_equal(after.view.place, BASE.place)
+    # still moving along planar +x at the commanded speed's order (not reset to the start)
+    assert after.view.position[0] > before.position[0]
+
+
+def test_a_fresh_world_whose_first_reset_was_refused_asks_for_reset() -> None:
+    world = ArmWorld()
+    with pytest.raises(SceneError):
+        world.reset(BAD_SCENES["negative_radius"][0])
+    with pytest.raises(ArmWorldError, match="reset"):
+        world.step(np.zeros(2), False)
