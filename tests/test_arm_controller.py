@@ -171,3 +171,25 @@ def test_bad_jerk_limit_is_named() -> None:
         ArmWorld(ee_max_jerk=0.0)
     with pytest.raises(ValueError, match="ee_max_jerk"):
         ArmWorld(ee_max_jerk=float("nan"))
+
+
+def test_a_bad_target_is_refused_and_the_controller_still_moves(world: ArmWorld) -> None:
+    """A NaN goal reached ruckig's input (a bare RuckigError on every tick until another goal
+    was set); a NaN velocity was turned by the edge limit into a drive to the near edge."""
+    world.reset(sample_scene("open", 3))
+    c = world.controller
+    for bad in ([np.nan, 0.0, 0.0], [0.5, -0.3], [np.inf, 0.0, 0.0]):
+        with pytest.raises(InvalidCommandError, match="position"):
+            c.set_position(np.array(bad))
+        with pytest.raises(InvalidCommandError, match="velocity"):
+            c.set_velocity(np.array(bad))
+    for bad_speed in (0.0, -0.1, float("nan")):
+        with pytest.raises(InvalidCommandError, match="speed"):
+            c.set_position(c.target + 0.01, bad_speed)
+    # a valid goal 3 cm along base x and 2 cm up: the physical gripper gets there
+    goal = world.ee_position() + np.array([0.03, 0.0, 0.02])
+    c.set_position(goal)
+    for _ in range(500):  # 1 s
+        world.tick()
+    assert c.position_reached()
+    np.testing.assert_allclose(world.ee_position(), goal, atol=1e-3)

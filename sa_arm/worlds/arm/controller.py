@@ -49,6 +49,7 @@ import mujoco
 import numpy as np
 import ruckig
 
+from sa_arm.errors import InvalidCommandError, check_finite_vector
 from sa_arm.worlds.arm.collision_limit import DisplacementCollisionLimit
 from sa_arm.worlds.arm.constants import (
     ARM_JOINTS,
@@ -302,7 +303,12 @@ class TaskSpaceController:
 
         Entering velocity mode (from position mode) fixes :attr:`hold_height` at the target's
         height; the vertical velocity returns the target to it (:meth:`_edge_limited`).
+
+        Raises:
+            sa_arm.errors.InvalidCommandError: ``velocity`` is not a finite (3,) vector (the
+                controller is then unchanged).
         """
+        velocity = check_finite_vector(velocity, "velocity", (3,))
         if self.position_mode:
             self.hold_height = float(self.target[2])
         self.position_mode = False
@@ -319,7 +325,14 @@ class TaskSpaceController:
             position: Goal of the gripper frame in the base frame [m].
             speed: Speed limit per axis [m/s] (default: planar limit in x, y and the vertical
                 limit in z).
+
+        Raises:
+            sa_arm.errors.InvalidCommandError: ``position`` is not a finite (3,) vector, or
+                ``speed`` not a finite positive number (the controller is then unchanged).
         """
+        position = check_finite_vector(position, "position", (3,))
+        if speed is not None and not (math.isfinite(speed) and speed > 0.0):
+            raise InvalidCommandError(f"speed: expected a finite speed > 0 m/s, got {speed!r}")
         self.position_mode = True
         self._set_braking((False, False))
         self._inp.control_interface = ruckig.ControlInterface.Position
