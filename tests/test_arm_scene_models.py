@@ -1,4 +1,5 @@
-"""A scene the table cannot hold is refused by name, and the arm world's reset is then a no-op."""
+"""A scene the table cannot hold is refused by name (the arm world unchanged), and the world
+asks for a reset before it has a scene."""
 
 from __future__ import annotations
 
@@ -54,3 +55,24 @@ def test_a_fresh_world_whose_first_reset_was_refused_asks_for_reset() -> None:
         world.reset(BAD_SCENES["negative_radius"][0])
     with pytest.raises(ArmWorldError, match="reset"):
         world.step(np.zeros(2), False)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        "view",
+        "tick",
+        "joint_state",
+        "ee_position",
+        "ee_velocity",
+        "block_positions",
+        "arm_contacts",
+        "assistance_view",
+    ],
+)
+def test_every_query_before_reset_asks_for_reset(call: str) -> None:
+    """Before reset these raised AssertionError or AttributeError ('controller', 'data')."""
+    world = ArmWorld()
+    args = (None,) if call == "assistance_view" else ()
+    with pytest.raises(ArmWorldError, match=rf"reset\(scene\) before {call}\(\)"):
+        getattr(world, call)(*args)

@@ -236,6 +236,13 @@ class ArmWorld:
 
         return {-1: grown(None)} | {k: grown(side) for k, side in enumerate(s.object_sides)}
 
+    def _reset_scene(self, what: str) -> Scene:
+        """The scene of the running episode, or an :class:`ArmWorldError` naming ``what`` when
+        :meth:`reset` has not (successfully) been called: the models do not exist yet."""
+        if self.scene is None:
+            raise ArmWorldError(f"call reset(scene) before {what}()")
+        return self.scene
+
     # --- sensing ---------------------------------------------------------------------------------
     # The Cartesian quantities below (site and body poses, contacts) are MuJoCo's from the start
     # of the last physics substep: ``mj_step`` computes them before it integrates, so after a
@@ -243,14 +250,17 @@ class ArmWorld:
     # against the 50 ms decision step and the operators' 100-200 ms feedback delay.
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions [rad] and velocities [rad/s], (7,) each (physics)."""
+        self._reset_scene("joint_state")
         return self.data.qpos[self._qadr].copy(), self.data.qvel[self._dadr].copy()
 
     def ee_position(self) -> np.ndarray:
         """Gripper frame position in the base frame (3,) [m] (physics)."""
+        self._reset_scene("ee_position")
         return self.data.site_xpos[self._site].copy()
 
     def ee_velocity(self) -> np.ndarray:
         """Gripper frame linear velocity in the base frame (3,) [m/s] (physics)."""
+        self._reset_scene("ee_velocity")
         res = np.zeros(6)
         mujoco.mj_objectVelocity(
             self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, res, 0
@@ -259,10 +269,12 @@ class ArmWorld:
 
     def block_positions(self) -> np.ndarray:
         """Block centres in the base frame (4, 3) [m]."""
+        self._reset_scene("block_positions")
         return self.data.xpos[self._block_body].copy()
 
     def arm_contacts(self) -> int:
         """Penetrating contacts between the arm and the table or an obstacle (should be 0)."""
+        self._reset_scene("arm_contacts")
         d = self.data
         if d.ncon == 0:
             return 0
@@ -271,8 +283,7 @@ class ArmWorld:
 
     def view(self) -> PlanarView:
         """The current planar view."""
-        assert self.scene is not None
-        s = self.scene
+        s = self._reset_scene("view")
         return PlanarView(
             time=np.asarray(self.steps * DT),
             position=base_to_planar(self.ee_position()[:2]),
@@ -290,12 +301,14 @@ class ArmWorld:
     def assistance_view(self, view: PlanarView) -> PlanarView:
         """``view`` (this world's current view) with the obstacles the assistance networks
         read: grown by the gripper's footprint for the current phase (module docstring)."""
+        self._reset_scene("assistance_view")
         held = self.held if self.phase in (Phase.CARRY, Phase.PLACE) else -1
         return replace(view, obstacles=self._view_obstacles[held].copy())
 
     # --- one control tick ----------------------------------------------------------------------
     def tick(self) -> TickReport:
         """One control tick: ruckig + mink, joint targets, ``substeps`` physics steps."""
+        self._reset_scene("tick")
         c = self.controller
         c.set_finger_opening(self.data.qpos[self.gripper.qadr[0]])
         if self.phase == Phase.CARRY:
@@ -385,8 +398,7 @@ class ArmWorld:
             sa_arm.errors.InvalidCommandError: ``a_s`` is not a finite (2,) vector.
             ArmWorldError: :meth:`reset` was not called.
         """
-        if self.scene is None:
-            raise ArmWorldError("call reset(scene) before step()")
+        self._reset_scene("step")
         a = check_finite_vector(a_s, "a_s", (2,))
         grasp = check_grasp(grasp)
         info: dict[str, Any] = {
