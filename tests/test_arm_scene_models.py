@@ -57,6 +57,54 @@ def test_a_fresh_world_whose_first_reset_was_refused_asks_for_reset() -> None:
         world.step(np.zeros(2), False)
 
 
+def _layout(objects: list[list[float]], obstacles: tuple, start: list[float]) -> Scene:
+    return _with(
+        BASE,
+        objects=np.array(objects),
+        object_sides=np.full(4, 0.03),
+        obstacles=obstacles,
+        start=np.array(start),
+    )
+
+
+ROW = [[0.05, 0.3], [0.15, 0.3], [0.25, 0.3], [0.35, 0.3]]
+"""Four 3 cm blocks 10 cm apart, all clear of the obstacles below."""
+
+
+@pytest.mark.parametrize(
+    ("objects", "obstacles", "start", "match"),
+    [
+        # 2.9 cm between the centres of two 3 cm blocks
+        (
+            [[0.05, 0.3], [0.079, 0.3], [0.25, 0.3], [0.35, 0.3]],
+            (),
+            [0.2, 0.05],
+            r"objects\[0\] and",
+        ),
+        # block 3 (x 0.335 .. 0.365) reaches 5 mm into a box spanning x 0.36 .. 0.40
+        (ROW, (Box((0.38, 0.3), (0.02, 0.02)),), [0.2, 0.05], r"objects\[3\].*obstacles\[0\]"),
+        # the closed paddles reach 22.5 mm along planar y: a disc's bottom 20 mm above the start
+        (
+            ROW,
+            (Disc((0.2, 0.15), 0.02), Disc((0.2, 0.09), 0.02)),
+            [0.2, 0.05],
+            r"start.*obstacles\[1\]",
+        ),
+    ],
+)
+def test_a_layout_the_table_cannot_hold_is_refused(objects, obstacles, start, match) -> None:
+    with pytest.raises(SceneError, match=match):
+        ArmWorld().reset(_layout(objects, obstacles, start))
+
+
+def test_blocks_and_paddles_a_tenth_of_a_millimetre_apart_are_accepted() -> None:
+    objects = [[0.05, 0.3], [0.0801, 0.3], [0.25, 0.3], [0.35, 0.3]]  # blocks 0, 1: 0.1 mm
+    # block 3 (to x 0.365) and the box (from 0.3651); the paddles (to y 0.0725) and the disc
+    obstacles = (Box((0.3826, 0.3), (0.0175, 0.02)), Disc((0.2, 0.0926), 0.02))
+    view = ArmWorld().reset(_layout(objects, obstacles, [0.2, 0.05]))
+    np.testing.assert_allclose(view.objects, objects, atol=1e-4)
+
+
 @pytest.mark.parametrize(
     "call",
     [
