@@ -18,6 +18,7 @@ import numpy as np
 
 from sa_arm.constants import DT
 from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.checks import check_count
 from sa_arm.worlds.arm.world import ArmWorld
 
 WARMUP_TICKS = 500
@@ -47,6 +48,7 @@ def bench_tick(n: int = 2000, seed: int = 0) -> dict[str, Any]:
     The gripper sweeps back and forth in the plane (0.2 m/s, reversing every 0.5 s) so the IK,
     the smoothing and the collision limits do real work every tick.
     """
+    n = check_count(n, "n")
     world = _world(seed)
     for _ in range(WARMUP_TICKS):
         world.tick()
@@ -65,6 +67,7 @@ def bench_tick(n: int = 2000, seed: int = 0) -> dict[str, Any]:
 def bench_decision(n: int = 200, seed: int = 0) -> dict[str, Any]:
     """Time ``n`` decision steps (each ``DT`` of control ticks); adds ``realtime_factor``
     (simulated time per wall-clock time, from the median)."""
+    n = check_count(n, "n")
     world = _world(seed)
     for _ in range(10):
         world.step(np.array([0.0, 0.1]), False)

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from sa_arm.worlds.arm.build import BuildOptions, robot_mjcf
+from sa_arm.worlds.arm.checks import check_count
 from sa_arm.worlds.arm.constants import ARM_JOINTS, EE_FRAME, arm_limits, urdf_path
 
 
@@ -38,6 +39,8 @@ def check_kinematics(n_configurations: int = 1000, seed: int = 0) -> dict[str, A
         ([m/rad] for the linear rows, [rad/rad] for the angular rows).
     """
     import pinocchio as pin
+
+    n_configurations = check_count(n_configurations, "n_configurations")
 
     model = mujoco.MjModel.from_xml_string(robot_mjcf(BuildOptions(actuators=False)))
     data = mujoco.MjData(model)

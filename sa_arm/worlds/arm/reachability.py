@@ -9,6 +9,7 @@ import numpy as np
 
 from sa_arm.constants import WORKSPACE_SIZE
 from sa_arm.scene import sample_scene
+from sa_arm.worlds.arm.checks import check_count, check_heights
 from sa_arm.worlds.arm.constants import (
     EE_FRAME,
     EE_MAX_SPEED,
@@ -51,6 +52,8 @@ def reachability_check(
         is below the planar speed limit, so the controller slows a full-speed command in some
         direction there.
     """
+    n_per_side = check_count(n_per_side, "n_per_side", 2)
+    heights = check_heights(heights)
     model = mujoco.MjModel.from_xml_string(ik_mjcf(sample_scene("open", 0)))
     lim = arm_limits()
     cap = ik_velocity_limit()

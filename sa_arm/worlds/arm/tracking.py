@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from sa_arm.scene import Scene, sample_scene
+from sa_arm.worlds.arm.checks import check_count
 from sa_arm.worlds.arm.constants import HOVER_HEIGHT, TABLE_TOP_Z, arm_limits
 from sa_arm.worlds.arm.scripted import ScriptedOperator
 from sa_arm.worlds.arm.world import ArmWorld
@@ -95,6 +96,7 @@ def tracking_evaluation(
         the scenes that did not succeed, ``flagged`` those with a violation or an IK failure
         tick, with their figures.
     """
+    n_scenes = check_count(n_scenes, "n_scenes")
     world = ArmWorld(record=True, **(world_options or {}))
     outcomes: dict[str, int] = {}
     sq = 0.0

@@ -45,6 +45,7 @@ from sa_arm.constants import DT, MAX_SPEED, MAX_STEPS, WORKSPACE_SIZE
 from sa_arm.errors import SaArmError, check_finite_vector
 from sa_arm.scene import Scene
 from sa_arm.worlds.arm import primitives
+from sa_arm.worlds.arm.checks import check_count
 from sa_arm.worlds.arm.constants import (
     ARM_JOINTS,
     BLOCK_HEIGHT,
@@ -77,7 +78,6 @@ from sa_arm.worlds.base import (
     PlanarView,
     StepResult,
     check_grasp,
-    check_max_steps,
     check_scene,
 )
 from sa_arm.worlds.task import grasp_candidate, in_place_zone
@@ -148,7 +148,7 @@ class ArmWorld:
         self.ticks_per_step = round(DT * self.control_rate)
         if abs(self.ticks_per_step * self.tick_dt - DT) > 1e-9:
             raise ValueError(f"control_rate: {control_rate} Hz does not divide DT = {DT} s")
-        self.max_steps = check_max_steps(max_steps)
+        self.max_steps = check_count(max_steps, "max_steps")
         self.record = record
         self.records: list[np.ndarray] = []
         self.scene: Scene | None = None
