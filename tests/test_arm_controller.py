@@ -158,10 +158,10 @@ def test_jerk_limit_sets_how_fast_a_reversal_is_taken_up(jerk: float) -> None:
 
 
 def test_bad_rates_are_named() -> None:
-    for bad in (-500.0, 0.0, float("inf"), float("nan")):
+    for bad in (-500.0, 0.0, float("inf"), float("nan"), "500", None, True):
         with pytest.raises(ValueError, match="control_rate"):
             ArmWorld(control_rate=bad)
-    for bad in (0, -1, 1.5):
+    for bad in (0, -1, 1.5, "2", None):
         with pytest.raises(ValueError, match="substeps"):
             ArmWorld(substeps=bad)
 
@@ -171,6 +171,10 @@ def test_bad_jerk_limit_is_named() -> None:
         ArmWorld(ee_max_jerk=0.0)
     with pytest.raises(ValueError, match="ee_max_jerk"):
         ArmWorld(ee_max_jerk=float("nan"))
+    # not numbers: a bare "could not convert string to float: 'x'" / TypeError before
+    for bad in ("x", None, True):
+        with pytest.raises(ValueError, match="ee_max_jerk"):
+            ArmWorld(ee_max_jerk=bad)
 
 
 def test_a_bad_target_is_refused_and_the_controller_still_moves(world: ArmWorld) -> None:

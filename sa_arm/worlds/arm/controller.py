@@ -103,7 +103,10 @@ returns its error -101 instead of a trajectory)."""
 def check_jerk(max_jerk: float, name: str = "max_jerk") -> float:
     """``max_jerk`` [m/s^3] as a float, or a ValueError naming ``name`` (finite and at least
     :data:`MIN_JERK`)."""
-    j = float(max_jerk)
+    try:
+        j = float(max_jerk) if not isinstance(max_jerk, bool | str) else math.nan
+    except (TypeError, ValueError):
+        j = math.nan
     if not (math.isfinite(j) and j >= MIN_JERK):
         raise ValueError(
             f"{name}: expected a finite jerk limit >= {MIN_JERK} m/s^3, got {max_jerk!r}"

@@ -137,10 +137,12 @@ class ArmWorld:
         ee_max_jerk: float = EE_MAX_JERK,
     ) -> None:
         self.ee_max_jerk = check_jerk(ee_max_jerk, "ee_max_jerk")
-        if not (math.isfinite(control_rate) and control_rate > 0.0):
-            raise ValueError(f"control_rate: expected a positive rate [Hz], got {control_rate}")
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps: expected a whole number >= 1, got {substeps}")
+        real = isinstance(control_rate, int | float | np.integer | np.floating)
+        if isinstance(control_rate, bool) or not (
+            real and math.isfinite(control_rate) and control_rate > 0.0
+        ):
+            raise ValueError(f"control_rate: expected a positive rate [Hz], got {control_rate!r}")
+        substeps = check_count(substeps, "substeps")
         self.control_rate = float(control_rate)
         self.configuration_space_view = bool(configuration_space_view)
         self.substeps = int(substeps)
