@@ -49,6 +49,9 @@ def _decisions(control_rate: float, n: int, mode: str) -> tuple[np.ndarray, np.n
 def bench_shared_arm(n: int = 150, mode: str = "learned-linear") -> dict[str, dict[str, Any]]:
     """One decision (operator + intent + motion + arbitration + blend + the control ticks of
     ``DT``) at 500 Hz and at 1 kHz control, and the real-time factors."""
+    from sa_arm.worlds.arm.checks import check_count
+
+    n = check_count(n, "n")
     figs: dict[str, dict[str, Any]] = {}
     for rate, tag in ((500.0, "500hz"), (1000.0, "1khz")):
         us, probe = _decisions(rate, n, mode)

@@ -2,9 +2,9 @@
 
 Before, ``check_kinematics(0)`` and ``(-3)`` reported errors of 0.0 over "-3 configurations" (a
 vacuous pass), ``tracking_evaluation(-1)`` a result of "-1 scenes", ``reachability_check``
-with ``n_per_side=0`` or no heights failed in ``min()`` of an empty list, ``bench_tick(0)`` with
-an IndexError, and ``ArmWorld(max_steps=1.5)`` ran 1 step (``max_steps=nan``: "cannot convert
-float NaN to integer", not naming the argument)."""
+with ``n_per_side=0`` or no heights failed in ``min()`` of an empty list, ``bench_tick(0)`` and
+``bench_shared_arm(0)`` with an IndexError, and ``ArmWorld(max_steps=1.5)`` ran 1 step
+(``max_steps=nan``: "cannot convert float NaN to integer", not naming the argument)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from sa_arm.arm_bench import bench_shared_arm
 from sa_arm.worlds.arm import (
     ArmWorld,
     bench_decision,
@@ -37,6 +38,7 @@ from sa_arm.worlds.arm.checks import check_count
         (lambda: reachability_check(n_per_side=3, heights=(math.nan,)), "heights"),
         (lambda: bench_tick(0), "n"),
         (lambda: bench_decision(-2), "n"),
+        (lambda: bench_shared_arm(0), "n"),
         (lambda: ArmWorld(max_steps=0), "max_steps"),
         (lambda: ArmWorld(max_steps=1.5), "max_steps"),
         (lambda: ArmWorld(max_steps=math.nan), "max_steps"),
