@@ -25,6 +25,8 @@ BAD_SCENES = {
         _with(BASE, obstacles=(Disc((0.1, 0.2), 0.02), Box((0.3, 0.2), (0.0, 0.02)))),
         r"obstacles\[1\]",
     ),
+    "one_half_extent": (_with(BASE, obstacles=(Box((0.3, 0.2), (0.02,)),)), r"obstacles\[0\]"),
+    "text_centre": (_with(BASE, obstacles=(Disc(("a", 0.2), 0.03),)), r"obstacles\[0\]"),
     "massless_block": (_with(BASE, object_sides=np.array([1e-6, 0.03, 0.03, 0.03])), "block_0"),
 }
 

@@ -47,16 +47,20 @@ def check_obstacles(scene: Scene) -> None:
         SceneError: naming ``obstacles[i]`` and the bad value.
     """
     for i, obs in enumerate(scene.obstacles):
-        centre = tuple(float(c) for c in obs.center)
+        if not isinstance(obs, Disc | Box):
+            raise SceneError(f"obstacles[{i}]: expected a Disc or a Box, got {type(obs).__name__}")
+        what = "radius" if isinstance(obs, Disc) else "half_extents"
+        try:
+            centre = tuple(float(c) for c in obs.center)
+            raw = (obs.radius,) if isinstance(obs, Disc) else tuple(obs.half_extents)
+            sizes = tuple(float(h) for h in raw)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(f"obstacles[{i}]: not numeric ({exc})") from None
         if len(centre) != 2 or not all(math.isfinite(c) for c in centre):
             raise SceneError(f"obstacles[{i}].center: expected two finite numbers, got {centre}")
-        if isinstance(obs, Disc):
-            sizes, what = (float(obs.radius),), "radius"
-        elif isinstance(obs, Box):
-            sizes, what = tuple(float(h) for h in obs.half_extents), "half_extents"
-        else:
-            raise SceneError(f"obstacles[{i}]: expected a Disc or a Box, got {type(obs).__name__}")
-        if not all(math.isfinite(s) and s > 0.0 for s in sizes):
+        if len(sizes) != (1 if isinstance(obs, Disc) else 2) or not all(
+            math.isfinite(s) and s > 0.0 for s in sizes
+        ):
             raise SceneError(f"obstacles[{i}].{what}: expected finite sizes > 0 m, got {sizes}")
 
 
