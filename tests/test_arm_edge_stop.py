@@ -15,10 +15,12 @@ from sa_arm.worlds.arm.constants import (
     EE_MAX_JERK,
     EE_MAX_SPEED,
 )
-from sa_arm.worlds.arm.edge_stop import must_brake, stop_distance
+from sa_arm.worlds.arm.edge_stop import brake_distance, must_brake, stop_distance
 from sa_arm.worlds.arm.world import ArmWorld
 
 A, J = EE_MAX_ACCEL, EE_MAX_JERK
+STIFF_JERK = 1e6
+"""A jerk limit [m/s^3] whose ramp to the acceleration limit (2 us) is far shorter than a tick."""
 SPEED = 0.25
 """Command speed [m/s] of the controller tests: at the full 0.35 m/s forward the IK fails near
 the far edge (a known limit of the arm, not of the edge stop)."""
@@ -60,7 +62,8 @@ def _after(v: float, a: float, j: float, dt: float) -> tuple[float, float, float
     return v * dt + a * dt**2 / 2 + j * dt**3 / 6, v + a * dt + j * dt**2 / 2, a + j * dt
 
 
-def test_not_braking_leaves_a_stop_that_fits_after_any_tick() -> None:
+@pytest.mark.parametrize("J", [J, STIFF_JERK])
+def test_not_braking_leaves_a_stop_that_fits_after_any_tick(J: float) -> None:
     """Where ``must_brake`` says no, every admissible tick (jerk within +-J, acceleration within
     +-A) ends in a state whose stop still fits in the remaining gap: by induction no edge is
     passed. Where it says yes, braking now fits."""
@@ -259,3 +262,29 @@ def test_the_clamp_counts_a_moving_target_stopped_at_the_edge_not_a_restart(
     c._hold_target(start)
     r = world.tick()
     assert not r.edge_stop and c.target[0] == c.hi[0]
+
+
+@pytest.mark.parametrize("v", [0.0, 0.1, EE_MAX_SPEED])
+@pytest.mark.parametrize("a", [-A, 0.0, A])
+def test_the_worst_tick_holds_the_acceleration_at_its_limit(v: float, a: float) -> None:
+    """With a stiff jerk limit the worst tick is the acceleration jumping to ``A`` and held,
+    then the stop from ``v1 = v + A dt`` at ``A``: in the limit of infinite jerk
+    ``v dt + A dt^2 / 2 + v1^2 / (2A)`` (closed form). The finite jerk's ramps (at most
+    ``2A / J`` = 4 us each, three of them) move it by less than ``v1`` times their time. The tick
+    used to apply the jerk for all of it: 2 m/s more velocity, a 1 m "stop", and a target
+    that never moved."""
+    dt = 0.002
+    v1 = v + A * dt
+    limit = v * dt + 0.5 * A * dt**2 + v1**2 / (2 * A)
+    got = brake_distance(v, a, dt, A, STIFF_JERK)
+    assert abs(got - limit) <= 3 * (2 * A / STIFF_JERK) * (v1 + 1e-3)
+
+
+def test_a_stiff_jerk_limit_drives_into_the_edge_and_stops_on_it() -> None:
+    world = ArmWorld(ee_max_jerk=STIFF_JERK)
+    world.reset(sample_scene("open", 4))
+    c = world.controller
+    p = _drive(world, [np.array([0.0, SPEED, 0.0])], 1500)  # 3 s towards base +y (planar -x)
+    assert p[-1, 1] == pytest.approx(c.hi[1], abs=1e-4)  # on the edge, not short of it
+    assert p[-1, 1] <= c.hi[1] + 1e-12
+    assert abs(c.target_velocity[1]) < 1e-6

@@ -62,14 +62,23 @@ def brake_distance(v: float, a: float, dt: float, max_accel: float, max_jerk: fl
 
     ``v`` [m/s] and ``a`` [m/s^2] are the target's velocity and acceleration towards that
     edge (negative: away from it). The tick is taken in the worst case, jerk ``+J`` for ``dt``
-    [s] with the acceleration capped at ``A``, and the :func:`stop_distance` from where it
-    ends is added. It grows with ``v`` and ``a``.
+    [s] until the acceleration reaches ``A``, then ``A`` held, and the :func:`stop_distance`
+    from where it ends is added. It grows with ``v`` and ``a``.
+
+    The hold matters once ``J dt`` is no longer small against ``A``: with the jerk applied for
+    the whole tick, at ``J`` = 1e6 m/s^3 the tick alone added ``J dt^2 / 2`` = 2 m/s to the
+    velocity, every point of the rectangle was within the resulting 1 m "stop", and the target
+    never moved (at 1e5 m/s^3 it stopped 1 cm short of the edge).
     """
-    J = float(max_jerk)
-    a1 = min(a + J * dt, float(max_accel))
-    v1 = v + a * dt + 0.5 * J * dt * dt
-    ds = v * dt + 0.5 * a * dt * dt + J * dt**3 / 6.0
-    return ds + stop_distance(v1, a1, max_accel, max_jerk)
+    A, J = float(max_accel), float(max_jerk)
+    t_ramp = min(dt, max(0.0, (A - a) / J))  # jerk +J while the acceleration is below A
+    a1 = a + J * t_ramp
+    v_ramp = v + a * t_ramp + 0.5 * J * t_ramp * t_ramp
+    s_ramp = v * t_ramp + 0.5 * a * t_ramp * t_ramp + J * t_ramp**3 / 6.0
+    t_hold = dt - t_ramp  # then a1 held (a1 = A, or a above A: held too, the worst case)
+    v1 = v_ramp + a1 * t_hold
+    ds = s_ramp + v_ramp * t_hold + 0.5 * a1 * t_hold * t_hold
+    return ds + stop_distance(v1, min(a1, A), max_accel, max_jerk)
 
 
 def must_brake(
