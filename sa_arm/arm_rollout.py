@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from sa_arm.errors import SceneError
 from sa_arm.modes import build_mode
 from sa_arm.rollout import (
     EpisodeResult,
@@ -51,7 +52,13 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     spec = job.episodes[k]
     scene = Scene.from_json(spec.scene_json)
     world = ArmWorld(max_steps=job.max_steps, record=True, **job.world_options)
-    view = world.reset(scene)
+    try:
+        view = world.reset(scene)
+    except SceneError as exc:  # name the episode: the scene set's order is the episodes'
+        seed = "" if scene.seed is None else f", sampled with seed {scene.seed}"
+        raise SceneError(
+            f"episode {spec.index} ({scene.family} scene{seed}) on the arm: {exc}"
+        ) from None
     operators = build_operators([spec], [scene], job.operator)
     assist = build_mode(job.mode, job.mode_config)
     batch_view = PlanarView.stack([view])

@@ -126,3 +126,16 @@ def test_every_query_before_reset_asks_for_reset(call: str) -> None:
     args = (None,) if call == "assistance_view" else ()
     with pytest.raises(ArmWorldError, match=rf"reset\(scene\) before {call}\(\)"):
         getattr(world, call)(*args)
+
+
+def test_an_arm_rollout_names_the_episode_whose_scene_is_refused() -> None:
+    from sa_arm.arm_rollout import run_arm_episode
+    from sa_arm.operators.population import participants
+    from sa_arm.rollout import EpisodeSpec, RolloutJob
+
+    # the JSON carries it (Scene.from_json takes it), the table does not: two blocks overlap
+    bad = _layout([[0.05, 0.3], [0.079, 0.3], [0.25, 0.3], [0.35, 0.3]], (), [0.2, 0.05])
+    spec = EpisodeSpec(7, bad.to_json(), participants("heldout")[0].name, 0)
+    job = RolloutJob("arm", "direct", (spec,))
+    with pytest.raises(SceneError, match=r"^episode 7 \(open scene, sampled with seed 1\)"):
+        run_arm_episode(job, 0)
