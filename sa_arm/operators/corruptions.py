@@ -39,7 +39,13 @@ use other keys)."""
 
 
 class _Corrupted:
-    """Shared machinery: per-row uniform streams drawn at reset."""
+    """Shared machinery: per-row uniform streams drawn at reset.
+
+    Args:
+        inner: The operators corrupted.
+        probability: Per-step probability of the corruption [-], in [0, 1].
+        max_steps: Steps the streams are drawn for; a longer episode reuses them cyclically.
+    """
 
     kind = ""
 
@@ -71,7 +77,7 @@ class _Corrupted:
 
     def act(self, view: PlanarView) -> tuple[np.ndarray, np.ndarray]:
         vel, grasp = self.inner.act(view)
-        u = self.u[:, min(self.t, self.max_steps)]
+        u = self.u[:, self.t % self.u.shape[1]]  # cyclic past ``max_steps``: never frozen
         self.t += 1
         vel = self._corrupt(np.asarray(vel, dtype=float), u)
         self.last = vel

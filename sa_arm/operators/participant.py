@@ -87,7 +87,8 @@ class SimulatedParticipants:
 
     Args:
         params: One :class:`ParticipantParams` per row.
-        max_steps: Episode length the noise is drawn for [steps].
+        max_steps: Episode length the noise is drawn for [steps]; a longer episode (a world
+            with a larger ``max_steps``) reuses the heading innovations cyclically.
     """
 
     def __init__(self, params: Sequence[ParticipantParams], max_steps: int = MAX_STEPS) -> None:
@@ -197,9 +198,8 @@ class SimulatedParticipants:
             vx, vy = self._submovement_velocity(t, seen[0:2]) * moving
         else:
             vx = vy = np.zeros(self.n)
-        self.heading = (
-            _OU_DECAY * self.heading + _OU_INNOVATION * self._innovation[min(t, self.max_steps)]
-        )
+        innovation = self._innovation[t % self._innovation.shape[0]]  # cyclic past max_steps
+        self.heading = _OU_DECAY * self.heading + _OU_INNOVATION * innovation
         angle = self.heading * self._p["heading_noise"]
         cos, sin = np.cos(angle), np.sin(angle)
         rx = cos * vx - sin * vy
