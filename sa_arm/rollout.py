@@ -32,6 +32,7 @@ from sa_arm.operators.base import (
     OperatorBatch,
     describe,
     device_speed,
+    real_array,
 )
 from sa_arm.operators.corruptions import corrupt, parse_corruption
 from sa_arm.operators.participant import SimulatedParticipants
@@ -234,7 +235,7 @@ def _safe(out: Any, a_u: np.ndarray) -> Any:
 def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.ndarray:
     """The operator's commands (n, 2) [m/s], checked, at most ``MAX_SPEED`` fast
     (:func:`~sa_arm.operators.base.device_speed`)."""
-    a_u = np.asarray(a_u, dtype=float)
+    a_u = real_array(a_u, "a_u")
     if a_u.shape != (n, 2):
         raise InvalidCommandError(f"a_u: operator returned shape {a_u.shape}, expected ({n}, 2)")
     if np.asarray(press).shape != (n,):

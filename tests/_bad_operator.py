@@ -108,3 +108,7 @@ bare_velocity = _returning(np.zeros(2))  # a (2,) array, not (velocity, grasp)
 def factory_raises(seed: int) -> NoReset:
     """A factory with a bug of its own."""
     raise RuntimeError("boom in factory")
+
+
+grasp_nan = _returning((np.zeros(2), float("nan")))  # bool(nan) is True: a press
+complex_velocity = _returning((np.array([0.1 + 0.2j, 0.0]), False))  # numpy drops the 0.2j

@@ -108,15 +108,28 @@ def described(params: object, where: str) -> dict[str, Any]:
 
 def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
     """Check a single operator's output; raise naming the field if it is malformed."""
-    try:
-        v = np.asarray(velocity, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    v = real_array(velocity, field)
     if v.shape != (2,):
         raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
     return OperatorCommand(v, check_grasp(grasp))
+
+
+def real_array(value: object, field: str) -> np.ndarray:
+    """``value`` as a float array, or an error naming ``field``: not numeric, or complex (numpy
+    would drop the imaginary part with only a warning).
+
+    Raises:
+        InvalidCommandError: names ``field`` and the problem.
+    """
+    try:
+        arr = np.asarray(value)
+        if arr.dtype.kind != "c":
+            return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    raise InvalidCommandError(f"{field}: complex values {arr.tolist()!s:.80}; expected real")
 
 
 SPEED_CAP_TOLERANCE = 1e-9

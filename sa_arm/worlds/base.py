@@ -43,11 +43,14 @@ def check_grasp(grasp: object, problem: str = "grasp: expected one bool") -> boo
     """One grasp-button flag as a bool, or an error ``problem`` naming its shape or type.
 
     Raises:
-        InvalidCommandError: an array of more than one value, or not a number or bool.
+        InvalidCommandError: an array of more than one value, not a number or bool, or NaN or
+            inf (``bool(nan)`` is True: it would press).
     """
     g = np.asarray(grasp)
     if g.size != 1 or g.dtype.kind not in "biuf":
         raise InvalidCommandError(f"{problem}, got {type(grasp).__name__} of shape {g.shape}")
+    if g.dtype.kind == "f" and not np.isfinite(g).all():
+        raise InvalidCommandError(f"{problem}, got {g.reshape(()).item()}")
     return bool(g.reshape(()))
 
 
