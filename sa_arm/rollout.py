@@ -15,6 +15,8 @@ from __future__ import annotations
 import importlib
 import logging
 import math
+import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -123,15 +125,18 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
         raise ValueError(f"--operator: expected 'module:factory', got {spec!r}")
-    import os
-    import sys
-
+    if module.startswith("."):  # importlib would raise a bare TypeError (needs a package)
+        raise ValueError(
+            f"--operator {spec!r}: cannot load a relative module name{_path_hint(module, attr)}"
+        )
     if os.getcwd() not in sys.path:  # like `python -m`: the user's module in the current folder
         sys.path.insert(0, os.getcwd())
     try:
         obj = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:
-        raise ValueError(f"--operator {spec!r}: cannot load ({exc})") from None
+        raise ValueError(
+            f"--operator {spec!r}: cannot load ({exc}){_path_hint(module, attr)}"
+        ) from None
     except SyntaxError as exc:  # the module's own source; no frame of it is on the stack
         raise ValueError(
             f"--operator {spec!r}: cannot load: {type(exc).__name__} in {exc.filename}, line "
@@ -140,6 +145,18 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     if not callable(obj):
         raise ValueError(f"--operator {spec!r}: {attr} is not callable")
     return obj
+
+
+def _path_hint(module: str, attr: str) -> str:
+    """A hint for a ``--operator`` module given as a file path (``my_operator.py``,
+    ``./models/my_operator.py``), else ""."""
+    if not (module.endswith(".py") or "/" in module or "\\" in module):
+        return ""
+    name = os.path.basename(module.replace("\\", "/")).removesuffix(".py")
+    return (
+        f"; {module!r} looks like a file path: give the module name, as for `python -m`, "
+        f"e.g. '{name}:{attr}' from the folder that holds {name}.py"
+    )
 
 
 def operator_from_factory(factory: Callable[[int], Any], seed: int, spec: str) -> Operator:
