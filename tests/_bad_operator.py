@@ -112,3 +112,10 @@ def factory_raises(seed: int) -> NoReset:
 
 grasp_nan = _returning((np.zeros(2), float("nan")))  # bool(nan) is True: a press
 complex_velocity = _returning((np.array([0.1 + 0.2j, 0.0]), False))  # numpy drops the 0.2j
+describe_object = _returning(
+    OperatorCommand(np.zeros(2), False), params={"gain": np.float32(2.0), "net": object()}
+)
+describe_numpy = _returning(
+    OperatorCommand(np.zeros(2), False),
+    params={"gain": np.float32(2.0), "k": np.int64(3), "w": np.ones(2)},
+)

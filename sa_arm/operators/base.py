@@ -40,6 +40,7 @@ What a plugged-in operator must know:
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -96,14 +97,33 @@ def described(params: object, where: str) -> dict[str, Any]:
     """``params`` (what a ``describe`` returned) as a dict, or an error naming ``where``.
 
     Raises:
-        OperatorError: ``params`` is not a mapping.
+        OperatorError: ``params`` is not a mapping, or a value is not JSON-serialisable (numpy
+            scalars and arrays are; the episode files convert them); names the key.
     """
     if not isinstance(params, Mapping):
         raise OperatorError(
             f"{where} returned a {type(params).__name__}; expected a dict of the operator's "
             "parameters (JSON-able values)"
         )
-    return dict(params)
+    out = dict(params)
+    for key, value in out.items():
+        try:
+            json.dumps({key: value}, default=_numpy_json, allow_nan=True)
+        except (TypeError, ValueError) as exc:
+            raise OperatorError(
+                f"{where} returned {key!r}: {type(value).__name__}, which is not "
+                f"JSON-serialisable ({exc}); give numbers, strings, lists or dicts"
+            ) from None
+    return out
+
+
+def _numpy_json(obj: object) -> object:
+    """numpy scalars and arrays as JSON values (as the episode files write them)."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
 
 
 def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
