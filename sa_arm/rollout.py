@@ -193,7 +193,40 @@ def checked_operator(obj: object, spec: str) -> Operator:
             f"{' and '.join(missing)}; it must return an Operator "
             f"(sa_arm.operators.base: reset(scene), act(view) -> (velocity, grasp))"
         )
+    calls = {"reset": ("scene",), "act": ("view",), "describe": ()}
+    for method, args in calls.items():
+        fn = getattr(obj, method, None)
+        if callable(fn) and not _accepts(fn, len(args)):
+            raise OperatorError(
+                f"--operator {spec}: {type(obj).__name__}.{method}{_signature(fn)} cannot be "
+                f"called as {method}({', '.join(args)}); the Operator protocol "
+                f"(sa_arm.operators.base) calls reset(scene), act(view) and describe()"
+            )
     return obj  # type: ignore[return-value]
+
+
+def _accepts(fn: Callable[..., Any], n: int) -> bool:
+    """Whether ``fn`` can be called with ``n`` positional arguments (True if it has no
+    signature to check, e.g. a builtin)."""
+    import inspect
+
+    try:
+        inspect.signature(fn).bind(*([None] * n))
+    except TypeError:
+        return False
+    except ValueError:
+        return True
+    return True
+
+
+def _signature(fn: Callable[..., Any]) -> str:
+    """``fn``'s signature as text, e.g. ``(self)`` -> ``()`` for a bound method."""
+    import inspect
+
+    try:
+        return str(inspect.signature(fn))
+    except ValueError:
+        return "(...)"
 
 
 def build_operators(
@@ -447,15 +480,7 @@ def describe_operator(operators: Any, i: int) -> dict[str, Any]:
 
 def _takes_row(fn: Any) -> bool:
     """Whether ``fn`` can be called with one positional argument (a batch row)."""
-    import inspect
-
-    try:
-        inspect.signature(fn).bind(0)
-    except TypeError:
-        return False
-    except ValueError:  # no signature (a builtin): try it
-        return True
-    return True
+    return _accepts(fn, 1)
 
 
 # --- running many ------------------------------------------------------------------------------

@@ -119,3 +119,55 @@ describe_numpy = _returning(
     OperatorCommand(np.zeros(2), False),
     params={"gain": np.float32(2.0), "k": np.int64(3), "w": np.ones(2)},
 )
+
+
+class _Still:
+    def reset(self, scene):
+        pass
+
+    def act(self, view):
+        return OperatorCommand(np.zeros(2), False)
+
+
+class ActNoView(_Still):
+    def act(self):  # forgot the view
+        return OperatorCommand(np.zeros(2), False)
+
+
+class ResetNoScene(_Still):
+    def reset(self):  # forgot the scene
+        pass
+
+
+class DescribeTakesArgument(_Still):
+    def describe(self, verbose):
+        return {}
+
+
+class WithDefaults(_Still):
+    """Signatures that differ from the protocol's but accept its calls."""
+
+    def reset(self, scene, options=None):
+        pass
+
+    def act(self, *args):
+        return OperatorCommand(np.zeros(2), False)
+
+    def describe(self, verbose=False):
+        return {"verbose": verbose}
+
+
+def act_no_view(seed: int) -> ActNoView:
+    return ActNoView()
+
+
+def reset_no_scene(seed: int) -> ResetNoScene:
+    return ResetNoScene()
+
+
+def describe_takes_argument(seed: int) -> DescribeTakesArgument:
+    return DescribeTakesArgument()
+
+
+def with_defaults(seed: int) -> WithDefaults:
+    return WithDefaults()
