@@ -171,3 +171,16 @@ def describe_takes_argument(seed: int) -> DescribeTakesArgument:
 
 def with_defaults(seed: int) -> WithDefaults:
     return WithDefaults()
+
+
+class WritesView(_Still):
+    """Works in place on the view it is given (a numpy slip: ``-=`` on an attribute)."""
+
+    def act(self, view):
+        relative = view.position
+        relative -= view.start  # meant: view.position - view.start
+        return OperatorCommand(np.zeros(2), False)
+
+
+def writes_view(seed: int) -> WritesView:
+    return WritesView()

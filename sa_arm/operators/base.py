@@ -188,6 +188,19 @@ def validated_act(cmd: object, who: str) -> OperatorCommand:
     return validate_command(velocity, grasp, field="a_u")
 
 
+def read_only(view: PlanarView) -> PlanarView:
+    """``view`` with every array read-only (views of the same memory, no copies): a plug-in
+    that writes to it in place (``view.position -= offset``) gets an error at that line instead
+    of changing what the assistance and the recorder read on that step."""
+    fields = {}
+    for name, value in view.__dict__.items():
+        if isinstance(value, np.ndarray) and value.flags.writeable:
+            value = value.view()
+            value.flags.writeable = False
+        fields[name] = value
+    return PlanarView(**fields)
+
+
 class BatchOfOperators:
     """Run single-episode :class:`Operator` objects as an :class:`OperatorBatch`.
 
@@ -209,7 +222,7 @@ class BatchOfOperators:
         vel = np.zeros((n, 2))
         grasp = np.zeros(n, dtype=bool)
         for i, op in enumerate(self.operators):
-            row = view.row(i)
+            row = read_only(view.row(i))
             cmd = op.act(row)
             try:
                 checked = validated_act(cmd, type(op).__name__)

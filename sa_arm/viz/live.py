@@ -21,7 +21,13 @@ import numpy as np
 
 from sa_arm.errors import UnknownNameError
 from sa_arm.modes import ModeConfig, build_live_mode, check_mode, preflight_modes
-from sa_arm.operators.base import Operator, OperatorCommand, device_speed, validated_act
+from sa_arm.operators.base import (
+    Operator,
+    OperatorCommand,
+    device_speed,
+    read_only,
+    validated_act,
+)
 from sa_arm.scene import Scene, check_family, sample_scene
 from sa_arm.viz.commands import ViewConfig, check_hold
 from sa_arm.viz.constants import HEATMAP_RATE
@@ -159,7 +165,7 @@ def run_episode(
     start = time.perf_counter()
     steps, result = 0, None
     while True:
-        cmd = operator.act(view)
+        cmd = operator.act(read_only(view))  # as in the rollouts (BatchOfOperators)
         checked = validated_act(cmd, type(operator).__name__)
         a_u = device_speed(checked.velocity[None, :])
         networks_view = PlanarView.stack([assistance_view(world, view)])
