@@ -239,11 +239,30 @@ def build_operators(
     else:
         factory = load_factory(op.factory)
         ops = [operator_from_factory(factory, seed, op.factory) for seed in seeds]
+        _check_distinct(ops, seeds, op.factory)
         batch = BatchOfOperators(ops)
     if op.corruption:
         batch = corrupt(batch, op.corruption)
     batch.reset(scenes, seeds)
     return batch
+
+
+def _check_distinct(ops: Sequence[Operator], seeds: Sequence[int], spec: str) -> None:
+    """Refuse one object returned for two episodes of a chunk: they run side by side, so its
+    ``reset`` for the later episode would overwrite the earlier one's target and state.
+
+    Raises:
+        OperatorError: names the factory and the two seeds.
+    """
+    first: dict[int, int] = {}
+    for op, seed in zip(ops, seeds):
+        if id(op) in first:
+            raise OperatorError(
+                f"--operator {spec}: factory({first[id(op)]}) and factory({seed}) returned the "
+                f"same {type(op).__name__} object; return a new operator for each episode (the "
+                "episodes of a chunk run side by side, each with its own state)"
+            )
+        first[id(op)] = seed
 
 
 # --- the planar world ---------------------------------------------------------------------------

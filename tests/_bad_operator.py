@@ -184,3 +184,26 @@ class WritesView(_Still):
 
 def writes_view(seed: int) -> WritesView:
     return WritesView()
+
+
+class HeadsForTarget:
+    """Straight at the target from ``reset``'s scene: per-episode state in the object."""
+
+    def reset(self, scene):
+        self.target = scene.target_position
+
+    def act(self, view):
+        d = self.target - view.position
+        return OperatorCommand(0.2 * d / max(float(np.linalg.norm(d)), 0.03), False)
+
+
+_ONE = HeadsForTarget()
+
+
+def one_object(seed: int) -> HeadsForTarget:
+    """A factory that hands every episode the same object."""
+    return _ONE
+
+
+def new_object(seed: int) -> HeadsForTarget:
+    return HeadsForTarget()
