@@ -134,9 +134,8 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     try:
         obj = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:
-        raise ValueError(
-            f"--operator {spec!r}: cannot load ({exc}){_path_hint(module, attr)}"
-        ) from None
+        hint = _path_hint(module, attr) or _shadow_hint(module)
+        raise ValueError(f"--operator {spec!r}: cannot load ({exc}){hint}") from None
     except SyntaxError as exc:  # the module's own source; no frame of it is on the stack
         raise ValueError(
             f"--operator {spec!r}: cannot load: {type(exc).__name__} in {exc.filename}, line "
@@ -156,6 +155,22 @@ def _path_hint(module: str, attr: str) -> str:
     return (
         f"; {module!r} looks like a file path: give the module name, as for `python -m`, "
         f"e.g. '{name}:{attr}' from the folder that holds {name}.py"
+    )
+
+
+def _shadow_hint(module: str) -> str:
+    """A hint for a ``--operator`` module whose name another, already imported module holds
+    (a user's ``operator.py`` or ``random.py`` beside the standard library's), else ""."""
+    mine = os.path.join(os.getcwd(), *module.split(".")) + ".py"
+    if module not in sys.modules or not os.path.isfile(mine):  # not imported: its own error
+        return ""
+    loaded = getattr(sys.modules[module], "__file__", None)
+    if loaded and os.path.samefile(loaded, mine):
+        return ""
+    where = f" ({loaded})" if loaded else " (built in)"
+    return (
+        f"; {module!r} is another module{where}, which hides ./{module.replace('.', '/')}.py: "
+        "rename your file"
     )
 
 

@@ -55,3 +55,22 @@ def test_the_cli_exits_2_with_one_line(module_dir, capsys):
     assert err[-1].startswith("sa-arm evaluate: error: --operator './spec_probe_op.py:factory'")
     assert "Traceback" not in "\n".join(err)
     assert not out.exists()
+
+
+def test_a_plug_in_named_like_a_standard_module_is_told_to_rename(module_dir):
+    import operator
+
+    (module_dir / "operator.py").write_text(OPERATOR)
+    assert not operator.__file__.startswith(str(module_dir))  # the standard library's
+    with pytest.raises(ValueError, match=r"hides \./operator\.py: rename your file"):
+        load_factory("operator:factory")
+    (module_dir / "operator.py").rename(module_dir / "renamed_probe_op.py")
+    assert load_factory("renamed_probe_op:factory")(0).act(None).grasp is False
+    sys.modules.pop("renamed_probe_op", None)
+
+
+def test_a_module_that_fails_to_import_gets_no_rename_hint(module_dir):
+    (module_dir / "broken_probe_op.py").write_text("import no_such_module_xyz\n")
+    with pytest.raises(ValueError, match="no_such_module_xyz") as err:
+        load_factory("broken_probe_op:factory")
+    assert "rename" not in str(err.value)
