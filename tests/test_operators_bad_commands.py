@@ -53,3 +53,26 @@ def test_real_commands_are_unchanged():
     np.testing.assert_array_equal(cmd.velocity, [0.1, -0.2])
     assert cmd.grasp is True
     assert validate_command(np.zeros(2), 0.0).grasp is False
+
+
+class _FailingArray:
+    """An array-like whose own conversion fails (as a torch tensor that requires grad)."""
+
+    def __array__(self, dtype=None, copy=None):
+        raise RuntimeError("cannot convert")
+
+
+def test_an_array_like_that_fails_to_convert_is_named():
+    with pytest.raises(InvalidCommandError, match=r"^a_u: _FailingArray could not be converted"):
+        validate_command(_FailingArray(), False)
+    with pytest.raises(InvalidCommandError, match=r"^grasp: expected one bool, got _Failing"):
+        validate_command(np.zeros(2), _FailingArray())
+
+
+def test_a_tensor_that_requires_grad_is_named():
+    torch = pytest.importorskip("torch")
+    with pytest.raises(InvalidCommandError, match=r"^a_u: Tensor could not be converted.*grad"):
+        validate_command(torch.zeros(2, requires_grad=True), False)
+    cmd = validate_command(torch.tensor([0.1, 0.2]), torch.tensor(True))  # no grad: fine
+    np.testing.assert_allclose(cmd.velocity, [0.1, 0.2], rtol=1e-7)
+    assert cmd.grasp is True

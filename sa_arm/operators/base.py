@@ -141,7 +141,8 @@ def real_array(value: object, field: str) -> np.ndarray:
     would drop the imaginary part with only a warning).
 
     Raises:
-        InvalidCommandError: names ``field`` and the problem.
+        InvalidCommandError: names ``field`` and the problem, also for any error an object's
+            own conversion raises (a torch tensor that requires grad: RuntimeError).
     """
     try:
         arr = np.asarray(value)
@@ -149,6 +150,11 @@ def real_array(value: object, field: str) -> np.ndarray:
             return np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    except Exception as exc:  # an array-like's __array__ failed
+        raise InvalidCommandError(
+            f"{field}: {type(value).__name__} could not be converted to numbers "
+            f"({type(exc).__name__}: {exc})"
+        ) from None
     raise InvalidCommandError(f"{field}: complex values {arr.tolist()!s:.80}; expected real")
 
 

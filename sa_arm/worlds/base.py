@@ -46,7 +46,10 @@ def check_grasp(grasp: object, problem: str = "grasp: expected one bool") -> boo
         InvalidCommandError: an array of more than one value, not a number or bool, or NaN or
             inf (``bool(nan)`` is True: it would press).
     """
-    g = np.asarray(grasp)
+    try:
+        g = np.asarray(grasp)
+    except Exception as exc:  # an array-like's __array__ failed (a tensor that requires grad)
+        raise InvalidCommandError(f"{problem}, got {type(grasp).__name__} ({exc})") from None
     if g.size != 1 or g.dtype.kind not in "biuf":
         raise InvalidCommandError(f"{problem}, got {type(grasp).__name__} of shape {g.shape}")
     if g.dtype.kind == "f" and not np.isfinite(g).all():
