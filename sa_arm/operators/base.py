@@ -227,8 +227,9 @@ class BatchOfOperators:
         n = len(self.operators)
         vel = np.zeros((n, 2))
         grasp = np.zeros(n, dtype=bool)
+        frozen = read_only(view)  # once a step: the rows are slices of its read-only arrays
         for i, op in enumerate(self.operators):
-            row = read_only(view.row(i))
+            row = frozen.row(i)
             cmd = op.act(row)
             try:
                 checked = validated_act(cmd, type(op).__name__)
