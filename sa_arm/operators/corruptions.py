@@ -9,8 +9,9 @@
   inputs, as in Reddy, Dragan & Levine 2018). The grasp button is left as the person pressed it.
 
 Each wrapper draws its randomness per episode from the episode seed, so episodes stay
-bit-identical across batches and backends. Both the batched (:class:`OperatorBatch`) and the
-single-episode (:class:`Operator`) forms are wrapped.
+bit-identical across batches and backends. The wrappers take the batched form
+(:class:`OperatorBatch`: ``reset(scenes, seeds)``); the rollouts corrupt a single-episode
+:class:`Operator` (a plug-in) as ``BatchOfOperators([op, ...])``, which is how to wrap one.
 
 The stream of one wrapper is ``default_rng([seed, STREAM])``, the same for both kinds: a
 ``laggy`` and a ``noisy`` run of the same episodes use common random numbers. Wrappers can be
@@ -20,6 +21,7 @@ to the key, so no two layers share draws.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -54,6 +56,12 @@ class _Corrupted:
     ) -> None:
         if not 0.0 <= probability <= 1.0:
             raise ValueError(f"{self.kind}: probability must be in [0, 1], got {probability}")
+        if not _takes(getattr(inner, "reset", None), 2):
+            raise TypeError(
+                f"{self.kind}: {type(inner).__name__} is not an OperatorBatch (reset(scenes, "
+                "seeds)); wrap a single-episode operator as "
+                "sa_arm.operators.base.BatchOfOperators([op])"
+            )
         self.inner = inner
         self.probability = float(probability)
         self.max_steps = max_steps
@@ -108,6 +116,19 @@ class Noisy(_Corrupted):
         speed = MAX_SPEED * u[:, 2]
         rand = np.stack([np.cos(angle), np.sin(angle)], axis=-1) * speed[:, None]
         return np.where(random[:, None], rand, vel)
+
+
+def _takes(fn: object, n: int) -> bool:
+    """Whether ``fn`` is callable with ``n`` positional arguments (True if unknown)."""
+    if not callable(fn):
+        return False
+    try:
+        inspect.signature(fn).bind(*([None] * n))
+    except TypeError:
+        return False
+    except ValueError:  # no signature (a builtin)
+        return True
+    return True
 
 
 def parse_corruption(spec: str) -> tuple[type[_Corrupted], float]:
