@@ -76,3 +76,18 @@ def test_a_tensor_that_requires_grad_is_named():
     cmd = validate_command(torch.tensor([0.1, 0.2]), torch.tensor(True))  # no grad: fine
     np.testing.assert_allclose(cmd.velocity, [0.1, 0.2], rtol=1e-7)
     assert cmd.grasp is True
+
+
+@pytest.mark.parametrize("cmd", [[0.1, 0.2], (0.1, 0.0), list(np.array([0.1, 0.2]))])
+def test_a_bare_velocity_of_two_numbers_is_named_as_such(cmd):
+    from sa_arm.operators.base import validated_act
+
+    with pytest.raises(InvalidCommandError, match=r"got two numbers .*a bare velocity\?"):
+        validated_act(cmd, "Mine")
+
+
+def test_a_velocity_and_a_press_are_still_a_command():
+    from sa_arm.operators.base import validated_act
+
+    assert validated_act((np.array([0.1, 0.2]), True), "Mine").grasp is True
+    assert validated_act([[0.1, 0.2], 0], "Mine").grasp is False

@@ -191,6 +191,11 @@ def validated_act(cmd: object, who: str) -> OperatorCommand:
         raise InvalidCommandError(
             f"a_u: {who}.act must return (velocity, grasp), got {got} {cmd!r:.80}"
         ) from None
+    if _two_numbers(velocity, grasp):
+        raise InvalidCommandError(  # e.g. [vx, vy] or a (2,) tensor: unpacked as vx, vy
+            f"a_u: {who}.act must return (velocity, grasp), got two numbers {cmd!r:.80}; "
+            "a bare velocity? return OperatorCommand(np.array([vx, vy]), pressed)"
+        )
     return validate_command(velocity, grasp, field="a_u")
 
 
@@ -205,6 +210,16 @@ def read_only(view: PlanarView) -> PlanarView:
             value.flags.writeable = False
         fields[name] = value
     return PlanarView(**fields)
+
+
+def _two_numbers(velocity: object, grasp: object) -> bool:
+    """Whether a returned pair is two numbers (a bare ``[vx, vy]``), not a velocity and a
+    press (a bool)."""
+    try:
+        scalars = np.ndim(velocity) == 0 and np.ndim(grasp) == 0
+    except Exception:  # left for validate_command to name
+        return False
+    return scalars and not isinstance(grasp, bool | np.bool_)
 
 
 class BatchOfOperators:
