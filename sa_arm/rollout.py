@@ -32,6 +32,7 @@ from sa_arm.operators.base import (
     BatchOfOperators,
     Operator,
     OperatorBatch,
+    accepts,
     describe,
     device_speed,
     real_array,
@@ -211,27 +212,13 @@ def checked_operator(obj: object, spec: str) -> Operator:
     calls = {"reset": ("scene",), "act": ("view",), "describe": ()}
     for method, args in calls.items():
         fn = getattr(obj, method, None)
-        if callable(fn) and not _accepts(fn, len(args)):
+        if callable(fn) and not accepts(fn, len(args)):
             raise OperatorError(
                 f"--operator {spec}: {type(obj).__name__}.{method}{_signature(fn)} cannot be "
                 f"called as {method}({', '.join(args)}); the Operator protocol "
                 f"(sa_arm.operators.base) calls reset(scene), act(view) and describe()"
             )
     return obj  # type: ignore[return-value]
-
-
-def _accepts(fn: Callable[..., Any], n: int) -> bool:
-    """Whether ``fn`` can be called with ``n`` positional arguments (True if it has no
-    signature to check, e.g. a builtin)."""
-    import inspect
-
-    try:
-        inspect.signature(fn).bind(*([None] * n))
-    except TypeError:
-        return False
-    except ValueError:
-        return True
-    return True
 
 
 def _signature(fn: Callable[..., Any]) -> str:
@@ -514,7 +501,7 @@ def describe_operator(operators: Any, i: int) -> dict[str, Any]:
 
 def _takes_row(fn: Any) -> bool:
     """Whether ``fn`` can be called with one positional argument (a batch row)."""
-    return _accepts(fn, 1)
+    return accepts(fn, 1)
 
 
 # --- running many ------------------------------------------------------------------------------

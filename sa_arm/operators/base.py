@@ -40,6 +40,7 @@ What a plugged-in operator must know:
 
 from __future__ import annotations
 
+import inspect
 import json
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol, runtime_checkable
@@ -197,6 +198,20 @@ def validated_act(cmd: object, who: str) -> OperatorCommand:
             "a bare velocity? return OperatorCommand(np.array([vx, vy]), pressed)"
         )
     return validate_command(velocity, grasp, field="a_u")
+
+
+def accepts(fn: object, n: int) -> bool:
+    """Whether ``fn`` is callable with ``n`` positional arguments (True if it has no signature
+    to check, e.g. a builtin)."""
+    if not callable(fn):
+        return False
+    try:
+        inspect.signature(fn).bind(*([None] * n))
+    except TypeError:
+        return False
+    except ValueError:
+        return True
+    return True
 
 
 def read_only(view: PlanarView) -> PlanarView:

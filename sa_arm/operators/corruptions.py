@@ -21,7 +21,6 @@ to the key, so no two layers share draws.
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,7 +28,7 @@ import numpy as np
 
 from sa_arm.constants import MAX_SPEED, MAX_STEPS
 from sa_arm.errors import UnknownNameError
-from sa_arm.operators.base import OperatorBatch
+from sa_arm.operators.base import OperatorBatch, accepts
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import PlanarView
 
@@ -56,7 +55,7 @@ class _Corrupted:
     ) -> None:
         if not 0.0 <= probability <= 1.0:
             raise ValueError(f"{self.kind}: probability must be in [0, 1], got {probability}")
-        if not _takes(getattr(inner, "reset", None), 2):
+        if not accepts(getattr(inner, "reset", None), 2):
             raise TypeError(
                 f"{self.kind}: {type(inner).__name__} is not an OperatorBatch (reset(scenes, "
                 "seeds)); wrap a single-episode operator as "
@@ -116,19 +115,6 @@ class Noisy(_Corrupted):
         speed = MAX_SPEED * u[:, 2]
         rand = np.stack([np.cos(angle), np.sin(angle)], axis=-1) * speed[:, None]
         return np.where(random[:, None], rand, vel)
-
-
-def _takes(fn: object, n: int) -> bool:
-    """Whether ``fn`` is callable with ``n`` positional arguments (True if unknown)."""
-    if not callable(fn):
-        return False
-    try:
-        inspect.signature(fn).bind(*([None] * n))
-    except TypeError:
-        return False
-    except ValueError:  # no signature (a builtin)
-        return True
-    return True
 
 
 def parse_corruption(spec: str) -> tuple[type[_Corrupted], float]:
