@@ -15,6 +15,8 @@ from __future__ import annotations
 import importlib
 import logging
 import math
+import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,8 +32,10 @@ from sa_arm.operators.base import (
     BatchOfOperators,
     Operator,
     OperatorBatch,
+    accepts,
     describe,
     device_speed,
+    real_array,
 )
 from sa_arm.operators.corruptions import corrupt, parse_corruption
 from sa_arm.operators.participant import SimulatedParticipants
@@ -122,15 +126,17 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
         raise ValueError(f"--operator: expected 'module:factory', got {spec!r}")
-    import os
-    import sys
-
+    if module.startswith("."):  # importlib would raise a bare TypeError (needs a package)
+        raise ValueError(
+            f"--operator {spec!r}: cannot load a relative module name{_path_hint(module, attr)}"
+        )
     if os.getcwd() not in sys.path:  # like `python -m`: the user's module in the current folder
         sys.path.insert(0, os.getcwd())
     try:
         obj = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:
-        raise ValueError(f"--operator {spec!r}: cannot load ({exc})") from None
+        hint = _path_hint(module, attr) or _shadow_hint(module)
+        raise ValueError(f"--operator {spec!r}: cannot load ({exc}){hint}") from None
     except SyntaxError as exc:  # the module's own source; no frame of it is on the stack
         raise ValueError(
             f"--operator {spec!r}: cannot load: {type(exc).__name__} in {exc.filename}, line "
@@ -139,6 +145,34 @@ def load_factory(spec: str) -> Callable[[int], Operator]:
     if not callable(obj):
         raise ValueError(f"--operator {spec!r}: {attr} is not callable")
     return obj
+
+
+def _path_hint(module: str, attr: str) -> str:
+    """A hint for a ``--operator`` module given as a file path (``my_operator.py``,
+    ``./models/my_operator.py``), else ""."""
+    if not (module.endswith(".py") or "/" in module or "\\" in module):
+        return ""
+    name = os.path.basename(module.replace("\\", "/")).removesuffix(".py")
+    return (
+        f"; {module!r} looks like a file path: give the module name, as for `python -m`, "
+        f"e.g. '{name}:{attr}' from the folder that holds {name}.py"
+    )
+
+
+def _shadow_hint(module: str) -> str:
+    """A hint for a ``--operator`` module whose name another, already imported module holds
+    (a user's ``operator.py`` or ``random.py`` beside the standard library's), else ""."""
+    mine = os.path.join(os.getcwd(), *module.split(".")) + ".py"
+    if module not in sys.modules or not os.path.isfile(mine):  # not imported: its own error
+        return ""
+    loaded = getattr(sys.modules[module], "__file__", None)
+    if loaded and os.path.samefile(loaded, mine):
+        return ""
+    where = f" ({loaded})" if loaded else " (built in)"
+    return (
+        f"; {module!r} is another module{where}, which hides ./{module.replace('.', '/')}.py: "
+        "rename your file"
+    )
 
 
 def operator_from_factory(factory: Callable[[int], Any], seed: int, spec: str) -> Operator:
@@ -175,7 +209,26 @@ def checked_operator(obj: object, spec: str) -> Operator:
             f"{' and '.join(missing)}; it must return an Operator "
             f"(sa_arm.operators.base: reset(scene), act(view) -> (velocity, grasp))"
         )
+    calls = {"reset": ("scene",), "act": ("view",), "describe": ()}
+    for method, args in calls.items():
+        fn = getattr(obj, method, None)
+        if callable(fn) and not accepts(fn, len(args)):
+            raise OperatorError(
+                f"--operator {spec}: {type(obj).__name__}.{method}{_signature(fn)} cannot be "
+                f"called as {method}({', '.join(args)}); the Operator protocol "
+                f"(sa_arm.operators.base) calls reset(scene), act(view) and describe()"
+            )
     return obj  # type: ignore[return-value]
+
+
+def _signature(fn: Callable[..., Any]) -> str:
+    """``fn``'s signature as text, e.g. ``(self)`` -> ``()`` for a bound method."""
+    import inspect
+
+    try:
+        return str(inspect.signature(fn))
+    except ValueError:
+        return "(...)"
 
 
 def build_operators(
@@ -188,11 +241,30 @@ def build_operators(
     else:
         factory = load_factory(op.factory)
         ops = [operator_from_factory(factory, seed, op.factory) for seed in seeds]
+        _check_distinct(ops, seeds, op.factory)
         batch = BatchOfOperators(ops)
     if op.corruption:
         batch = corrupt(batch, op.corruption)
     batch.reset(scenes, seeds)
     return batch
+
+
+def _check_distinct(ops: Sequence[Operator], seeds: Sequence[int], spec: str) -> None:
+    """Refuse one object returned for two episodes of a chunk: they run side by side, so its
+    ``reset`` for the later episode would overwrite the earlier one's target and state.
+
+    Raises:
+        OperatorError: names the factory and the two seeds.
+    """
+    first: dict[int, int] = {}
+    for op, seed in zip(ops, seeds):
+        if id(op) in first:
+            raise OperatorError(
+                f"--operator {spec}: factory({first[id(op)]}) and factory({seed}) returned the "
+                f"same {type(op).__name__} object; return a new operator for each episode (the "
+                "episodes of a chunk run side by side, each with its own state)"
+            )
+        first[id(op)] = seed
 
 
 # --- the planar world ---------------------------------------------------------------------------
@@ -234,7 +306,7 @@ def _safe(out: Any, a_u: np.ndarray) -> Any:
 def _checked_operator_output(a_u: np.ndarray, press: np.ndarray, n: int) -> np.ndarray:
     """The operator's commands (n, 2) [m/s], checked, at most ``MAX_SPEED`` fast
     (:func:`~sa_arm.operators.base.device_speed`)."""
-    a_u = np.asarray(a_u, dtype=float)
+    a_u = real_array(a_u, "a_u")
     if a_u.shape != (n, 2):
         raise InvalidCommandError(f"a_u: operator returned shape {a_u.shape}, expected ({n}, 2)")
     if np.asarray(press).shape != (n,):
@@ -429,15 +501,7 @@ def describe_operator(operators: Any, i: int) -> dict[str, Any]:
 
 def _takes_row(fn: Any) -> bool:
     """Whether ``fn`` can be called with one positional argument (a batch row)."""
-    import inspect
-
-    try:
-        inspect.signature(fn).bind(0)
-    except TypeError:
-        return False
-    except ValueError:  # no signature (a builtin): try it
-        return True
-    return True
+    return accepts(fn, 1)
 
 
 # --- running many ------------------------------------------------------------------------------

@@ -40,6 +40,8 @@ What a plugged-in operator must know:
 
 from __future__ import annotations
 
+import inspect
+import json
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -96,27 +98,65 @@ def described(params: object, where: str) -> dict[str, Any]:
     """``params`` (what a ``describe`` returned) as a dict, or an error naming ``where``.
 
     Raises:
-        OperatorError: ``params`` is not a mapping.
+        OperatorError: ``params`` is not a mapping, or a value is not JSON-serialisable (numpy
+            scalars and arrays are; the episode files convert them); names the key.
     """
     if not isinstance(params, Mapping):
         raise OperatorError(
             f"{where} returned a {type(params).__name__}; expected a dict of the operator's "
             "parameters (JSON-able values)"
         )
-    return dict(params)
+    out = dict(params)
+    for key, value in out.items():
+        try:
+            json.dumps({key: value}, default=_numpy_json, allow_nan=True)
+        except (TypeError, ValueError) as exc:
+            raise OperatorError(
+                f"{where} returned {key!r}: {type(value).__name__}, which is not "
+                f"JSON-serialisable ({exc}); give numbers, strings, lists or dicts"
+            ) from None
+    return out
+
+
+def _numpy_json(obj: object) -> object:
+    """numpy scalars and arrays as JSON values (as the episode files write them)."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
 
 
 def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
     """Check a single operator's output; raise naming the field if it is malformed."""
-    try:
-        v = np.asarray(velocity, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    v = real_array(velocity, field)
     if v.shape != (2,):
         raise InvalidCommandError(f"{field}: expected shape (2,), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidCommandError(f"{field}: contains NaN or inf: {v.tolist()}")
     return OperatorCommand(v, check_grasp(grasp))
+
+
+def real_array(value: object, field: str) -> np.ndarray:
+    """``value`` as a float array, or an error naming ``field``: not numeric, or complex (numpy
+    would drop the imaginary part with only a warning).
+
+    Raises:
+        InvalidCommandError: names ``field`` and the problem, also for any error an object's
+            own conversion raises (a torch tensor that requires grad: RuntimeError).
+    """
+    try:
+        arr = np.asarray(value)
+        if arr.dtype.kind != "c":
+            return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
+    except Exception as exc:  # an array-like's __array__ failed
+        raise InvalidCommandError(
+            f"{field}: {type(value).__name__} could not be converted to numbers "
+            f"({type(exc).__name__}: {exc})"
+        ) from None
+    raise InvalidCommandError(f"{field}: complex values {arr.tolist()!s:.80}; expected real")
 
 
 SPEED_CAP_TOLERANCE = 1e-9
@@ -152,7 +192,49 @@ def validated_act(cmd: object, who: str) -> OperatorCommand:
         raise InvalidCommandError(
             f"a_u: {who}.act must return (velocity, grasp), got {got} {cmd!r:.80}"
         ) from None
+    if _two_numbers(velocity, grasp):
+        raise InvalidCommandError(  # e.g. [vx, vy] or a (2,) tensor: unpacked as vx, vy
+            f"a_u: {who}.act must return (velocity, grasp), got two numbers {cmd!r:.80}; "
+            "a bare velocity? return OperatorCommand(np.array([vx, vy]), pressed)"
+        )
     return validate_command(velocity, grasp, field="a_u")
+
+
+def accepts(fn: object, n: int) -> bool:
+    """Whether ``fn`` is callable with ``n`` positional arguments (True if it has no signature
+    to check, e.g. a builtin)."""
+    if not callable(fn):
+        return False
+    try:
+        inspect.signature(fn).bind(*([None] * n))
+    except TypeError:
+        return False
+    except ValueError:
+        return True
+    return True
+
+
+def read_only(view: PlanarView) -> PlanarView:
+    """``view`` with every array read-only (views of the same memory, no copies): a plug-in
+    that writes to it in place (``view.position -= offset``) gets an error at that line instead
+    of changing what the assistance and the recorder read on that step."""
+    fields = {}
+    for name, value in view.__dict__.items():
+        if isinstance(value, np.ndarray) and value.flags.writeable:
+            value = value.view()
+            value.flags.writeable = False
+        fields[name] = value
+    return PlanarView(**fields)
+
+
+def _two_numbers(velocity: object, grasp: object) -> bool:
+    """Whether a returned pair is two numbers (a bare ``[vx, vy]``), not a velocity and a
+    press (a bool)."""
+    try:
+        scalars = np.ndim(velocity) == 0 and np.ndim(grasp) == 0
+    except Exception:  # left for validate_command to name
+        return False
+    return scalars and not isinstance(grasp, bool | np.bool_)
 
 
 class BatchOfOperators:
@@ -175,8 +257,9 @@ class BatchOfOperators:
         n = len(self.operators)
         vel = np.zeros((n, 2))
         grasp = np.zeros(n, dtype=bool)
+        frozen = read_only(view)  # once a step: the rows are slices of its read-only arrays
         for i, op in enumerate(self.operators):
-            row = view.row(i)
+            row = frozen.row(i)
             cmd = op.act(row)
             try:
                 checked = validated_act(cmd, type(op).__name__)

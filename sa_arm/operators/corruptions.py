@@ -9,8 +9,9 @@
   inputs, as in Reddy, Dragan & Levine 2018). The grasp button is left as the person pressed it.
 
 Each wrapper draws its randomness per episode from the episode seed, so episodes stay
-bit-identical across batches and backends. Both the batched (:class:`OperatorBatch`) and the
-single-episode (:class:`Operator`) forms are wrapped.
+bit-identical across batches and backends. The wrappers take the batched form
+(:class:`OperatorBatch`: ``reset(scenes, seeds)``); the rollouts corrupt a single-episode
+:class:`Operator` (a plug-in) as ``BatchOfOperators([op, ...])``, which is how to wrap one.
 
 The stream of one wrapper is ``default_rng([seed, STREAM])``, the same for both kinds: a
 ``laggy`` and a ``noisy`` run of the same episodes use common random numbers. Wrappers can be
@@ -27,7 +28,7 @@ import numpy as np
 
 from sa_arm.constants import MAX_SPEED, MAX_STEPS
 from sa_arm.errors import UnknownNameError
-from sa_arm.operators.base import OperatorBatch
+from sa_arm.operators.base import OperatorBatch, accepts
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import PlanarView
 
@@ -39,7 +40,13 @@ use other keys)."""
 
 
 class _Corrupted:
-    """Shared machinery: per-row uniform streams drawn at reset."""
+    """Shared machinery: per-row uniform streams drawn at reset.
+
+    Args:
+        inner: The operators corrupted.
+        probability: Per-step probability of the corruption [-], in [0, 1].
+        max_steps: Steps the streams are drawn for; a longer episode reuses them cyclically.
+    """
 
     kind = ""
 
@@ -48,6 +55,12 @@ class _Corrupted:
     ) -> None:
         if not 0.0 <= probability <= 1.0:
             raise ValueError(f"{self.kind}: probability must be in [0, 1], got {probability}")
+        if not accepts(getattr(inner, "reset", None), 2):
+            raise TypeError(
+                f"{self.kind}: {type(inner).__name__} is not an OperatorBatch (reset(scenes, "
+                "seeds)); wrap a single-episode operator as "
+                "sa_arm.operators.base.BatchOfOperators([op])"
+            )
         self.inner = inner
         self.probability = float(probability)
         self.max_steps = max_steps
@@ -71,7 +84,7 @@ class _Corrupted:
 
     def act(self, view: PlanarView) -> tuple[np.ndarray, np.ndarray]:
         vel, grasp = self.inner.act(view)
-        u = self.u[:, min(self.t, self.max_steps)]
+        u = self.u[:, self.t % self.u.shape[1]]  # cyclic past ``max_steps``: never frozen
         self.t += 1
         vel = self._corrupt(np.asarray(vel, dtype=float), u)
         self.last = vel
