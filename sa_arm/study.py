@@ -167,6 +167,49 @@ def check_same_run(cfg: CollectConfig, specs: Sequence[EpisodeSpec], done: set[s
         )
 
 
+ENV_ARGS_FLAGS = {
+    "world": "--world",
+    "scenes": "--scenes",
+    "participants": "--participants",
+    "operator": "--operator",
+    "corruption": "--corruption",
+}
+"""The ``env_args`` of a collected file that a ``collect`` flag sets."""
+
+
+def check_same_settings(cfg: CollectConfig, env_args: dict[str, Any]) -> None:
+    """Refuse to append to ``cfg.out`` if it was recorded under other settings (another
+    ``--world``, ``--scenes``, ``--participants``, ``--operator`` or ``--corruption``, or
+    another ``dt`` or step limit), before any stored episode is run again
+    (:func:`check_reproduces` would otherwise blame the code for the difference).
+
+    Raises:
+        EnvArgsMismatchError: naming the file and each setting, stored and given.
+    """
+    if not os.path.exists(cfg.out):
+        return
+    from sa_arm.data import EnvArgsMismatchError, EpisodeFile
+
+    with EpisodeFile(cfg.out) as f:
+        stored = f.env_args
+    given = json.loads(json.dumps(env_args))
+    missing = object()
+    differ = [k for k in sorted(set(stored) | set(given)) if stored.get(k, missing) != given.get(k)]
+    if not differ:
+        return
+
+    def setting(key: str, value: Any) -> str:
+        shown = "(none)" if value is missing or value is None else value
+        return f"{ENV_ARGS_FLAGS.get(key, key)} {shown}"
+
+    stored_text = ", ".join(setting(k, stored.get(k, missing)) for k in differ)
+    given_text = ", ".join(setting(k, given.get(k, missing)) for k in differ)
+    raise EnvArgsMismatchError(
+        f"{cfg.out}: holds episodes recorded with {stored_text}; this run has {given_text} "
+        "(resume with the file's settings, or give another --out)"
+    )
+
+
 def check_reproduces(cfg: CollectConfig, specs: Sequence[EpisodeSpec]) -> None:
     """Refuse to resume ``cfg.out`` if the code no longer records its episodes: the first
     :data:`RESUME_CHECK_EPISODES` stored episodes of this run are run again and must have the
@@ -236,6 +279,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     }
     os.makedirs(os.path.dirname(os.path.abspath(cfg.out)), exist_ok=True)
     t0 = time.perf_counter()
+    check_same_settings(cfg, env_args)
     check_reproduces(cfg, specs)
     with EpisodeWriter(cfg.out, env_args, masks=participant_masks) as writer:
         done = writer.existing_keys("key")
