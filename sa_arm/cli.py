@@ -356,6 +356,20 @@ OUTPUT_FLAGS = ("json", "markdown", "html", "out")
 """Config fields that name an output; checked before a command runs (:func:`check_outputs`)."""
 DIRECTORY_OUTPUTS = {("aggregate", "out"), ("report", "out")}
 """(command, field) pairs whose output is a directory."""
+TEXT_OUTPUTS = ("json", "markdown", "html")
+"""Config fields whose output is a text file (JSON, markdown, HTML)."""
+TRAINED_KIND = {"IntentTrainConfig": "intent", "MotionTrainConfig": "motion"}
+"""The network ``sa-arm train`` writes to ``--out``, by the name of its config class."""
+
+
+def _writes(name: str, field: str, cfg: Any) -> str | None:
+    """What command ``name`` writes to output ``field`` (:func:`sa_arm.overwrite.check_overwrite`),
+    or None for an episode file (its writer refuses a file of another kind itself)."""
+    if field in TEXT_OUTPUTS:
+        return "text"
+    if name == "train" and type(cfg).__name__ in TRAINED_KIND:
+        return "checkpoint:" + TRAINED_KIND[type(cfg).__name__]
+    return None
 
 
 INPUT_FLAGS = (
@@ -392,9 +406,11 @@ def _input_paths(cfg: Any) -> list[tuple[str, str]]:
 
 def check_outputs(name: str, cfg: Any) -> None:
     """Refuse unwritable output paths of command ``name`` before it computes anything, an
-    output that is one of its input files (it would be overwritten), and two outputs that
-    are the same file (one would be lost)."""
+    output that is one of its input files (it would be overwritten), two outputs that are the
+    same file (one would be lost), and an output that would replace a file of another kind
+    (an episode file by a JSON table, a motion checkpoint by an intent one)."""
     from sa_arm.atomic import check_output_path
+    from sa_arm.overwrite import check_overwrite
 
     def same(a: str, b: str) -> bool:
         return os.path.realpath(a) == os.path.realpath(b)
@@ -415,6 +431,9 @@ def check_outputs(name: str, cfg: Any) -> None:
                 if same(other, str(value)):
                     raise ValueError(f"{flag} {value}: is also the output {other_flag}")
             check_output_path(value, flag, directory=(name, field) in DIRECTORY_OUTPUTS)
+            writes = _writes(name, field, cfg)
+            if writes is not None:
+                check_overwrite(value, writes, flag)
             outputs.append((flag, str(value)))
 
 

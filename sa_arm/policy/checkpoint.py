@@ -31,6 +31,7 @@ import torch
 from sa_arm import __version__
 from sa_arm.atomic import replacing_named
 from sa_arm.errors import CheckpointError
+from sa_arm.overwrite import check_overwrite
 
 FORMAT = "sa_arm.checkpoint"
 FORMAT_VERSION = 1
@@ -122,7 +123,8 @@ def save_checkpoint(
         data_hash: Hash of the training data (:func:`sa_arm.data.content_hash` of each file).
 
     Raises:
-        CheckpointError: a floating-point tensor holds NaN or inf; nothing is written.
+        CheckpointError: a floating-point tensor holds NaN or inf, or ``path`` holds a file of
+            another kind (an HDF5 file, another network's checkpoint); nothing is written.
     """
     path = Path(path)
     for section, tensors in (("state_dict", state_dict), ("extras", extras or {})):
@@ -132,6 +134,10 @@ def save_checkpoint(
                     f"{path}: not written, {section} tensor {name!r} holds NaN or inf (a "
                     "diverged training run?); a file already there is left as it was"
                 )
+    try:
+        check_overwrite(path, f"checkpoint:{kind}")
+    except ValueError as exc:
+        raise CheckpointError(f"not written: {exc}") from None
     payload = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
