@@ -243,3 +243,45 @@ def test_the_same_weights_saved_with_other_recorded_paths_are_the_same_network(t
     assert file_hash(a) != file_hash(b) and weights_hash(a) == weights_hash(b)
     assert same_network(b, weights_hash(a)) and same_network(a, file_hash(a))
     assert not same_network(c, weights_hash(a)) and not same_network(b, file_hash(a))
+
+
+class _Payload:
+    """Unpickled, it would create the file ``marker`` (``open(marker, "w")``)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+@pytest.mark.parametrize("writer", ["torch", "pickle"])
+def test_a_malicious_reduce_is_refused_and_never_runs(tmp_path, writer):
+    import pickle
+
+    marker = tmp_path / "ran"
+    p = tmp_path / "evil.pt"
+    payload = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": "motion"}
+    payload["x"] = _Payload(marker)
+    if writer == "torch":
+        torch.save(payload, p)
+    else:
+        p.write_bytes(pickle.dumps(payload, protocol=2))
+    assert not marker.exists()
+    with pytest.raises(CheckpointError, match=r"evil\.pt: not a readable checkpoint"):
+        load_checkpoint(p, "motion")
+    assert not marker.exists()
+
+
+def test_an_empty_file_and_an_episode_file_are_named_as_such(tmp_path):
+    import h5py
+
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    episodes = tmp_path / "episodes.h5"
+    with h5py.File(episodes, "w") as f:
+        f.create_group("data")
+    with pytest.raises(CheckpointError, match=r"empty\.pt: an empty file \(0 bytes\)"):
+        load_checkpoint(empty, "intent")
+    with pytest.raises(CheckpointError, match=r"episodes\.h5: an HDF5 file"):
+        load_checkpoint(episodes, "intent")

@@ -31,7 +31,7 @@ import torch
 from sa_arm import __version__
 from sa_arm.atomic import replacing_named
 from sa_arm.errors import CheckpointError
-from sa_arm.overwrite import check_overwrite
+from sa_arm.overwrite import check_overwrite, sniff
 
 FORMAT = "sa_arm.checkpoint"
 FORMAT_VERSION = 1
@@ -167,6 +167,16 @@ def check_trained(out: str | os.PathLike[str], train_loss: float) -> None:
         )
 
 
+def _other_kind(path: Path) -> str:
+    """What ``path`` is if it plainly is no torch file: ``"an empty file (0 bytes)"``, ``"an
+    HDF5 file (...)"``; "" otherwise (torch's own error then says what is wrong)."""
+    if path.stat().st_size == 0:
+        return "an empty file (0 bytes)"
+    if sniff(path) == "hdf5":
+        return "an HDF5 file (episodes or an expert dataset?)"
+    return ""
+
+
 def _load_failure(exc: Exception) -> str:
     """The reason in a ``torch.load`` failure, without torch's advice to load as code.
 
@@ -206,6 +216,9 @@ def load_checkpoint(
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
+    other = _other_kind(path)
+    if other:
+        raise CheckpointError(f"{path}: {other}, not a checkpoint")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
