@@ -255,6 +255,7 @@ class Aggregation:
             "max_steps": MAX_STEPS,
             "purpose": "hindsight data aggregation",
         }
+        self._check_episode_file()
         self._labels: dict[str, LabelledEpisode] = {}
         self._previous: dict[int, dict[str, Any]] = {}
         self.summary: dict[str, Any] = {
@@ -293,6 +294,24 @@ class Aggregation:
                         f"{weights_hash(path_now)[:12]}); resume with the {net} checkpoint "
                         "that run used, or give another --out"
                     )
+
+    def _check_episode_file(self) -> None:
+        """Refuse an ``episodes.h5`` in ``out`` that is not an aggregation's of these scenes
+        (e.g. a ``collect`` file), before anything is written to ``out``.
+
+        Raises:
+            DataFileError: naming the file and its recorded ``env_args``.
+        """
+        if not self.episodes_path.exists():
+            return
+        with EpisodeFile(self.episodes_path) as f:
+            stored = f.env_args
+        if stored != json.loads(json.dumps(self.env_args)):
+            raise DataFileError(
+                f"{self.episodes_path}: not the episodes of an aggregation of --scenes "
+                f"{self.cfg.scenes} (recorded with {json.dumps(stored, sort_keys=True)}); give "
+                "another --out"
+            )
 
     def trained_with(self, r: int, n_shared: int) -> dict[str, Any]:
         return {

@@ -50,3 +50,20 @@ def test_resuming_a_folder_under_another_configuration_is_refused(tmp_path) -> N
         ValueError, match=r"scenes 'open' -> 'obstacles', blend 'geometric' -> 'linear'"
     ):
         Aggregation(_cfg(tmp_path, scenes="obstacles", blend="linear"))
+
+
+def test_a_folder_holding_another_episode_file_is_refused_before_any_write(tmp_path) -> None:
+    import hashlib
+
+    from sa_arm.data import write_episodes
+    from sa_arm.errors import DataFileError
+
+    run = tmp_path / "run"
+    run.mkdir()
+    episodes = run / "episodes.h5"
+    write_episodes(episodes, [], {"world": "planar", "scenes": "open", "operator": None})
+    before = hashlib.md5(episodes.read_bytes()).hexdigest()
+    with pytest.raises(DataFileError, match=r"episodes\.h5: not the episodes of an aggregation"):
+        Aggregation(_cfg(tmp_path)).run()
+    assert sorted(p.name for p in run.iterdir()) == ["episodes.h5"]  # no aggregate.json
+    assert hashlib.md5(episodes.read_bytes()).hexdigest() == before
