@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 
 from sa_arm.atomic import fsync_path, remove_temps, replacing, temp_path
-from sa_arm.data.errors import WriterBusyError
+from sa_arm.data.errors import WriterBusyError, file_error
 
 __all__ = ["WriterLock", "fsync_path", "remove_stale_temps", "replacing", "temp_path"]
 
@@ -41,6 +41,8 @@ class WriterLock:
 
     Raises:
         WriterBusyError: on :meth:`acquire`, if another writer holds the lock.
+        DataFileError: on :meth:`acquire`, if the lock file cannot be created (no such
+            directory, or not writable).
     """
 
     def __init__(self, path: Path) -> None:
@@ -51,7 +53,15 @@ class WriterLock:
         if fcntl is None:  # pragma: no cover
             return
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                target = self.path.with_name(self.path.name[1:-5])
+                raise file_error(
+                    target,
+                    f"cannot create its lock file {self.path.name} in {self.path.parent} "
+                    f"({exc.strerror}: the directory must exist and be writable)",
+                ) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
