@@ -154,13 +154,16 @@ def load_sequences(path: str | os.PathLike[str]) -> IntentSequences:
     """All episodes of an episode file as :class:`IntentSequences`.
 
     Raises:
-        sa_arm.errors.DataFileError: the file is missing or malformed.
+        sa_arm.errors.DataFileError: the file is missing, malformed, or holds no episodes.
         sa_arm.data.errors.EpisodeError: an episode does not follow the schema.
         SceneError: an episode's scene is malformed (names the file and the episode).
     """
     from sa_arm.data import EpisodeFile
+    from sa_arm.errors import DataFileError
 
     with EpisodeFile(path) as f:
+        if not len(f):
+            raise DataFileError(f"{path}: holds no episodes")
         fields = {k: f.field(k) for k in STEP_KEYS}
         attrs = [f.episode_attrs(i) for i in range(len(f))]
         names = list(f.names)

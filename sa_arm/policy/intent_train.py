@@ -338,6 +338,11 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     tgen = torch.Generator().manual_seed(cfg.seed)
     t0 = time.perf_counter()
     modes = episode_modes(cfg.data)
+    if not modes:
+        raise DataFileError(
+            f"--data {cfg.data}: holds no episodes (record some with `sa-arm collect --mode "
+            "direct`)"
+        )
     if set(modes) != {"direct"}:
         raise DataFileError(
             f"--data {cfg.data}: holds {', '.join(f'{n} {m}' for m, n in sorted(modes.items()))} "
