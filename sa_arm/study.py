@@ -265,6 +265,8 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
     """
     check_family(cfg.scenes)
     check_mode(cfg.mode)
+    modes = ModeConfig(scenes=cfg.scenes, checkpoints=_overrides(cfg.intent, None, cfg.arbitration))
+    preflight_modes([cfg.mode], modes)  # a missing or mismatched checkpoint, before any work
     scenes = sample_scenes(cfg.scenes, min(cfg.episodes, 5000), COLLECT_SCENE_SEED + cfg.seed)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     env_args = {
@@ -291,9 +293,7 @@ def collect(cfg: CollectConfig, progress: bool = True) -> dict[str, Any]:
             cfg.mode,
             specs,
             OperatorSpec(cfg.operator, cfg.corruption),
-            ModeConfig(
-                scenes=cfg.scenes, checkpoints=_overrides(cfg.intent, None, cfg.arbitration)
-            ),
+            modes,
         )
         jobs = [
             j

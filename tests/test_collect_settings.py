@@ -61,3 +61,25 @@ def test_cli_exit_code_2_and_the_file_still_holds_its_episodes(
     assert "--scenes open" in capsys.readouterr().err
     with EpisodeFile(recorded) as f:
         assert len(f) == 2 and f.validate() == []
+
+
+def test_a_checkpoint_of_another_network_is_refused_before_any_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sa_arm.errors import CheckpointError
+    from sa_arm.policy.checkpoint import save_checkpoint
+
+    def no_rollouts(*args: object, **kwargs: object) -> None:
+        raise AssertionError("an episode was run before the checkpoints were checked")
+
+    monkeypatch.setattr(study, "iter_rollouts", no_rollouts)
+    monkeypatch.setattr(study, "run_rollouts", no_rollouts)
+    motion = tmp_path / "motion.pt"
+    save_checkpoint(motion, "motion", {}, {})  # the kind is all the loader looks at first
+    out = tmp_path / "learned.h5"
+    cfg = CollectConfig(out=str(out), mode="learned", episodes=2, backend="serial")
+    with pytest.raises(CheckpointError, match=rf"{motion}: holds the 'motion' network"):
+        collect(CollectConfig(**{**cfg.__dict__, "intent": str(motion)}), progress=False)
+    with pytest.raises(CheckpointError, match=rf"{motion}: holds the 'motion' network"):
+        collect(CollectConfig(**{**cfg.__dict__, "arbitration": str(motion)}), progress=False)
+    assert not out.exists()
