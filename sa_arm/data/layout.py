@@ -170,11 +170,17 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
     except (OSError, RuntimeError, KeyError, ValueError) as exc:
         problems.append(f"member list unreadable (corrupt?): {exc}")
         members = []
+    n = attrs.get("num_samples")
     for k in members:
         try:
             obj = group[k]
             if not isinstance(obj, h5py.Dataset):
                 problems.append(f"{k!r} is not a dataset")
+                continue
+            wrong = row_problem(k, obj, n)
+            if wrong:
+                problems.append(wrong)
+                unreadable.add(k)
                 continue
             steps[k] = obj[()]
         except (OSError, RuntimeError, KeyError, ValueError) as exc:
@@ -191,6 +197,21 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
         raise EpisodeError(problems, path=path, episode=name)
     ep.attrs.pop("num_samples", None)
     return ep
+
+
+def row_problem(name: str, obj: h5py.Dataset, n: Any) -> str | None:
+    """What is wrong with the row count the header of dataset ``name`` declares, against the
+    episode's ``num_samples`` ``n`` (None if it matches, or ``n`` is not an int), checked
+    before the data is read: a corrupt header may declare petabytes.
+    """
+    if type(n) is not int:
+        return None  # a missing or malformed num_samples is named by the attribute checks
+    rows = obj.shape[0] if obj.shape else None
+    if rows == n:
+        return None
+    if rows is None:
+        return f"field {name!r}: scalar, expected one row per step"
+    return f"field {name!r}: {rows} rows, expected {n} (num_samples)"
 
 
 def set_str_attr(obj: h5py.Group, key: str, text: str) -> None:

@@ -23,6 +23,7 @@ from sa_arm.data.layout import (
     read_episode_attrs,
     read_file_attrs,
     read_masks,
+    row_problem,
 )
 from sa_arm.data.schema import DATA_GROUP, JSON_ATTRS, STEP_FIELDS
 from sa_arm.errors import UnknownNameError
@@ -322,8 +323,14 @@ class EpisodeFile:
         try:
             if field not in g:
                 raise EpisodeError([f"no dataset {field!r}"], path=self.path, episode=name)
-            a = g[field][()]
             n = int(g.attrs["num_samples"])
+            obj = g[field]
+            wrong = row_problem(field, obj, n) if isinstance(obj, h5py.Dataset) else None
+            if wrong:
+                raise EpisodeError([wrong], path=self.path, episode=name)
+            a = obj[()]
+        except EpisodeError:
+            raise  # already says what is wrong (a DataFileError is also a ValueError)
         except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise EpisodeError(
                 [f"dataset {field!r} unreadable (corrupt?): {exc}"], path=self.path, episode=name
