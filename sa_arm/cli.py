@@ -364,11 +364,14 @@ TRAINED_KIND = {"IntentTrainConfig": "intent", "MotionTrainConfig": "motion"}
 
 def _writes(name: str, field: str, cfg: Any) -> str | None:
     """What command ``name`` writes to output ``field`` (:func:`sa_arm.overwrite.check_overwrite`),
-    or None for an episode file (its writer refuses a file of another kind itself)."""
+    or None for an episode file (its writer refuses a file of another kind itself) or a
+    directory."""
     if field in TEXT_OUTPUTS:
         return "text"
     if name == "train" and type(cfg).__name__ in TRAINED_KIND:
         return "checkpoint:" + TRAINED_KIND[type(cfg).__name__]
+    if name == "expert" and field == "out":
+        return "expert"
     return None
 
 

@@ -21,6 +21,10 @@ ZIP_SIGNATURE = b"PK\x03\x04"
 
 TEXT = "text"
 """What a JSON, markdown or HTML output writes."""
+EXPERT = "expert"
+"""What ``sa-arm expert`` writes: an HDF5 expert dataset (root attribute ``format``)."""
+EXPERT_FORMAT = "sa_arm.expert"
+EXPERT_THERE = "an expert dataset (HDF5)"
 
 
 def sniff(path: Path) -> str | None:
@@ -53,11 +57,27 @@ def checkpoint_kind(path: Path) -> str | None:
     return ""
 
 
+def hdf5_kind(path: Path) -> str:
+    """What an HDF5 file holds: an expert dataset (root ``format``), episodes (a ``/data``
+    group), or something else."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            value = f.attrs.get("format")
+            episodes = "data" in f
+    except (OSError, RuntimeError, ValueError):
+        return "an unreadable HDF5 file"
+    if (value.decode() if isinstance(value, bytes) else value) == EXPERT_FORMAT:
+        return EXPERT_THERE
+    return "an episode file (HDF5)" if episodes else "an HDF5 file"
+
+
 def what_is_there(path: Path) -> str | None:
     """A description of the valuable file at ``path`` (None: nothing to lose there)."""
     kind = sniff(path)
     if kind == "hdf5":
-        return "an HDF5 file (episodes or an expert dataset?)"
+        return hdf5_kind(path)
     if kind == "zip":
         network = checkpoint_kind(path)
         if network:
@@ -72,12 +92,14 @@ def check_overwrite(path: str | os.PathLike[str], writes: str, flag: str = "") -
 
     Args:
         path: The output about to be written.
-        writes: :data:`TEXT`, or ``"checkpoint:<kind>"`` for a checkpoint of that network.
+        writes: :data:`TEXT`, :data:`EXPERT`, or ``"checkpoint:<kind>"`` for a checkpoint of
+            that network.
         flag: The command-line flag naming ``path`` (for the message), or "".
 
     Raises:
-        ValueError: ``path`` holds an HDF5 file, a checkpoint of another network, or another
-            tool's torch file; names the file, what it holds and what would replace it.
+        ValueError: ``path`` holds an HDF5 file (but an expert dataset replaced by one), a
+            checkpoint of another network, or another tool's torch file; names the file, what
+            it holds and what would replace it.
     """
     out = Path(path)
     if not out.is_file() or out.stat().st_size == 0:
@@ -90,6 +112,10 @@ def check_overwrite(path: str | os.PathLike[str], writes: str, flag: str = "") -
         if there == f"a checkpoint of the {network!r} network":
             return  # retraining the same network replaces it, as intended
         new = f"a checkpoint of the {network!r} network"
+    elif writes == EXPERT:
+        if there == EXPERT_THERE:
+            return  # regenerating the dataset replaces it, as intended
+        new = "an expert dataset"
     else:
         new = "a text output"
     name = f"{flag} {out}" if flag else str(out)

@@ -38,6 +38,8 @@ def _checkpoint(path: Path, kind: str) -> Path:
         (["train", "intent", "--epochs", "1", "--out"], "--out", "motion", "'motion' network"),
         (["train", "motion", "--epochs", "1", "--out"], "--out", "intent", "'intent' network"),
         (["train", "intent", "--epochs", "1", "--out"], "--out", "hdf5", "an HDF5 file"),
+        (["expert", "--trajectories", "1", "--out"], "--out", "hdf5", "an HDF5 file"),
+        (["expert", "--trajectories", "1", "--out"], "--out", "motion", "'motion' network"),
     ],
 )
 def test_cli_refuses_before_any_work_and_keeps_the_file(
@@ -77,3 +79,22 @@ def test_the_same_network_and_files_with_nothing_to_lose_are_replaced(tmp_path: 
     for path in (same, empty, junk):
         save_checkpoint(path, "intent", {"n": 2}, {"w": torch.full((3,), 2.0)})
         assert load_checkpoint(path, "intent").state_dict["w"].tolist() == [2.0, 2.0, 2.0]
+
+
+def test_expert_regenerates_its_own_dataset_but_not_an_episode_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sa_arm.data import write_episodes
+
+    expert = tmp_path / "expert.h5"
+    argv = ["expert", "--trajectories", "1", "--backend", "serial", "--no-progress", "--out"]
+    assert main([*argv, str(expert)]) == 0
+    assert main([*argv, str(expert), "--seed", "2"]) == 0  # the same kind: replaced
+    with h5py.File(expert, "r") as f:
+        assert f.attrs["format"] == "sa_arm.expert"
+    episodes = tmp_path / "episodes.h5"
+    write_episodes(episodes, [], {"world": "planar"})
+    before = _md5(episodes)
+    assert main([*argv, str(episodes)]) == 2
+    assert f"--out {episodes}: holds an episode file (HDF5)" in capsys.readouterr().err
+    assert _md5(episodes) == before
