@@ -22,6 +22,15 @@ from pathlib import Path
 from typing import Any
 
 
+def resolve_link(path: Path) -> Path:
+    """The file that ``path`` names: a symbolic link followed to its end, else ``path``.
+
+    Replacing a link by renaming a new file onto it would turn the link into a plain file and
+    leave the file it pointed to stale; the new file is put where the link points instead.
+    """
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+
+
 def temp_path(path: Path) -> Path:
     """A fresh temporary path in the same directory as ``path`` (same file system)."""
     return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
@@ -87,8 +96,10 @@ def replacing(path: Path, *, fsync: bool = True, copy: bool = True) -> Iterator[
 
     On an exception inside the block the temporary file is removed and the target untouched.
     Temporary files of ``path`` left by killed writers are removed first
-    (:func:`remove_temps`).
+    (:func:`remove_temps`). A symbolic link ``path`` stays a link: the file it points to is
+    replaced (:func:`resolve_link`).
     """
+    path = resolve_link(Path(path))
     remove_temps(path)
     tmp = temp_path(path)
     try:
@@ -141,8 +152,10 @@ def replacing_named(path: Path, *, fsync: bool = True) -> Iterator[Path]:
     its zip archive after the file, so a checkpoint saved through a unique temporary name would
     differ byte for byte (and in :func:`~sa_arm.policy.checkpoint.file_hash`) from one run to
     the next. Here the archive is always named after the target, and the bytes depend only on
-    the contents.
+    the contents. A symbolic link ``path`` stays a link (:func:`resolve_link`); the archive is
+    named after the file it points to.
     """
+    path = resolve_link(Path(path))
     remove_temps(path)
     box = temp_path(path)
     box.mkdir()

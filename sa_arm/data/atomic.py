@@ -15,7 +15,7 @@ import contextlib
 import os
 from pathlib import Path
 
-from sa_arm.atomic import fsync_path, remove_temps, replacing, temp_path
+from sa_arm.atomic import fsync_path, remove_temps, replacing, resolve_link, temp_path
 from sa_arm.data.errors import WriterBusyError, file_error
 
 __all__ = ["WriterLock", "fsync_path", "remove_stale_temps", "replacing", "temp_path"]
@@ -31,7 +31,7 @@ def remove_stale_temps(path: Path) -> list[Path]:
 
     Only call this while holding the :class:`WriterLock` of ``path``.
     """
-    return remove_temps(path, dead_only=False)
+    return remove_temps(resolve_link(path), dead_only=False)
 
 
 class WriterLock:
@@ -46,6 +46,7 @@ class WriterLock:
     """
 
     def __init__(self, path: Path) -> None:
+        path = resolve_link(path)  # a link and its file are one file: one lock
         self.path = path.with_name(f".{path.name}.lock")
         self._fd: int | None = None
 
