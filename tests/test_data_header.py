@@ -50,3 +50,15 @@ def test_replay_exits_2_naming_the_file(
     err = capsys.readouterr().err
     assert f"{declared_huge}: episode demo_1: field 'a_u': {HUGE} rows" in err
     assert not html.exists()
+
+
+def test_an_episode_that_is_not_a_group_is_named_once(tmp_path: Path) -> None:
+    path = tmp_path / "episodes.h5"
+    write_episodes(path, [make_episode(0, STEPS)], {"world": "planar"})
+    with h5py.File(path, "r+") as f:  # as another tool might lay it out
+        f["data/demo_1"] = [1.0, 2.0]
+    with EpisodeFile(path) as f:
+        for read in (lambda: f.attr_values("mode"), lambda: f.episode_attrs(1)):
+            with pytest.raises(EpisodeError) as info:
+                read()
+            assert str(info.value) == f"{path}: episode demo_1: not a group"

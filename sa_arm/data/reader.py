@@ -164,8 +164,9 @@ class EpisodeFile:
                 missing ``scene``, a ``scene`` that is not a JSON object, ...).
         """
         name = self.name_of(name_or_index)
+        group = self._group(name)  # names a missing or non-group episode itself
         try:
-            attrs = read_episode_attrs(self._group(name))
+            attrs = read_episode_attrs(group)
             for k in JSON_ATTRS:
                 if k in attrs:
                     attrs[k] = json.loads(attrs[k])
@@ -187,8 +188,9 @@ class EpisodeFile:
         """
         out = []
         for name in self.names:
+            group = self._group(name)  # names a missing or non-group episode itself
             try:
-                attrs = self._group(name).attrs
+                attrs = group.attrs
                 out.append(py_attr(attrs[key]) if key in attrs else None)
             except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
                 raise EpisodeError(
