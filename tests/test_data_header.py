@@ -62,3 +62,20 @@ def test_an_episode_that_is_not_a_group_is_named_once(tmp_path: Path) -> None:
             with pytest.raises(EpisodeError) as info:
                 read()
             assert str(info.value) == f"{path}: episode demo_1: not a group"
+
+
+def test_a_mask_declaring_more_names_than_episodes_is_refused_unread(tmp_path: Path) -> None:
+    from sa_arm.errors import DataFileError
+
+    path = tmp_path / "episodes.h5"
+    episodes = [make_episode(0, STEPS), make_episode(1, STEPS)]
+    write_episodes(path, episodes, {"world": "planar"}, masks={"T01": ["demo_0"]})
+    with h5py.File(path, "r+") as f:  # as a corrupted header would declare it
+        dtype = f["mask/T01"].dtype
+        del f["mask/T01"]
+        f["mask"].create_dataset("T01", shape=(HUGE,), dtype=dtype, chunks=(1000,))
+    with pytest.raises(DataFileError) as info:
+        EpisodeFile(path)
+    assert str(info.value) == (
+        f"{path}: /mask/T01 declares {HUGE} names, the file has 2 episodes (corrupt?)"
+    )

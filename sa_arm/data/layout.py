@@ -27,6 +27,7 @@ from sa_arm.data.schema import (
     REQUIRED_FIELDS,
     episode_index,
 )
+from sa_arm.errors import DataFileError
 
 LIBVER: tuple[str, str] = ("v110", "v112")
 """HDF5 format bounds: v1.10 objects (metadata checksums), readable by HDF5 >= 1.10."""
@@ -264,15 +265,29 @@ def write_masks(f: h5py.File, masks: Mapping[str, Iterable[str]]) -> None:
         g.create_dataset(split, data=a, chunks=a.shape if a.size else None, fletcher32=a.size > 0)
 
 
-def read_masks(f: h5py.File, path: PathLike) -> dict[str, list[str]]:
-    """``/mask/<split>`` -> episode names; {} if the file has no masks."""
+def read_masks(f: h5py.File, path: PathLike, limit: int | None = None) -> dict[str, list[str]]:
+    """``/mask/<split>`` -> episode names; {} if the file has no masks.
+
+    Args:
+        limit: Most names a split may declare (the file's episodes); a larger declared size
+            (a corrupt header) is refused before it is read.
+    """
     out: dict[str, list[str]] = {}
     try:
         if MASK_GROUP not in f:
             return {}
         g = f[MASK_GROUP]  # not f.get(): h5py's get() maps a corrupt header to "absent"
         for split in g:
+            size = g[split].size
+            if limit is not None and size > limit:
+                raise file_error(
+                    path,
+                    f"/{MASK_GROUP}/{split} declares {size} names, the file has {limit} "
+                    "episodes (corrupt?)",
+                )
             out[split] = [py_attr(n) for n in np.atleast_1d(g[split][()])]
+    except DataFileError:
+        raise
     except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
         raise file_error(path, f"/{MASK_GROUP} unreadable: {exc}") from None
     return out

@@ -58,7 +58,7 @@ class EpisodeFile:
             self._file_attrs = read_file_attrs(self._f, self.path)
             self._data = self._f[DATA_GROUP]
             self.names: list[str] = episode_names(self._data)
-            self._masks = read_masks(self._f, self.path)
+            self._masks = read_masks(self._f, self.path, limit=len(self.names))
         except BaseException:
             self._f.close()
             raise
