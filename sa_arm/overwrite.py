@@ -3,7 +3,9 @@ never overwritten by an output of something else (a JSON table, another network)
 
 The kind is told from the file's first bytes (HDF5 and zip signatures), and for a zip archive
 from the ``kind`` a sa_arm checkpoint records (read with ``weights_only=True``, never
-unpickled). An empty or unreadable file holds nothing to lose and may be replaced.
+unpickled). An empty file, a zip archive that does not read as tensors (a truncated
+checkpoint) and a file of no known kind (text) hold nothing to lose here and may be replaced;
+an HDF5 file is kept even when it does not open (a damaged episode file may be recoverable).
 """
 
 from __future__ import annotations
