@@ -27,6 +27,7 @@ from sa_arm.data.schema import (
     REQUIRED_FIELDS,
     episode_index,
 )
+from sa_arm.errors import DataFileError
 
 LIBVER: tuple[str, str] = ("v110", "v112")
 """HDF5 format bounds: v1.10 objects (metadata checksums), readable by HDF5 >= 1.10."""
@@ -170,11 +171,17 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
     except (OSError, RuntimeError, KeyError, ValueError) as exc:
         problems.append(f"member list unreadable (corrupt?): {exc}")
         members = []
+    n = attrs.get("num_samples")
     for k in members:
         try:
             obj = group[k]
             if not isinstance(obj, h5py.Dataset):
                 problems.append(f"{k!r} is not a dataset")
+                continue
+            wrong = row_problem(k, obj, n)
+            if wrong:
+                problems.append(wrong)
+                unreadable.add(k)
                 continue
             steps[k] = obj[()]
         except (OSError, RuntimeError, KeyError, ValueError) as exc:
@@ -191,6 +198,21 @@ def read_episode(group: h5py.Group, path: PathLike) -> Episode:
         raise EpisodeError(problems, path=path, episode=name)
     ep.attrs.pop("num_samples", None)
     return ep
+
+
+def row_problem(name: str, obj: h5py.Dataset, n: Any) -> str | None:
+    """What is wrong with the row count the header of dataset ``name`` declares, against the
+    episode's ``num_samples`` ``n`` (None if it matches, or ``n`` is not an int), checked
+    before the data is read: a corrupt header may declare petabytes.
+    """
+    if type(n) is not int:
+        return None  # a missing or malformed num_samples is named by the attribute checks
+    rows = obj.shape[0] if obj.shape else None
+    if rows == n:
+        return None
+    if rows is None:
+        return f"field {name!r}: scalar, expected one row per step"
+    return f"field {name!r}: {rows} rows, expected {n} (num_samples)"
 
 
 def set_str_attr(obj: h5py.Group, key: str, text: str) -> None:
@@ -243,15 +265,29 @@ def write_masks(f: h5py.File, masks: Mapping[str, Iterable[str]]) -> None:
         g.create_dataset(split, data=a, chunks=a.shape if a.size else None, fletcher32=a.size > 0)
 
 
-def read_masks(f: h5py.File, path: PathLike) -> dict[str, list[str]]:
-    """``/mask/<split>`` -> episode names; {} if the file has no masks."""
+def read_masks(f: h5py.File, path: PathLike, limit: int | None = None) -> dict[str, list[str]]:
+    """``/mask/<split>`` -> episode names; {} if the file has no masks.
+
+    Args:
+        limit: Most names a split may declare (the file's episodes); a larger declared size
+            (a corrupt header) is refused before it is read.
+    """
     out: dict[str, list[str]] = {}
     try:
         if MASK_GROUP not in f:
             return {}
         g = f[MASK_GROUP]  # not f.get(): h5py's get() maps a corrupt header to "absent"
         for split in g:
+            size = g[split].size
+            if limit is not None and size > limit:
+                raise file_error(
+                    path,
+                    f"/{MASK_GROUP}/{split} declares {size} names, the file has {limit} "
+                    "episodes (corrupt?)",
+                )
             out[split] = [py_attr(n) for n in np.atleast_1d(g[split][()])]
+    except DataFileError:
+        raise
     except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
         raise file_error(path, f"/{MASK_GROUP} unreadable: {exc}") from None
     return out

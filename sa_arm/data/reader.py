@@ -23,6 +23,7 @@ from sa_arm.data.layout import (
     read_episode_attrs,
     read_file_attrs,
     read_masks,
+    row_problem,
 )
 from sa_arm.data.schema import DATA_GROUP, JSON_ATTRS, STEP_FIELDS
 from sa_arm.errors import UnknownNameError
@@ -57,7 +58,7 @@ class EpisodeFile:
             self._file_attrs = read_file_attrs(self._f, self.path)
             self._data = self._f[DATA_GROUP]
             self.names: list[str] = episode_names(self._data)
-            self._masks = read_masks(self._f, self.path)
+            self._masks = read_masks(self._f, self.path, limit=len(self.names))
         except BaseException:
             self._f.close()
             raise
@@ -163,8 +164,9 @@ class EpisodeFile:
                 missing ``scene``, a ``scene`` that is not a JSON object, ...).
         """
         name = self.name_of(name_or_index)
+        group = self._group(name)  # names a missing or non-group episode itself
         try:
-            attrs = read_episode_attrs(self._group(name))
+            attrs = read_episode_attrs(group)
             for k in JSON_ATTRS:
                 if k in attrs:
                     attrs[k] = json.loads(attrs[k])
@@ -186,8 +188,9 @@ class EpisodeFile:
         """
         out = []
         for name in self.names:
+            group = self._group(name)  # names a missing or non-group episode itself
             try:
-                attrs = self._group(name).attrs
+                attrs = group.attrs
                 out.append(py_attr(attrs[key]) if key in attrs else None)
             except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
                 raise EpisodeError(
@@ -322,8 +325,14 @@ class EpisodeFile:
         try:
             if field not in g:
                 raise EpisodeError([f"no dataset {field!r}"], path=self.path, episode=name)
-            a = g[field][()]
             n = int(g.attrs["num_samples"])
+            obj = g[field]
+            wrong = row_problem(field, obj, n) if isinstance(obj, h5py.Dataset) else None
+            if wrong:
+                raise EpisodeError([wrong], path=self.path, episode=name)
+            a = obj[()]
+        except EpisodeError:
+            raise  # already says what is wrong (a DataFileError is also a ValueError)
         except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise EpisodeError(
                 [f"dataset {field!r} unreadable (corrupt?): {exc}"], path=self.path, episode=name
