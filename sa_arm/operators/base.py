@@ -227,7 +227,7 @@ def read_only(view: PlanarView) -> PlanarView:
     return PlanarView(**fields)
 
 
-def _two_numbers(velocity: object, grasp: object) -> bool:
+def _two_numbers(velocity: Any, grasp: Any) -> bool:
     """Whether a returned pair is two numbers (a bare ``[vx, vy]``), not a velocity and a
     press (a bool)."""
     try:
