@@ -58,13 +58,22 @@ fell from seconds to tens of milliseconds. Importing runs no BLAS or OpenMP work
 after it is safe; each worker still limits its own threads in :func:`_init_worker`."""
 
 
-def _init_worker() -> None:
+def _init_worker(pool_pid: int | None = None) -> None:
     """One BLAS / OpenMP / torch thread per worker: the pool supplies the parallelism.
 
     numpy is already imported when a forkserver or Ray worker gets here, so environment
     variables no longer reach its OpenBLAS (measured: 2 threads per worker on a 2-core machine,
     i.e. 4 threads on 2 cores); ``threadpoolctl`` limits the loaded libraries themselves.
+
+    Args:
+        pool_pid: The process that made the pool (a process pool's worker): the worker exits
+            once it is gone (:func:`sa_arm.lifeline.exit_with`), so a killed run leaves no
+            worker, forkserver or resource tracker behind. None for a Ray worker.
     """
+    if pool_pid is not None:
+        from sa_arm.lifeline import exit_with
+
+        exit_with(pool_pid)
     for name in WORKER_THREADS_ENV:
         os.environ[name] = "1"
     from threadpoolctl import threadpool_limits
@@ -159,7 +168,9 @@ def imap_jobs(
                 ctx = server
             else:  # pragma: no cover - Windows
                 ctx = mp.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as pool:
+            with ProcessPoolExecutor(
+                workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
+            ) as pool:
                 try:
                     for result in pool.map(fn, jobs):
                         yield result
