@@ -16,7 +16,7 @@ import json
 import math
 import os
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +34,7 @@ from sa_arm.constants import (
 )
 from sa_arm.errors import SceneError, UnknownNameError
 from sa_arm.geometry import OBSTACLE_FEATURES, scene_sdf
+from sa_arm.scene_checks import check_family_name, check_obstacle, check_seed
 
 SCENE_FORMAT_VERSION = 1
 
@@ -87,6 +88,25 @@ class Box:
 Obstacle = Disc | Box
 
 
+def checked_obstacles(
+    obstacles: Iterable[object], workspace: tuple[float, float] = WORKSPACE_SIZE
+) -> tuple[Obstacle, ...]:
+    """``obstacles`` as discs and boxes of float centres and sizes [m], or a SceneError naming
+    ``obstacles[i]`` and the field (:func:`sa_arm.scene_checks.check_obstacle`: a finite
+    centre inside ``workspace`` (W, H) [m], finite sizes > 0 m)."""
+    out: list[Obstacle] = []
+    for i, obs in enumerate(obstacles):
+        if isinstance(obs, Disc):
+            center, (radius,) = check_obstacle(i, obs.center, obs.radius, 1, workspace)
+            out.append(Disc(center, radius))
+        elif isinstance(obs, Box):
+            center, (hx, hy) = check_obstacle(i, obs.center, obs.half_extents, 2, workspace)
+            out.append(Box(center, (hx, hy)))
+        else:
+            raise SceneError(f"obstacles[{i}]: expected a Disc or a Box, got {type(obs).__name__}")
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class Scene:
     """One pick-and-place scene.
@@ -102,6 +122,13 @@ class Scene:
         family: The family the scene was sampled from (``open`` or ``obstacles``).
         place_radius: Radius of the place location [m].
         seed: The seed it was sampled with, if any.
+
+    Raises:
+        SceneError: a field no world can run, naming it: points outside the workspace or not
+            finite, sides or place radius out of range, a target that is not an object index,
+            an obstacle with a centre outside the workspace or a size <= 0 m or not finite, a
+            family not in :data:`SCENE_FAMILIES`, a seed that is not an integer >= 0
+            (:mod:`sa_arm.scene_checks`).
     """
 
     objects: np.ndarray
@@ -159,6 +186,9 @@ class Scene:
         for name, p in (("objects", objects), ("place", self.place), ("start", self.start)):
             if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(p > np.array(self.workspace)):
                 raise SceneError(f"{name}: outside the workspace {self.workspace} m: {p.tolist()}")
+        object.__setattr__(self, "obstacles", checked_obstacles(self.obstacles, self.workspace))
+        object.__setattr__(self, "family", check_family_name(self.family, SCENE_FAMILIES))
+        object.__setattr__(self, "seed", check_seed(self.seed))
 
     # --- derived views ------------------------------------------------------------------
     @property

@@ -3,6 +3,7 @@ asks for a reset before it has a scene."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -17,16 +18,31 @@ def _with(scene: Scene, **fields: object) -> Scene:
     return Scene(**{**scene.__dict__, **fields})
 
 
+def _unchecked(scene: Scene, **fields: object) -> Scene:
+    """A copy of ``scene`` with ``fields`` set past the Scene's own checks (which refuse them
+    when a Scene is built), as an unpickled or mutated scene can hold them."""
+    out = copy.copy(scene)
+    for name, value in fields.items():
+        object.__setattr__(out, name, value)
+    return out
+
+
 BASE = sample_scene("open", 1)
 BAD_SCENES = {
-    "nan_centre": (_with(BASE, obstacles=(Disc((math.nan, 0.2), 0.03),)), r"obstacles\[0\]"),
-    "negative_radius": (_with(BASE, obstacles=(Disc((0.2, 0.2), -0.03),)), r"obstacles\[0\]"),
+    "nan_centre": (_unchecked(BASE, obstacles=(Disc((math.nan, 0.2), 0.03),)), r"obstacles\[0\]"),
+    "negative_radius": (
+        _unchecked(BASE, obstacles=(Disc((0.2, 0.2), -0.03),)),
+        r"obstacles\[0\]",
+    ),
     "zero_box": (
-        _with(BASE, obstacles=(Disc((0.1, 0.2), 0.02), Box((0.3, 0.2), (0.0, 0.02)))),
+        _unchecked(BASE, obstacles=(Disc((0.1, 0.2), 0.02), Box((0.3, 0.2), (0.0, 0.02)))),
         r"obstacles\[1\]",
     ),
-    "one_half_extent": (_with(BASE, obstacles=(Box((0.3, 0.2), (0.02,)),)), r"obstacles\[0\]"),
-    "text_centre": (_with(BASE, obstacles=(Disc(("a", 0.2), 0.03),)), r"obstacles\[0\]"),
+    "one_half_extent": (
+        _unchecked(BASE, obstacles=(Box((0.3, 0.2), (0.02,)),)),
+        r"obstacles\[0\]",
+    ),
+    "text_centre": (_unchecked(BASE, obstacles=(Disc(("a", 0.2), 0.03),)), r"obstacles\[0\]"),
     "massless_block": (_with(BASE, object_sides=np.array([1e-6, 0.03, 0.03, 0.03])), "block_0"),
 }
 

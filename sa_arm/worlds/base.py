@@ -29,13 +29,19 @@ def check_max_steps(max_steps: int) -> int:
 
 
 def check_scene(scene: object) -> Scene:
-    """``scene`` if it is a :class:`~sa_arm.scene.Scene`, else a TypeError naming its type
-    (a family name or a scene's dict: sample or load it first)."""
+    """``scene`` if it is a :class:`~sa_arm.scene.Scene` whose fields pass the Scene's own
+    checks, else a TypeError naming its type (a family name or a scene's dict: sample or load
+    it first) or the :class:`~sa_arm.errors.SceneError` naming the field.
+
+    The fields are checked again (a Scene built anew from them, then dropped) because a scene
+    can skip ``__init__``: every scene a pool worker runs is unpickled, and a copy or
+    ``object.__setattr__`` can change a frozen one. Both worlds refuse the same scenes."""
     if not isinstance(scene, Scene):
         raise TypeError(
             f"scene: expected a sa_arm.scene.Scene, got {type(scene).__name__} {scene!r:.60} "
             "(sample_scene(family, seed) or Scene.from_dict(d) makes one)"
         )
+    Scene(**scene.__dict__)
     return scene
 
 

@@ -1,13 +1,12 @@
 """A scene's two MuJoCo models (physics and IK), built or refused as a whole.
 
-:class:`~sa_arm.scene.Scene` checks the points of a scene (objects, place, start) against the
-planar workspace, but not the obstacles built directly as :class:`~sa_arm.scene.Disc` /
-:class:`~sa_arm.scene.Box` (only :meth:`~sa_arm.scene.Scene.from_dict` checks theirs). On the
-table an obstacle with a non-finite centre became a column at NaN (MuJoCo only printed a
-warning), one with a size <= 0 a bare MuJoCo ``ValueError`` from deep in the model compiler.
-:func:`build_scene_models` refuses both with a :class:`~sa_arm.errors.SceneError` naming the
-obstacle, and turns any other compile error (e.g. a block too small to have a mass) into one
-naming the scene, before anything of the world is changed.
+:class:`~sa_arm.scene.Scene` checks its fields when built (:mod:`sa_arm.scene_checks`), but a
+scene can skip ``__init__`` (unpickled, copied). On the table an obstacle with a non-finite
+centre became a column at NaN (MuJoCo only printed a warning), one with a size <= 0 a bare
+MuJoCo ``ValueError`` from deep in the model compiler. :func:`build_scene_models` refuses both
+with a :class:`~sa_arm.errors.SceneError` naming the obstacle (the Scene's own obstacle check),
+and turns any other compile error (e.g. a block too small to have a mass) into one naming the
+scene, before anything of the world is changed.
 
 It also refuses a layout no table can hold, which the planar world (points) accepts: a block
 overlapping another block or an obstacle, or the closed paddles at the start inside an obstacle
@@ -20,14 +19,13 @@ per family has either (the sampler keeps objects 7.5 cm apart and 4 cm from obst
 from __future__ import annotations
 
 import itertools
-import math
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from sa_arm.errors import SceneError
-from sa_arm.scene import Box, Disc, Scene
+from sa_arm.scene import Scene, checked_obstacles
 from sa_arm.worlds.arm.footprint import hand_footprint, rectangle_clear
 from sa_arm.worlds.arm.scene_mjcf import ik_mjcf, physics_mjcf
 
@@ -40,28 +38,15 @@ class SceneModels(NamedTuple):
 
 
 def check_obstacles(scene: Scene) -> None:
-    """Refuse an obstacle whose centre [m] is not finite or whose size [m] is not a finite
-    positive number (disc radius, box half extents).
+    """Refuse an obstacle that is not a Disc or a Box, whose centre [m] is not finite or
+    outside the workspace, or whose size [m] is not a finite positive number (disc radius, box
+    half extents): :func:`sa_arm.scene.checked_obstacles`, the check a Scene runs when built
+    and the planar world at reset.
 
     Raises:
         SceneError: naming ``obstacles[i]`` and the bad value.
     """
-    for i, obs in enumerate(scene.obstacles):
-        if not isinstance(obs, Disc | Box):
-            raise SceneError(f"obstacles[{i}]: expected a Disc or a Box, got {type(obs).__name__}")
-        what = "radius" if isinstance(obs, Disc) else "half_extents"
-        try:
-            centre = tuple(float(c) for c in obs.center)
-            raw = (obs.radius,) if isinstance(obs, Disc) else tuple(obs.half_extents)
-            sizes = tuple(float(h) for h in raw)
-        except (TypeError, ValueError) as exc:
-            raise SceneError(f"obstacles[{i}]: not numeric ({exc})") from None
-        if len(centre) != 2 or not all(math.isfinite(c) for c in centre):
-            raise SceneError(f"obstacles[{i}].center: expected two finite numbers, got {centre}")
-        if len(sizes) != (1 if isinstance(obs, Disc) else 2) or not all(
-            math.isfinite(s) and s > 0.0 for s in sizes
-        ):
-            raise SceneError(f"obstacles[{i}].{what}: expected finite sizes > 0 m, got {sizes}")
+    checked_obstacles(scene.obstacles, scene.workspace)
 
 
 def check_layout(scene: Scene) -> None:
