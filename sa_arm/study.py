@@ -34,6 +34,7 @@ from sa_arm.rollout import (
     run_rollouts,
 )
 from sa_arm.scene import Scene, check_family, evaluation_scenes, sample_scenes
+from sa_arm.scene_preflight import preflight_scenes
 
 COLLECT_SCENE_SEED = 1
 RESUME_CHECK_EPISODES = 8
@@ -430,6 +431,8 @@ def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     participants_of(cfg.participants)  # validates the split or participant name
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles, cfg.world)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
+    if cfg.scene_set is not None:  # the shipped sets pass (tests/test_scene_preflight.py)
+        preflight_scenes(scenes, (cfg.world,), cfg.scene_set)
     preflight_modes(modes, mode_config(cfg), cfg.participants)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode's jobs in one pool, as transfer does: one worker start-up, and no worker idle

@@ -33,6 +33,7 @@ from sa_arm.operators.population import participants
 from sa_arm.parallel import imap_jobs
 from sa_arm.rollout import OperatorSpec, make_jobs, run_job
 from sa_arm.scene import check_family, evaluation_scenes
+from sa_arm.scene_preflight import preflight_scenes
 from sa_arm.study import arm_options, episode_specs, mode_config
 
 
@@ -172,6 +173,8 @@ def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
     participants(cfg.participants)
     options = arm_options(cfg.arm_jerk, cfg.arm_grown_obstacles)
     scenes = evaluation_scenes(cfg.scenes, cfg.scene_set)
+    if cfg.scene_set is not None:  # the shipped sets pass (tests/test_scene_preflight.py)
+        preflight_scenes(scenes, ("planar", "arm"), cfg.scene_set)
     preflight_modes(modes, mode_config(cfg), cfg.participants)
     specs = episode_specs(scenes, cfg.episodes, cfg.seed, cfg.participants)
     # Every mode and world in one pool: one worker start-up, and no idle worker at the end of
