@@ -13,10 +13,10 @@ confidence and margin 1 there (full assistance); the learned arbiter sees the ca
 
 :class:`SharedAssistance` is the live, stateful numpy form used by rollouts (an
 :class:`~sa_arm.policy.base.Assistance`). If a network outputs NaN or inf in a row, that row
-falls back to direct control (alpha = 0, the person keeps authority); it is logged and recorded
-in ``AssistOutput.fallback``. :class:`SharedPolicy` is the same graph as one differentiable
-``torch.nn.Module`` over batched sequences (B, T), used to train the arbiter through the blend
-(the action-space loss).
+falls back to direct control (alpha = 0, the person keeps authority); it is recorded in
+``AssistOutput.fallback`` on every such step and logged once per episode, at its first such
+step. :class:`SharedPolicy` is the same graph as one differentiable ``torch.nn.Module`` over
+batched sequences (B, T), used to train the arbiter through the blend (the action-space loss).
 """
 
 from __future__ import annotations
@@ -84,6 +84,10 @@ class SharedAssistance:
         self.return_heatmap = False
         """Also return the intent heatmap in each step's output (a viewer sets it; it costs
         the decoder's map on every step)."""
+        self._fell_back = np.zeros(0, dtype=bool)
+        """Rows (episodes) that have fallen back since :meth:`reset` (logged once each)."""
+        self._t = 0
+        """Steps taken since :meth:`reset` [steps]."""
 
     def reset(self, obs: PlanarObservation, targets: np.ndarray | None = None) -> None:
         n = len(obs.position)
@@ -92,6 +96,8 @@ class SharedAssistance:
             self.rescue.reset(n)
         if self.learned is not None:
             self.learned.reset()
+        self._fell_back = np.zeros(n, dtype=bool)
+        self._t = 0
 
     def step(self, obs: PlanarObservation, a_u: np.ndarray) -> AssistOutput:
         # the heatmap only when asked: an intent predictor of the two-argument protocol
@@ -126,11 +132,12 @@ class SharedAssistance:
         bad |= ~np.isfinite(alpha)
         alpha = np.minimum(np.maximum(alpha, 0.0), 1.0)  # np.clip, at a third of its cost
         if bad.any():
-            log.warning("shared policy: non-finite output in %d rows; direct control", bad.sum())
+            self._log_fallback(bad, self._t)
             alpha = np.where(bad, 0.0, alpha)
             a_s = np.where(bad[:, None], a_u, self.blend(a_u, a_r, alpha))
         else:
             a_s = self.blend(a_u, a_r, alpha)
+        self._t += 1
         return AssistOutput(
             a_s=a_s,
             alpha=alpha,
@@ -141,6 +148,23 @@ class SharedAssistance:
             rescue=None if self.rescue is None else self.rescue.active.copy(),
             heatmap=getattr(it, "heatmap", None) if self.return_heatmap else None,
         )
+
+    def _log_fallback(self, bad: np.ndarray, step: int) -> None:
+        """Warn once per episode: for the rows of ``bad`` (N,) [bool] not fallen back before,
+        at ``step`` (0-based since :meth:`reset`: the row of the episode file) [steps]."""
+        if len(self._fell_back) != len(bad):  # stepped without reset(): rows of this batch
+            self._fell_back = np.zeros(len(bad), dtype=bool)
+        new = bad & ~self._fell_back
+        self._fell_back |= bad
+        if new.any():
+            rows = np.flatnonzero(new)
+            log.warning(
+                "shared policy: a network gave NaN or inf at step %d in %d episode(s) (rows "
+                "%s); direct control (alpha = 0) on every such step, recorded as fallback",
+                step,
+                len(rows),
+                rows[:10].tolist(),
+            )
 
 
 class SharedPolicy(nn.Module):
