@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from sa_arm.constants import WORKSPACE_SIZE
+from sa_arm.constants import INTENT_GRID, WORKSPACE_SIZE
 from sa_arm.data import content_hash
 from sa_arm.errors import CheckpointError, DataFileError
 from sa_arm.policy.checkpoint import check_trained
@@ -82,7 +82,8 @@ class IntentTrainConfig:
             ("": a fresh initialisation).
         out: Output checkpoint.
         name: Model name stored in the checkpoint (reported by ``evaluate-intent``).
-        net: Architecture.
+        net: Architecture; its grid and workspace must be the scenes' (28 cells over
+            0.4 m x 0.4 m): every consumer refuses an intent checkpoint of another one.
         epochs: Passes over the training episodes [-].
         batch_size: Episodes per step [-].
         lr: Peak Adam learning rate (cosine decay to 2 % of it) [-].
@@ -323,6 +324,29 @@ def split_participants(s: IntentSequences, n_val: int, seed: int) -> tuple[np.nd
     return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
 
+def check_net_grid(net: IntentNetConfig) -> None:
+    """Refuse a heatmap grid or workspace other than the scenes', before any training.
+
+    Loading refuses such an intent checkpoint (:func:`sa_arm.policy.intent.check_grid`), so
+    training one would spend the whole run on a file nothing can use.
+
+    Raises:
+        ValueError: naming the flag, its value and the scenes' grid [cells] or workspace [m].
+    """
+    if net.grid != INTENT_GRID:
+        raise ValueError(
+            f"--net.grid {net.grid}: the scenes' intent heatmap is {INTENT_GRID} x "
+            f"{INTENT_GRID} cells, and an intent checkpoint of another grid is refused by every "
+            "command that loads one; nothing trained"
+        )
+    if not np.allclose(np.asarray(net.workspace, dtype=float), WORKSPACE_SIZE):
+        raise ValueError(
+            f"--net.workspace {' '.join(map(str, net.workspace))}: the scenes' workspace is "
+            f"{WORKSPACE_SIZE[0]} x {WORKSPACE_SIZE[1]} m, and an intent checkpoint covering "
+            "another one is refused by every command that loads one; nothing trained"
+        )
+
+
 def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     """Train an :class:`IntentNet` on ``cfg.data`` and write the checkpoint ``cfg.out``.
 
@@ -331,6 +355,7 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     """
     from tqdm.auto import tqdm
 
+    check_net_grid(cfg.net)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -430,4 +455,10 @@ def train_intent(cfg: IntentTrainConfig) -> dict[str, Any]:
     }
 
 
-__all__ = ["IntentNetConfig", "IntentTrainConfig", "evaluate_sequences", "train_intent"]
+__all__ = [
+    "IntentNetConfig",
+    "IntentTrainConfig",
+    "check_net_grid",
+    "evaluate_sequences",
+    "train_intent",
+]
