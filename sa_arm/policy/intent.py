@@ -239,6 +239,26 @@ def check_features(x: Any) -> None:
         raise InvalidCommandError("intent features: contain NaN or inf")
 
 
+def check_goals(goals: torch.Tensor, lead: tuple[int, ...]) -> None:
+    """Refuse decoder goals (..., 5, 2) [m] of another shape than the steps ``lead`` they
+    belong to (broadcasting allowed), or with NaN / inf (their rasters would make the heatmap
+    NaN).
+
+    Raises:
+        InvalidCommandError: naming the shapes, or the NaN / inf.
+    """
+    shape = tuple(goals.shape)
+    want = f"(..., {N_CANDIDATES}, 2) for steps {lead} (the 4 objects and the place location [m])"
+    if shape[-2:] != (N_CANDIDATES, 2):
+        raise InvalidCommandError(f"goals: expected shape {want}, got {shape}")
+    try:
+        torch.broadcast_shapes(shape[:-2], lead)
+    except RuntimeError:
+        raise InvalidCommandError(f"goals: expected shape {want}, got {shape}") from None
+    if not bool(torch.isfinite(goals).all()):
+        raise InvalidCommandError("goals: contain NaN or inf")
+
+
 def intent_features(
     position: Any,
     velocity: Any,
@@ -410,6 +430,7 @@ class IntentNet(nn.Module):
         if self.beta is not None:
             if goals is None:
                 raise InvalidCommandError("goals: the scene_skip decoder needs (..., 5, 2) goals")
+            check_goals(goals, tuple(lead))
             ex, ey = self.raster(goals)
             beta = self.beta(hidden)
             if self.object_out is not None:
@@ -559,6 +580,7 @@ __all__ = [
     "axis_masks",
     "cell_centres",
     "check_features",
+    "check_goals",
     "check_grid",
     "goal_and_confidence",
     "intent_features",
