@@ -292,6 +292,17 @@ def intent_features(
         raise InvalidCommandError(
             f"objects: expected shape (..., {N_OBJECTS}, 2), got {tuple(objects.shape)}"
         )
+    for name, value in (
+        ("position", position),
+        ("velocity", velocity),
+        ("a_u", a_u),
+        ("place", place),
+        ("start", start),
+    ):
+        if tuple(np.shape(value))[-1:] != (2,):
+            raise InvalidCommandError(
+                f"{name}: expected shape (..., 2) (x, y), got {tuple(np.shape(value))}"
+            )
     p = position[..., None, :]
     norm = (
         (lambda a: torch.linalg.vector_norm(a, dim=-1))
