@@ -514,7 +514,17 @@ class IntentNet(nn.Module):
 
         Returns:
             ``(scores (B, T, 4), heatmap (B, T, G, G), state)``.
+
+        Raises:
+            InvalidCommandError: an input of the wrong shape, NaN / inf in one, or an object
+                side that is not > 0 m (its score would read 0).
         """
+        if tuple(sides.shape)[-1:] != (N_OBJECTS,):
+            raise InvalidCommandError(
+                f"sides: expected shape (..., {N_OBJECTS}) [m], got {tuple(sides.shape)}"
+            )
+        if not bool((torch.isfinite(sides) & (sides > 0)).all()):
+            raise InvalidCommandError("sides: expected finite object sides > 0 m")
         s0 = position[:, :1] if start is None else start[:, None]
         x = intent_features(
             position, velocity, a_u, objects, place, held, obstacles, s0.expand_as(position)
