@@ -408,7 +408,15 @@ class IntentNet(nn.Module):
         """LSTMs over (B, T, N_FEATURES) features -> hidden (B, T, H), final state.
 
         ``H = hidden`` (+ ``4 object_hidden``: the object LSTM's states, slot-major, appended).
+
+        Raises:
+            InvalidCommandError: features not (B, T, N_FEATURES), or with NaN / inf.
         """
+        if features.ndim != 3:
+            raise InvalidCommandError(
+                f"intent features: expected shape (B, T, {N_FEATURES}) (episodes, steps, "
+                f"features), got {tuple(features.shape)}"
+            )
         check_features(features)
         hidden, (h, c) = self.lstm(
             (features - self.in_mean) / self.in_std, None if state is None else state[:2]
