@@ -108,14 +108,20 @@ def _rows(value: Any, field: str, shape: tuple[int, ...], dtype: type = float) -
     """``value`` as an array of ``shape`` (-1: any rows), or an error naming ``field``.
 
     Raises:
-        InvalidCommandError: not numeric, or not of that shape.
+        InvalidCommandError: not numeric, not of that shape, or (``dtype=int``) not whole
+            numbers (NaN, inf or a fraction, which the cast would turn into another index).
     """
     try:
-        return np.asarray(value, dtype=dtype).reshape(shape)
+        rows: np.ndarray = np.asarray(value, dtype=float if dtype is int else dtype).reshape(shape)
     except (TypeError, ValueError):
         got = np.shape(value) if not isinstance(value, str) else "a str"
         want = tuple("N" if k == -1 else k for k in shape)
         raise InvalidCommandError(f"{field}: expected shape {want}, got {got}") from None
+    if dtype is int:
+        if not (np.isfinite(rows).all() and (rows == np.round(rows)).all()):
+            raise InvalidCommandError(f"{field}: expected whole numbers, got {rows.tolist()}")
+        return rows.astype(int)
+    return rows
 
 
 class IntentPredictor:
