@@ -20,7 +20,13 @@ from typing import Any
 import numpy as np
 
 from sa_arm.errors import UnknownNameError
-from sa_arm.modes import ModeConfig, build_live_mode, check_mode, preflight_modes
+from sa_arm.modes import (
+    FallbackDirect,
+    ModeConfig,
+    build_live_mode,
+    check_mode,
+    preflight_modes,
+)
 from sa_arm.operators.base import (
     Operator,
     OperatorCommand,
@@ -153,7 +159,14 @@ def run_episode(
     live: LiveScene | None,
     realtime: bool,
 ) -> dict[str, Any]:
-    """One shared-control episode; ``render(live, view, a_u, out)`` after every decision."""
+    """One shared-control episode; ``render(live, view, a_u, out)`` after every decision.
+
+    Returns:
+        ``steps``, ``outcome``, ``wall_s`` [s], and the fallback to direct control (alpha = 0)
+        as an episode file records it: ``fallback`` (any step), ``fallback_steps`` [steps],
+        ``fallback_from_step`` (0-based, None if none) and, if the mode could not be built
+        (:class:`~sa_arm.modes.FallbackDirect`), ``fallback_reason``.
+    """
     view = world.reset(scene)
     if live is not None:
         live.world = world
@@ -164,12 +177,16 @@ def run_episode(
     assist.reset(PlanarView.stack([assistance_view(world, view)]), targets=np.array([scene.target]))
     start = time.perf_counter()
     steps, result = 0, None
+    fallback_steps, fallback_from = 0, None
     while True:
         cmd = operator.act(read_only(view))  # as in the rollouts (BatchOfOperators)
         checked = validated_act(cmd, type(operator).__name__)
         a_u = device_speed(checked.velocity[None, :])
         networks_view = PlanarView.stack([assistance_view(world, view)])
         out = assist.step(networks_view, a_u)
+        if bool(out.fallback[0]):
+            fallback_steps += 1
+            fallback_from = steps if fallback_from is None else fallback_from
         press = checked.grasp or bool(out.grasp is not None and out.grasp[0])
         result = world.step(out.a_s[0], press)
         steps += 1
@@ -182,11 +199,17 @@ def run_episode(
             lag = start + steps * world.dt - time.perf_counter()
             if lag > 0:
                 time.sleep(lag)
-    return {
+    summary: dict[str, Any] = {
         "steps": steps,
         "outcome": result.outcome.name.lower(),
         "wall_s": time.perf_counter() - start,
+        "fallback": fallback_steps > 0,
+        "fallback_steps": fallback_steps,
+        "fallback_from_step": fallback_from,
     }
+    if isinstance(assist, FallbackDirect):
+        summary["fallback_reason"] = assist.reason
+    return summary
 
 
 class Throttle:
