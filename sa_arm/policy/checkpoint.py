@@ -271,6 +271,17 @@ def load_checkpoint(
     )
 
 
+FLOAT32_MAX = float(torch.finfo(torch.float32).max)
+"""Largest float32 [-]: the networks hold float32, so a wider value beyond it loads as inf."""
+
+
+def _beyond_float32(value: torch.Tensor) -> int:
+    """How many values of a floating tensor wider than float32 lie beyond float32's range."""
+    if not value.is_floating_point() or value.element_size() <= 4:
+        return 0
+    return int((value.abs() > FLOAT32_MAX).sum())
+
+
 def _non_finite(value: torch.Tensor) -> int:
     """How many NaN or inf values a floating-point tensor holds (0 for other dtypes)."""
     return int((~torch.isfinite(value)).sum()) if value.is_floating_point() else 0
@@ -279,7 +290,9 @@ def _non_finite(value: torch.Tensor) -> int:
 def _check_tensors(path: Path, section: str, tensors: Mapping[Any, Any], floating: bool) -> None:
     """Refuse a section entry that is not a tensor, a non-floating tensor where the networks
     hold only floating point (``floating``: ``load_state_dict`` would cast integers into the
-    parameters silently), or a floating tensor with NaN or inf (a diverged training run).
+    parameters silently), a floating tensor with NaN or inf (a diverged training run), or a
+    wider ``state_dict`` tensor (float64) with values beyond float32's range (inf once in the
+    network).
 
     Raises:
         CheckpointError: naming the section, the tensor and what is wrong with it.
@@ -295,6 +308,12 @@ def _check_tensors(path: Path, section: str, tensors: Mapping[Any, Any], floatin
             raise CheckpointError(
                 f"{where} holds {bad} NaN or inf value(s) of {value.numel()} (a diverged "
                 "training run?)"
+            )
+        huge = _beyond_float32(value) if floating else 0  # extras may be used in float64
+        if huge:
+            raise CheckpointError(
+                f"{where} holds {huge} value(s) of {value.numel()} beyond float32's range "
+                f"(|x| > {FLOAT32_MAX:.3g}): inf in the float32 network"
             )
 
 
