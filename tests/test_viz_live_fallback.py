@@ -1,8 +1,11 @@
-"""The live loop's summary records a fallback to direct control, as an episode file does.
+"""The live loop falls back to direct control on NaN, and its summary records it.
 
-``run_episode`` (``sa-arm view``) fell back correctly (alpha = 0 from the step a network gave
-NaN, logged) but its summary held only steps, outcome and wall time: a learned arbiter giving
-NaN from its 20th step on left no trace in the printed result (measured, planar and arm).
+``run_episode`` (``sa-arm view``) fell back correctly in the shared modes (alpha = 0 from the
+step a network gave NaN, logged) but its summary held only steps, outcome and wall time: a
+learned arbiter giving NaN from its 20th step on left no trace in the printed result (measured,
+planar and arm). In the other modes with networks (``autonomy``, ``hindsight*``, ``oracle-*``)
+a motion policy giving NaN stopped the loop with "a_s: contains NaN or inf" (measured, planar
+and arm), where the batch rollouts fall back.
 """
 
 from __future__ import annotations
@@ -23,17 +26,19 @@ class _Live:  # what run_episode sets on the live scene
     world = None
 
 
-def _run(world: str) -> tuple[dict, list[tuple[bool, float]]]:
+def _run(world: str, mode: str = "learned") -> tuple[dict, list[tuple[bool, float]]]:
     seen: list[tuple[bool, float]] = []
 
     def render(live_scene, view, a_u, out) -> None:
         seen.append((bool(out.fallback[0]), float(out.alpha[0])))
+        if out.fallback[0]:
+            np.testing.assert_array_equal(out.a_s[0], a_u)  # the person's command, as is
 
     info = live.run_episode(
         live.make_world(world, 300),
         sample_scene("open", 3),
         live.make_operator("participant", "H01", 0),
-        "learned",
+        mode,
         render,
         _Live(),
         realtime=False,
@@ -78,3 +83,26 @@ def test_no_fallback_is_recorded_as_none() -> None:
     info, _ = _run("planar")
     assert info["fallback"] is False and info["fallback_steps"] == 0
     assert info["fallback_from_step"] is None
+
+
+@pytest.mark.parametrize("mode", ["autonomy", "hindsight", "oracle-geometric"])
+@pytest.mark.parametrize("world", ["planar", "arm"])
+def test_a_motion_policy_turning_nan_falls_back_in_every_mode(
+    mode: str, world: str, monkeypatch
+) -> None:
+    import sa_arm.policy.motion as motion
+
+    act = motion.MotionPolicy.act
+    calls = {"n": 0}
+
+    def nan_from_onset(self, *args, **kwargs):
+        calls["n"] += 1
+        a_r = act(self, *args, **kwargs)
+        return np.full_like(a_r, np.nan) if calls["n"] >= 2 * ONSET else a_r
+
+    monkeypatch.setattr(motion.MotionPolicy, "act", nan_from_onset)
+    info, seen = _run(world, mode)
+    first = info["fallback_from_step"]
+    assert info["fallback"] is True and 0 < first < info["steps"]
+    assert [f for f, _ in seen] == [False] * first + [True] * (len(seen) - first)
+    assert all(a == 0.0 for _, a in seen[first:])

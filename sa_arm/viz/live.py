@@ -167,6 +167,8 @@ def run_episode(
         ``fallback_from_step`` (0-based, None if none) and, if the mode could not be built
         (:class:`~sa_arm.modes.FallbackDirect`), ``fallback_reason``.
     """
+    from sa_arm.rollout import _safe  # NaN / inf commands fall back as in the rollouts
+
     view = world.reset(scene)
     if live is not None:
         live.world = world
@@ -183,7 +185,7 @@ def run_episode(
         checked = validated_act(cmd, type(operator).__name__)
         a_u = device_speed(checked.velocity[None, :])
         networks_view = PlanarView.stack([assistance_view(world, view)])
-        out = assist.step(networks_view, a_u)
+        out = _safe(assist.step(networks_view, a_u), a_u)
         if bool(out.fallback[0]):
             fallback_steps += 1
             fallback_from = steps if fallback_from is None else fallback_from
