@@ -66,6 +66,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     networks_view = PlanarView.stack([world.assistance_view(view)])
     assist.reset(networks_view, targets=row.target.copy())
     rec = _Recorder(1, job.max_steps, job.record)
+    logged = np.zeros(1, dtype=bool)  # the fallback of this episode was logged
     arm: dict[str, list[Any]] = {f: [] for f in ARM_FIELDS}
     primitive_time = 0.0
     ik_failures = 0
@@ -76,7 +77,7 @@ def run_arm_episode(job: RolloutJob, k: int) -> EpisodeResult:
     while not row.done[0]:
         a_u, press = operators.act(batch_view)
         a_u = _checked_operator_output(a_u, press, 1)
-        out = _safe(assist.step(networks_view, a_u), a_u)
+        out = _safe(assist.step(networks_view, a_u), a_u, logged, rec.t)
         if out.grasp is not None:
             press = press | out.grasp
         rec.record(batch_view, row, a_u, out, press)

@@ -279,10 +279,11 @@ def run_planar(job: RolloutJob) -> list[EpisodeResult]:
     view = world.view()
     assist.reset(view, targets=world.target.copy())
     rec = _Recorder(len(scenes), job.max_steps, job.record)
+    logged = np.zeros(len(scenes), dtype=bool)
     while not world.done.all():
         a_u, press = operators.act(view)
         a_u = _checked_operator_output(a_u, press, len(scenes))
-        out = _safe(assist.step(view, a_u), a_u)
+        out = _safe(assist.step(view, a_u), a_u, logged, rec.t)
         if out.grasp is not None:
             press = press | out.grasp
         a_s = np.where(world.done[:, None], 0.0, out.a_s)
@@ -292,11 +293,29 @@ def run_planar(job: RolloutJob) -> list[EpisodeResult]:
     return rec.results(job, scenes, operators, world.outcome)
 
 
-def _safe(out: Any, a_u: np.ndarray) -> Any:
-    """Rows whose shared command is not finite fall back to direct control (alpha = 0)."""
+def _safe(out: Any, a_u: np.ndarray, logged: np.ndarray | None = None, step: int = -1) -> Any:
+    """Rows whose shared command is not finite fall back to direct control (alpha = 0).
+
+    Args:
+        out: The assistance's output of this step (changed in place and returned).
+        a_u: The person's commands (N, 2) [m/s].
+        logged: Rows (N,) [bool] whose fallback was logged already in this episode, updated
+            in place: each episode is logged once, at its first such step (None: every step).
+        step: This step of the episode (0-based) for the log [steps]; -1: not known.
+    """
     bad = ~np.isfinite(out.a_s).all(axis=1) | ~np.isfinite(out.alpha)
     if bad.any():
-        log.warning("assistance gave NaN/inf in %d rows; falling back to direct control", bad.sum())
+        new = bad if logged is None else bad & ~logged
+        if logged is not None:
+            logged |= bad
+        if new.any():
+            log.warning(
+                "assistance gave NaN/inf%s in %d episode(s) (rows %s); direct control "
+                "(alpha = 0) on every such step, recorded as fallback",
+                f" at step {step}" if step >= 0 else "",
+                new.sum(),
+                np.flatnonzero(new)[:10].tolist(),
+            )
         out.a_s = np.where(bad[:, None], a_u, out.a_s)
         out.alpha = np.where(bad, 0.0, out.alpha)
         out.fallback = out.fallback | bad

@@ -180,12 +180,13 @@ def run_episode(
     start = time.perf_counter()
     steps, result = 0, None
     fallback_steps, fallback_from = 0, None
+    logged = np.zeros(1, dtype=bool)  # the fallback of this episode was logged
     while True:
         cmd = operator.act(read_only(view))  # as in the rollouts (BatchOfOperators)
         checked = validated_act(cmd, type(operator).__name__)
         a_u = device_speed(checked.velocity[None, :])
         networks_view = PlanarView.stack([assistance_view(world, view)])
-        out = _safe(assist.step(networks_view, a_u), a_u)
+        out = _safe(assist.step(networks_view, a_u), a_u, logged, steps)
         if bool(out.fallback[0]):
             fallback_steps += 1
             fallback_from = steps if fallback_from is None else fallback_from
