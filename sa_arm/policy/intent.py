@@ -566,7 +566,8 @@ class IntentNet(nn.Module):
 
         Raises:
             sa_arm.errors.CheckpointError: not an intent checkpoint, another package version,
-                another grid or workspace, or weights that do not fit the architecture.
+                another grid or workspace, weights that do not fit the architecture, or an
+                input normalisation SD <= 0.
         """
         ckpt = load_checkpoint(path, KIND)
         try:
@@ -587,6 +588,13 @@ class IntentNet(nn.Module):
             raise CheckpointError(
                 f"{path}: weights do not fit the stored architecture ({exc})"
             ) from None
+        for buffer in ("in_std", "object_std"):
+            std = ckpt.state_dict.get(buffer)
+            if std is not None and not bool((std > 0).all()):
+                raise CheckpointError(
+                    f"{path}: input normalisation {buffer!r} holds {int((std <= 0).sum())} "
+                    "SD(s) <= 0 (every step would divide by it: NaN); retrain it"
+                )
         train = ckpt.config.get("train", {})
         window = train.get("window", 5) if isinstance(train, dict) else None
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
