@@ -239,6 +239,26 @@ def check_features(x: Any) -> None:
         raise InvalidCommandError("intent features: contain NaN or inf")
 
 
+def check_goals(goals: torch.Tensor, lead: tuple[int, ...]) -> None:
+    """Refuse decoder goals (..., 5, 2) [m] of another shape than the steps ``lead`` they
+    belong to (broadcasting allowed), or with NaN / inf (their rasters would make the heatmap
+    NaN).
+
+    Raises:
+        InvalidCommandError: naming the shapes, or the NaN / inf.
+    """
+    shape = tuple(goals.shape)
+    want = f"(..., {N_CANDIDATES}, 2) for steps {lead} (the 4 objects and the place location [m])"
+    if shape[-2:] != (N_CANDIDATES, 2):
+        raise InvalidCommandError(f"goals: expected shape {want}, got {shape}")
+    try:
+        torch.broadcast_shapes(shape[:-2], lead)
+    except RuntimeError:
+        raise InvalidCommandError(f"goals: expected shape {want}, got {shape}") from None
+    if not bool(torch.isfinite(goals).all()):
+        raise InvalidCommandError("goals: contain NaN or inf")
+
+
 def intent_features(
     position: Any,
     velocity: Any,
@@ -272,6 +292,17 @@ def intent_features(
         raise InvalidCommandError(
             f"objects: expected shape (..., {N_OBJECTS}, 2), got {tuple(objects.shape)}"
         )
+    for name, value in (
+        ("position", position),
+        ("velocity", velocity),
+        ("a_u", a_u),
+        ("place", place),
+        ("start", start),
+    ):
+        if tuple(np.shape(value))[-1:] != (2,):
+            raise InvalidCommandError(
+                f"{name}: expected shape (..., 2) (x, y), got {tuple(np.shape(value))}"
+            )
     p = position[..., None, :]
     norm = (
         (lambda a: torch.linalg.vector_norm(a, dim=-1))
@@ -377,7 +408,15 @@ class IntentNet(nn.Module):
         """LSTMs over (B, T, N_FEATURES) features -> hidden (B, T, H), final state.
 
         ``H = hidden`` (+ ``4 object_hidden``: the object LSTM's states, slot-major, appended).
+
+        Raises:
+            InvalidCommandError: features not (B, T, N_FEATURES), or with NaN / inf.
         """
+        if features.ndim != 3:
+            raise InvalidCommandError(
+                f"intent features: expected shape (B, T, {N_FEATURES}) (episodes, steps, "
+                f"features), got {tuple(features.shape)}"
+            )
         check_features(features)
         hidden, (h, c) = self.lstm(
             (features - self.in_mean) / self.in_std, None if state is None else state[:2]
@@ -410,6 +449,7 @@ class IntentNet(nn.Module):
         if self.beta is not None:
             if goals is None:
                 raise InvalidCommandError("goals: the scene_skip decoder needs (..., 5, 2) goals")
+            check_goals(goals, tuple(lead))
             ex, ey = self.raster(goals)
             beta = self.beta(hidden)
             if self.object_out is not None:
@@ -482,7 +522,17 @@ class IntentNet(nn.Module):
 
         Returns:
             ``(scores (B, T, 4), heatmap (B, T, G, G), state)``.
+
+        Raises:
+            InvalidCommandError: an input of the wrong shape, NaN / inf in one, or an object
+                side that is not > 0 m (its score would read 0).
         """
+        if tuple(sides.shape)[-1:] != (N_OBJECTS,):
+            raise InvalidCommandError(
+                f"sides: expected shape (..., {N_OBJECTS}) [m], got {tuple(sides.shape)}"
+            )
+        if not bool((torch.isfinite(sides) & (sides > 0)).all()):
+            raise InvalidCommandError("sides: expected finite object sides > 0 m")
         s0 = position[:, :1] if start is None else start[:, None]
         x = intent_features(
             position, velocity, a_u, objects, place, held, obstacles, s0.expand_as(position)
@@ -516,7 +566,8 @@ class IntentNet(nn.Module):
 
         Raises:
             sa_arm.errors.CheckpointError: not an intent checkpoint, another package version,
-                another grid or workspace, or weights that do not fit the architecture.
+                another grid or workspace, weights that do not fit the architecture, or an
+                input normalisation SD <= 0.
         """
         ckpt = load_checkpoint(path, KIND)
         try:
@@ -537,6 +588,13 @@ class IntentNet(nn.Module):
             raise CheckpointError(
                 f"{path}: weights do not fit the stored architecture ({exc})"
             ) from None
+        for buffer in ("in_std", "object_std"):
+            std = ckpt.state_dict.get(buffer)
+            if std is not None and not bool((std > 0).all()):
+                raise CheckpointError(
+                    f"{path}: input normalisation {buffer!r} holds {int((std <= 0).sum())} "
+                    "SD(s) <= 0 (every step would divide by it: NaN); retrain it"
+                )
         train = ckpt.config.get("train", {})
         window = train.get("window", 5) if isinstance(train, dict) else None
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
@@ -559,6 +617,7 @@ __all__ = [
     "axis_masks",
     "cell_centres",
     "check_features",
+    "check_goals",
     "check_grid",
     "goal_and_confidence",
     "intent_features",
