@@ -40,6 +40,7 @@ from scipy import stats
 
 from sa_arm.atomic import write_text
 from sa_arm.policy.override import SUFFIX as OVERRIDE_SUFFIX
+from sa_arm.signed_rank import signed_rank_p
 
 RESULT_FIELDS = (
     "world",
@@ -175,9 +176,12 @@ def paired_field(
 ) -> dict[str, float]:
     """Mean, 95 % CI, pairs and Wilcoxon p of ``a[field] - b[field]`` over finite pairs.
 
-    The signed-rank test ranks the differences rounded to :data:`RANK_DECIMALS` decimals:
-    times are whole steps (or ticks), and ``length * DT`` leaves differences equal in steps
-    unequal in the last bits, which would skip the tie correction."""
+    ``wilcoxon_p`` is Wilcoxon's two-sided signed-rank test, exact, with zero differences
+    dropped and ties at mid-ranks (:func:`sa_arm.signed_rank.signed_rank_p`); NaN for fewer
+    than two pairs or no non-zero difference (``pairs`` counts the zeros). It ranks the
+    differences rounded to :data:`RANK_DECIMALS` decimals: times are whole steps (or ticks),
+    and ``length * DT`` leaves differences equal in steps unequal in the last bits, which would
+    break their tie."""
 
     def values(episodes: Sequence[dict[str, Any]]) -> dict[Any, float]:
         return {
@@ -193,7 +197,7 @@ def paired_field(
     d = np.array([va[i] - vb[i] for i in common])
     mean, ci = mean_ci95(d)
     r = np.round(d, RANK_DECIMALS)
-    p = float(stats.wilcoxon(r).pvalue) if r.size > 1 and np.any(r != 0) else math.nan
+    p = signed_rank_p(r) if r.size > 1 else math.nan
     return {"pairs": int(d.size), "difference_mean": mean, "difference_ci95": ci, "wilcoxon_p": p}
 
 

@@ -226,18 +226,28 @@ def test_each_mean_is_over_the_episodes_its_definition_names() -> None:
 
 def test_the_signed_rank_test_sees_time_differences_equal_in_steps_as_ties() -> None:
     """``length * DT`` gives 0.05 s differences that differ in their last bits (101 * 0.05 -
-    100 * 0.05 != 21 * 0.05 - 20 * 0.05); ranked as floats they are distinct and scipy skips the
-    tie correction. The p-value must be that of the same test on whole steps."""
+    100 * 0.05 != 21 * 0.05 - 20 * 0.05); ranked as floats they are distinct and their tie is
+    broken. The p-value must be that of the same test on whole steps."""
     from scipy import stats
 
     from sa_arm.constants import DT
     from sa_arm.evaluation import paired_comparison
+    from sa_arm.signed_rank import signed_rank_p
 
     rng = np.random.default_rng(0)
-    steps_b = rng.integers(20, 200, 80).tolist()  # > 50 pairs: the normal approximation
+    steps_b = rng.integers(20, 200, 80).tolist()
     steps_a = [n + int(k) for n, k in zip(steps_b, rng.integers(-2, 5, 80))]
     assert len({(x * DT) - (y * DT) for x, y in zip(steps_a, steps_b) if x - y == 1}) > 1
     a = [_pair(i, True, n * DT, 1.0) for i, n in enumerate(steps_a)]
     b = [_pair(i, True, n * DT, 1.0) for i, n in enumerate(steps_b)]
-    whole = stats.wilcoxon([x - y for x, y in zip(steps_a, steps_b)]).pvalue
+    whole = signed_rank_p([x - y for x, y in zip(steps_a, steps_b)])
     assert paired_comparison(a, b)["wilcoxon_p"] == pytest.approx(whole, rel=1e-12)
+    # the same test as scipy's exact permutation test on whole steps (all 2^12 sign flips)
+    few_a, few_b = steps_a[:12], steps_b[:12]
+    d = [x - y for x, y in zip(few_a, few_b)]
+    perm = stats.wilcoxon(d, method=stats.PermutationMethod(n_resamples=10**6)).pvalue
+    got = paired_comparison(
+        [_pair(i, True, n * DT, 1.0) for i, n in enumerate(few_a)],
+        [_pair(i, True, n * DT, 1.0) for i, n in enumerate(few_b)],
+    )["wilcoxon_p"]
+    assert got == pytest.approx(perm, rel=1e-12)
