@@ -254,6 +254,8 @@ def advantage_markdown(paired: dict[str, dict[str, dict[str, float]]]) -> str:
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
+    """The transfer table: success, time without the primitives [s] and their ratios, alpha,
+    disagreement [deg] and the arm's tracking [mm] (see :data:`TIME_FOOTNOTE`)."""
     head = (
         "| mode | planar success | arm success | ratio | planar time* [s] | arm time* [s] | "
         "time ratio | arm primitives [s] | alpha planar / arm | disagreement planar / arm [deg] | "
@@ -274,4 +276,13 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             f"{fmt(a['tracking_rms_m'], '.2f', 1000)} | "
             f"{a['joint_limit_violations'] + a['velocity_limit_violations']} |"
         )
-    return "\n".join(lines) + "\n\n*time without the grasp and place phases.\n"
+    return "\n".join(lines) + TIME_FOOTNOTE
+
+
+TIME_FOOTNOTE = (
+    "\n\n*time without the grasp and place phases, mean over each world's own successes; the "
+    "time ratio is arm / planar of the means over the episodes both worlds completed "
+    "(``paired_episodes``), so it differs from the ratio of the two columns when their "
+    "successes differ.\n"
+)
+"""Footnote of :func:`markdown`: what its time columns and time ratio average over."""
