@@ -14,8 +14,10 @@ For an episode with a reach phase of ``R`` steps (steps ``0 .. R-1``, until the 
   do not tie give the live ``g*`` (:func:`~sa_arm.policy.intent.predict_goal`).
 - **ECE** (expected calibration error, top label; Guo et al. 2017): over every reach step of
   every episode, the confidence ``max_i S_i / sum_i S_i`` of the normalised window scores and
-  whether ``g*`` is right; with ``M = 10`` equal-width bins ``B_m`` of confidence,
-  ``ECE = sum_m |B_m| / n |acc(B_m) - conf(B_m)|``.
+  whether ``g*`` is right; with ``M = 10`` equal-width bins ``B_m`` of confidence, closed on
+  the left (``B_m = [m/M, (m+1)/M)``, ``m = 0 .. M-1``, the last also holding 1; a confidence of
+  exactly 0.5, two objects tied, falls in ``[0.5, 0.6)``, where Guo et al.'s right-closed bins
+  put it in ``(0.4, 0.5]``), ``ECE = sum_m |B_m| / n |acc(B_m) - conf(B_m)|``.
 - **last change fraction**: ``(t_c + 1) / R`` where ``t_c`` is the last reach step at which
   ``g*`` differs from the step before, and 0 for an episode in which ``g*`` never changes (it
   was settled before any step was seen), averaged over episodes: how much of the reach must be
@@ -78,7 +80,8 @@ def fraction_step(fraction: float, reach_length: int) -> int:
 def expected_calibration_error(
     confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS
 ) -> float:
-    """Top-label ECE of confidences in [0, 1] against correctness (equal-width bins)."""
+    """Top-label ECE of confidences in [0, 1] against correctness: ``bins`` equal-width bins
+    closed on the left, ``[m/bins, (m+1)/bins)``, the last also holding 1 (NaN for no data)."""
     conf = np.asarray(confidence, dtype=float).ravel()
     ok = np.asarray(correct, dtype=float).ravel()
     if conf.size == 0:
