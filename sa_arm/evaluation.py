@@ -6,7 +6,11 @@ Definitions (per mode, over its episodes):
 - ``success_rate``: fraction of episodes that ended in :attr:`Outcome.SUCCESS`.
 - ``completion_time_mean`` [s]: mean time from start to the end of the place phase over the
   *successful* episodes; ``completion_time_ci95`` is the half-width of its Student-t 95 %
-  confidence interval. (Failures are counted by the success rate, not folded into the time.)
+  confidence interval (NaN for fewer than two successes, 0 when their times are all equal).
+  (Failures are counted by the success rate, not folded into the time.)
+- ``completion_time_median``, ``completion_time_p90`` [s]: median and 90th percentile of the
+  same times, the percentile interpolated linearly between order statistics (numpy's default:
+  rank ``0.9 (n - 1)`` from 0); NaN without a success.
 - ``path_length_mean`` [m]: mean distance travelled by the gripper (successful episodes).
 - ``disagreement_deg_mean`` [deg]: mean over episodes of the mean angle between ``a_u`` and
   ``a_s`` over the steps where both are non-zero (an episode without such a step has NaN and
