@@ -415,3 +415,24 @@ def test_a_reader_of_the_view_cannot_change_the_scene_the_world_and_networks_see
     np.testing.assert_array_equal(world.view().obstacles[0], before)
     view.objects[0, 0] = 9.0  # the state's arrays are the view's own copies
     assert world.objects[0, 0, 0] != 9.0
+
+
+@pytest.mark.parametrize("env_id", ["sa_arm/PlanarPickPlace-v0", "sa_arm/BaxterPickPlace-v0"])
+def test_gym_render_without_a_render_mode_returns_none_as_gymnasiums_own_envs_do(env_id):
+    """gymnasium's CartPole made without a render mode returns None from ``render()`` (with a
+    warning); these environments did the same nothing as a bare ``NotImplementedError()``."""
+    import gymnasium as gym
+
+    import sa_arm  # noqa: F401
+
+    reference = gym.make("CartPole-v1")
+    reference.reset(seed=0)
+    with pytest.warns(UserWarning, match="without specifying any render mode"):
+        assert reference.render() is None
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match=r"render\(\): these environments do not render"):
+        assert env.render() is None
+    with pytest.warns(UserWarning, match="do not render"):
+        assert env.unwrapped.render() is None
+    env.close()

@@ -140,6 +140,16 @@ class PickPlaceEnv(gym.Env):
             self._ended = (obs.copy(), terminated, truncated, dict(info))
         return obs, float(success), terminated, truncated, info
 
+    def render(self) -> None:
+        """Nothing to render (``render_mode`` is always ``None``): returns ``None`` with a
+        warning, as gymnasium's own environments do without a render mode (gymnasium's
+        ``Env.render`` raised a bare ``NotImplementedError``). Watch episodes in meshcat with
+        ``sa-arm view`` or ``sa-arm replay``."""
+        gym.logger.warn(
+            "render(): these environments do not render (render_mode None); watch episodes "
+            "in meshcat with `sa-arm view` or `sa-arm replay`"
+        )
+
 
 def register() -> None:
     """Register the environments with gymnasium (idempotent)."""
