@@ -422,9 +422,9 @@ def mode_config(cfg: Any) -> ModeConfig:
 def evaluate(cfg: EvaluateConfig, progress: bool = True) -> dict[str, Any]:
     """Run every mode on the same episodes; returns the results payload (writes no file).
 
-    The payload is the JSON contract of ``sa-arm evaluate`` plus per-episode lists
-    (``episodes``) and paired comparisons (``paired``); ``cfg.json`` and ``cfg.markdown`` are
-    used by the command only.
+    The payload is the one ``sa-arm evaluate`` writes as JSON (``results``, ``paired``,
+    ``episodes``, ``config``), with NaN where the file has ``null``; ``cfg.json`` and
+    ``cfg.markdown`` are used by the command only.
     """
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)

@@ -43,3 +43,11 @@ def test_the_api_script_runs_and_writes_its_results(tmp_path) -> None:
     assert "| planar | open | learned | 4 |" in out.stdout
     payload = json.loads((tmp_path / "results" / "mine.json").read_text())
     assert [r["mode"] for r in payload["results"]] == ["direct", "learned"]
+    # "result is the payload `sa-arm evaluate --json` writes": the command's file on the same run
+    cli = [sys.executable, "-m", "sa_arm.cli", "evaluate", "--scenes", "open", "--episodes", "4"]
+    done = _run([*cli, "--modes", "direct,learned", "--json", "cli.json"], tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    command = json.loads((tmp_path / "cli.json").read_text())
+    assert sorted(payload) == sorted(command) == ["config", "episodes", "paired", "results"]
+    for key in ("results", "paired", "episodes"):
+        assert payload[key] == command[key], key
