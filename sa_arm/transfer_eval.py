@@ -168,6 +168,12 @@ def transfer_row(
 
 
 def transfer(cfg: TransferConfig, progress: bool = True) -> dict[str, Any]:
+    """Run every mode on the same episodes in the planar world and on the arm; returns the
+    payload it writes to ``cfg.json`` (``results``: one row per mode with its ``planar`` and
+    ``arm`` summaries and the arm / planar ratios; ``advantage_over_direct_s`` [s],
+    ``advantage_over_direct_paired``, ``config``), and the markdown table to
+    :func:`markdown_path` unless that is None.
+    """
     check_family(cfg.scenes)
     modes = parse_modes(cfg.modes)
     participants(cfg.participants)

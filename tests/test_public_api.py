@@ -29,3 +29,19 @@ def test_re_exported_functions_are_the_functions_not_modules() -> None:
     for fn in (transfer, aggregate, sa_arm.transfer, sa_arm.aggregate, sa_arm.evaluate):
         assert inspect.isfunction(fn), fn
     assert inspect.isclass(TransferConfig) and inspect.isclass(AggregateConfig)
+
+
+def test_every_exported_name_has_its_own_docstring() -> None:
+    """``help(sa_arm.NAME)`` documents each re-exported name: a docstring of the object itself
+    (a class's, not one inherited from ``object``; ``transfer`` had none)."""
+    import inspect
+
+    bare = []
+    for name in sa_arm.__all__:
+        if name == "__version__":
+            continue
+        obj = getattr(sa_arm, name)
+        own = obj.__dict__.get("__doc__") if inspect.isclass(obj) else obj.__doc__
+        if not (own and own.strip()):
+            bare.append(name)
+    assert not bare, f"no docstring: {bare}"
