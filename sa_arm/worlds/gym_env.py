@@ -68,6 +68,13 @@ class PickPlaceEnv(gym.Env):
     down to the speed limit. Observation: :func:`flatten_view` (unbounded box: scene sizes and
     positions are bounded by the workspace, the time by the time limit). Reward 1 on success,
     else 0; ``truncated`` on timeout, ``terminated`` on any other end.
+
+    ``info`` of ``reset``: ``scene``, the episode's :class:`~sa_arm.scene.Scene` (its hidden
+    ``target`` included). ``info`` of ``step``: ``outcome``, the lower-case name of the
+    :class:`~sa_arm.worlds.base.Outcome` (``running`` until the end, then ``success``,
+    ``wrong_object``, ``dropped``, ``timeout`` or ``fault``), and the world's step info: the
+    planar world's ``contact`` (the step's segment touched an obstacle); the arm's are listed
+    in :mod:`sa_arm.worlds.arm.gym_env`.
     """
 
     metadata = {"render_modes": []}

@@ -4,8 +4,14 @@ The same environment as ``sa_arm/PlanarPickPlace-v0`` (:class:`sa_arm.worlds.gym
 PickPlaceEnv`: action ``Box(3,)`` ``[vx, vy, grasp]`` with grasp pressed when > 0.5, observation
 the planar view flattened by :func:`sa_arm.worlds.gym_env.flatten_view`, reward 1 on success,
 ``truncated`` on timeout) with the world swapped for :class:`~sa_arm.worlds.arm.world.ArmWorld`,
-so a policy trained on one sees the same vectors on the other. ``info`` carries the arm world's
-step info (joint state, end-effector position, ``ik_failed``, ``clipped``, ...).
+so a policy trained on one sees the same vectors on the other. ``info`` of ``step`` carries
+``outcome`` and the arm world's step info (:meth:`~sa_arm.worlds.arm.world.ArmWorld.step`):
+``q``, ``qdot`` (7,) joint positions [rad] and velocities [rad/s]; ``ee_position``,
+``ee_target`` (3,) the gripper frame and its smoothed target in the base frame [m];
+``clipped`` (the command's norm was capped at ``MAX_SPEED``); the step's controller flags
+``ik_failed``, ``no_solution``, ``edge_stop``, ``speed_limited`` and ``target_error_max`` [m];
+``grasp_failed``; ``primitive_time`` [s] of the step spent in a grasp or place primitive;
+``arm_contacts`` (penetrating arm contacts, should be 0); and ``fault`` (why) on a FAULT end.
 
 This module is imported when ``sa_arm`` registers its environments, so it imports the MuJoCo
 stack only when an environment is made.
