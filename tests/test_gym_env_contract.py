@@ -1,13 +1,17 @@
-"""The gymnasium environments' documented contract: ``info`` keys (the outcomes are the
-Outcome enum's names)."""
+"""The gymnasium environments' documented contract: ``info`` keys, actions outside the box and
+the reset RNG, each checked against an independent fact (the Outcome enum, the speed-limit rule
+applied by hand, gymnasium's own seeding)."""
 
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils import seeding
 
 import sa_arm  # noqa: F401  (registers the environments)
+from sa_arm.constants import MAX_SPEED
+from sa_arm.scene import sample_scene
 from sa_arm.worlds.base import Outcome
 
 OUTCOMES = {o.name.lower() for o in Outcome}
@@ -51,3 +55,31 @@ def test_info_holds_the_documented_keys_through_to_the_timeout(env_id, keys) -> 
     assert seen[-1] == "timeout" and truncated and not terminated
     assert set(seen[:-1]) == {"running"}
     env.close()
+
+
+@pytest.mark.parametrize("env_id", ["sa_arm/PlanarPickPlace-v0", "sa_arm/BaxterPickPlace-v0"])
+def test_an_action_outside_the_box_moves_as_its_speed_capped_direction(env_id) -> None:
+    """The docstring: a finite action outside the box is scaled to norm MAX_SPEED, direction
+    kept, and its grasp pressed when > 0.5: the same trajectory as that capped action."""
+    env = gym.make(env_id).unwrapped
+    wild = np.array([3.0, -4.0, 7.0])  # norm 5 m/s, grasp far above the box
+    capped = np.array([0.6 * MAX_SPEED, -0.8 * MAX_SPEED, 1.0])
+    assert not env.action_space.contains(wild.astype(np.float32))
+    runs = []
+    for action in (wild, capped):
+        env.reset(seed=2)
+        runs.append([env.step(action)[0] for _ in range(8)])
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-12)
+    env.close()
+
+
+def test_reset_without_a_seed_continues_gymnasiums_seeded_generator() -> None:
+    """``reset(seed=s)`` draws the scene seed from gymnasium's ``np_random(s)``; a later
+    ``reset()`` takes the generator's next draw (gymnasium's documented seeding)."""
+    env = gym.make("sa_arm/PlanarPickPlace-v0", scenes="obstacles")
+    rng, _ = seeding.np_random(11)
+    _, first = env.reset(seed=11)
+    _, second = env.reset()
+    for info in (first, second):
+        want = sample_scene("obstacles", int(rng.integers(2**31 - 1)))
+        assert info["scene"] == want

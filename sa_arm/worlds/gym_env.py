@@ -65,9 +65,12 @@ class PickPlaceEnv(gym.Env):
     Action ``[vx, vy, grasp]``: the velocity command [m/s] and a grasp press (> 0.5). The box
     bounds each axis by ``MAX_SPEED``; the world caps the command's norm at ``MAX_SPEED`` as
     well, so a diagonal command inside the box (norm up to ``sqrt(2) MAX_SPEED``) is scaled
-    down to the speed limit. Observation: :func:`flatten_view` (unbounded box: scene sizes and
-    positions are bounded by the workspace, the time by the time limit). Reward 1 on success,
-    else 0; ``truncated`` on timeout, ``terminated`` on any other end.
+    down to the speed limit. A finite action outside the box is accepted the same way: its
+    velocity scaled down to norm ``MAX_SPEED`` (direction kept), its grasp pressed when > 0.5.
+    NaN, inf or another shape than (3,) is refused. Observation: :func:`flatten_view`
+    (unbounded box: scene sizes and positions are bounded by the workspace, the time by the
+    time limit). Reward 1 on success, else 0; ``truncated`` on timeout, ``terminated`` on any
+    other end.
 
     ``info`` of ``reset``: ``scene``, the episode's :class:`~sa_arm.scene.Scene` (its hidden
     ``target`` included). ``info`` of ``step``: ``outcome``, the lower-case name of the
@@ -106,6 +109,15 @@ class PickPlaceEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; returns its first observation and ``{"scene": Scene}``.
+
+        The scene is ``options["scene"]`` when given, else one of the family sampled from
+        ``self.np_random`` (seeded by ``seed``; without one it continues, as gymnasium
+        documents).
+
+        Raises:
+            TypeError: ``options["scene"]`` is not a :class:`~sa_arm.scene.Scene`.
+        """
         super().reset(seed=seed)
         scene = (options or {}).get("scene")
         if scene is None:
