@@ -83,3 +83,22 @@ def test_reset_without_a_seed_continues_gymnasiums_seeded_generator() -> None:
     for info in (first, second):
         want = sample_scene("obstacles", int(rng.integers(2**31 - 1)))
         assert info["scene"] == want
+
+
+def test_reset_refuses_an_unknown_option_and_gymnasiums_checker_still_passes() -> None:
+    """``options={"scenes": scene}`` ran a sampled scene, not the one given, without a word."""
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("sa_arm/PlanarPickPlace-v0").unwrapped
+    scene = sample_scene("obstacles", 3)
+    with pytest.raises(ValueError, match=r"options: unknown key\(s\) \['scenes'\]"):
+        env.reset(seed=0, options={"scenes": scene})
+    assert env.reset(options={"scene": scene})[1]["scene"] is scene
+    assert env.reset(options={})[1]["scene"] != scene
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bound in ("minimum value is -infinity", "maximum value is infinity"):
+            warnings.filterwarnings("ignore", message=f".*A Box observation space {bound}")
+        check_env(env)

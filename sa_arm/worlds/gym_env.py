@@ -4,10 +4,10 @@
 Action: ``Box(3)`` = ``[vx, vy, grasp]`` with velocities in m/s and grasp pressed when > 0.5.
 Observation: the planar view flattened (see :func:`flatten_view`). Reward: 1 on success, else 0.
 ``reset(seed=...)`` samples a scene of the configured family from that seed, unless a scene is
-passed in ``options={"scene": Scene}``. A ``step`` after the episode ended (before the next
-``reset``) leaves the world as it is, warns once per episode, as gymnasium's own environments do,
-and returns the final observation with reward 0 and the same end flags: the success reward is
-paid once.
+passed in ``options={"scene": Scene}`` (the only option). A ``step`` after the episode ended
+(before the next ``reset``) leaves the world as it is, warns once per episode, as gymnasium's own
+environments do, and returns the final observation with reward 0 and the same end flags: the
+success reward is paid once.
 """
 
 from __future__ import annotations
@@ -117,7 +117,12 @@ class PickPlaceEnv(gym.Env):
 
         Raises:
             TypeError: ``options["scene"]`` is not a :class:`~sa_arm.scene.Scene`.
+            ValueError: another key in ``options`` (a misspelt ``scene`` would otherwise run
+                a sampled scene instead of the one given).
         """
+        unknown = sorted(map(str, set(options or {}) - {"scene"}))
+        if unknown:
+            raise ValueError(f"options: unknown key(s) {unknown}; the only option is 'scene'")
         super().reset(seed=seed)
         scene = (options or {}).get("scene")
         if scene is None:
