@@ -51,3 +51,25 @@ def test_the_api_script_runs_and_writes_its_results(tmp_path) -> None:
     assert sorted(payload) == sorted(command) == ["config", "episodes", "paired", "results"]
     for key in ("results", "paired", "episodes"):
         assert payload[key] == command[key], key
+
+
+def test_the_gymnasium_example_prints_what_its_comment_says(tmp_path) -> None:
+    """The gymnasium block, as written and with the arm's id, in a fresh interpreter (where
+    ``gym.make`` of an ``sa_arm/`` id needs the ``import sa_arm`` the block makes)."""
+    block = next(b for b in _python_blocks() if "gym.make(" in b)
+    said = re.search(r"# (\(42,\) .*)$", block, flags=re.M)
+    assert said is not None
+    arm = block.replace(
+        'gym.make("sa_arm/PlanarPickPlace-v0"', 'gym.make("sa_arm/BaxterPickPlace-v0"'
+    )
+    assert arm != block
+    for name, script in (("planar.py", block), ("arm.py", arm)):
+        (tmp_path / name).write_text(script)
+        out = _run([sys.executable, name], tmp_path)
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert out.stdout.strip() == said.group(1)
+    bare = _run(
+        [sys.executable, "-c", "import gymnasium as g; g.make('sa_arm/PlanarPickPlace-v0')"],
+        tmp_path,
+    )
+    assert "NamespaceNotFound" in bare.stderr
