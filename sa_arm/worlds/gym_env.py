@@ -4,10 +4,10 @@
 Action: ``Box(3)`` = ``[vx, vy, grasp]`` with velocities in m/s and grasp pressed when > 0.5.
 Observation: the planar view flattened (see :func:`flatten_view`). Reward: 1 on success, else 0.
 ``reset(seed=...)`` samples a scene of the configured family from that seed, unless a scene is
-passed in ``options={"scene": Scene}``. A ``step`` after the episode ended (before the next
-``reset``) leaves the world as it is, warns once per episode, as gymnasium's own environments do,
-and returns the final observation with reward 0 and the same end flags: the success reward is
-paid once.
+passed in ``options={"scene": Scene}`` (the only option). A ``step`` after the episode ended
+(before the next ``reset``) leaves the world as it is, warns once per episode, as gymnasium's own
+environments do, and returns the final observation with reward 0 and the same end flags: the
+success reward is paid once.
 """
 
 from __future__ import annotations
@@ -65,9 +65,19 @@ class PickPlaceEnv(gym.Env):
     Action ``[vx, vy, grasp]``: the velocity command [m/s] and a grasp press (> 0.5). The box
     bounds each axis by ``MAX_SPEED``; the world caps the command's norm at ``MAX_SPEED`` as
     well, so a diagonal command inside the box (norm up to ``sqrt(2) MAX_SPEED``) is scaled
-    down to the speed limit. Observation: :func:`flatten_view` (unbounded box: scene sizes and
-    positions are bounded by the workspace, the time by the time limit). Reward 1 on success,
-    else 0; ``truncated`` on timeout, ``terminated`` on any other end.
+    down to the speed limit. A finite action outside the box is accepted the same way: its
+    velocity scaled down to norm ``MAX_SPEED`` (direction kept), its grasp pressed when > 0.5.
+    NaN, inf or another shape than (3,) is refused. Observation: :func:`flatten_view`
+    (unbounded box: scene sizes and positions are bounded by the workspace, the time by the
+    time limit). Reward 1 on success, else 0; ``truncated`` on timeout, ``terminated`` on any
+    other end.
+
+    ``info`` of ``reset``: ``scene``, the episode's :class:`~sa_arm.scene.Scene` (its hidden
+    ``target`` included). ``info`` of ``step``: ``outcome``, the lower-case name of the
+    :class:`~sa_arm.worlds.base.Outcome` (``running`` until the end, then ``success``,
+    ``wrong_object``, ``dropped``, ``timeout`` or ``fault``), and the world's step info: the
+    planar world's ``contact`` (the step's segment touched an obstacle); the arm's are listed
+    in :mod:`sa_arm.worlds.arm.gym_env`.
     """
 
     metadata = {"render_modes": []}
@@ -99,6 +109,20 @@ class PickPlaceEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; returns its first observation and ``{"scene": Scene}``.
+
+        The scene is ``options["scene"]`` when given, else one of the family sampled from
+        ``self.np_random`` (seeded by ``seed``; without one it continues, as gymnasium
+        documents).
+
+        Raises:
+            TypeError: ``options["scene"]`` is not a :class:`~sa_arm.scene.Scene`.
+            ValueError: another key in ``options`` (a misspelt ``scene`` would otherwise run
+                a sampled scene instead of the one given).
+        """
+        unknown = sorted(map(str, set(options or {}) - {"scene"}))
+        if unknown:
+            raise ValueError(f"options: unknown key(s) {unknown}; the only option is 'scene'")
         super().reset(seed=seed)
         scene = (options or {}).get("scene")
         if scene is None:
@@ -139,6 +163,16 @@ class PickPlaceEnv(gym.Env):
         if result.done:
             self._ended = (obs.copy(), terminated, truncated, dict(info))
         return obs, float(success), terminated, truncated, info
+
+    def render(self) -> None:
+        """Nothing to render (``render_mode`` is always ``None``): returns ``None`` with a
+        warning, as gymnasium's own environments do without a render mode (gymnasium's
+        ``Env.render`` raised a bare ``NotImplementedError``). Watch episodes in meshcat with
+        ``sa-arm view`` or ``sa-arm replay``."""
+        gym.logger.warn(
+            "render(): these environments do not render (render_mode None); watch episodes "
+            "in meshcat with `sa-arm view` or `sa-arm replay`"
+        )
 
 
 def register() -> None:
