@@ -45,12 +45,12 @@ import numpy as np
 
 from sa_arm import __version__
 from sa_arm.atomic import replacing
-from sa_arm.constants import DT, MAX_OBSTACLES
+from sa_arm.constants import DT
 from sa_arm.errors import DataFileError, SceneError
+from sa_arm.expert.dataset_header import header_problem
 from sa_arm.expert.optimizer import SolverConfig, TrajectoryResult, optimize_trajectory
 from sa_arm.expert.problem import ProblemConfig
 from sa_arm.expert.sampling import sample_goal, sample_start
-from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.parallel import imap_jobs
 from sa_arm.scene import EVAL_SET_SEED, Scene, check_family, sample_scene
 
@@ -275,22 +275,6 @@ class ExpertDataset:
         return ProblemConfig(**d)
 
 
-DTYPE_KINDS: dict[str, str] = {
-    "positions": "f",
-    "velocities": "f",
-    "commands": "f",
-    "starts": "f",
-    "goals": "f",
-    "goal_index": "iu",
-    "scene_index": "iu",
-    "obstacles": "f",
-    "converged": "b",
-    "cost": "f",
-    "violation": "f",
-    "iterations": "iu",
-}
-"""numpy dtype kinds each dataset of an expert file may have."""
-KIND_NAMES = {"f": "floating point", "i": "integer", "u": "unsigned integer", "b": "boolean"}
 FINITE = ("positions", "velocities", "commands", "starts", "goals", "obstacles")
 """Datasets whose converged trajectories (the training samples) must be finite."""
 
@@ -301,8 +285,9 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
     Raises:
         DataFileError: missing file, not HDF5, wrong format or version, a missing dataset or
             attribute, a horizon that is not a positive integer, another step ``dt`` than
-            :data:`sa_arm.constants.DT`, a dataset of the wrong shape or dtype, or NaN or inf
-            in a converged trajectory; the message names which.
+            :data:`sa_arm.constants.DT`, a dataset header of the wrong shape or dtype (checked
+            before any data is read, :mod:`sa_arm.expert.dataset_header`), or NaN or inf in a
+            converged trajectory; the message names which.
     """
     import h5py
 
@@ -330,45 +315,22 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
         missing = [k for k in (*PER_TRAJECTORY, "scenes") if k not in f]
         if missing:
             raise DataFileError(f"{path}: missing datasets {missing}")
+        horizon = attrs["horizon"]
+        if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+            shown = horizon.item() if isinstance(horizon, np.generic) else horizon
+            raise DataFileError(f"{path}: attribute 'horizon' is {shown!r}, expected steps >= 1")
+        try:
+            dt = float(attrs["dt"])
+        except (TypeError, ValueError):
+            dt = float("nan")
+        if not np.isclose(dt, DT, rtol=0.0, atol=1e-12):
+            raise DataFileError(f"{path}: attribute 'dt' is {dt} s, this package's step is {DT} s")
+        wrong = header_problem(f, attrs, int(horizon))  # before reading: a header may lie
+        if wrong:
+            raise DataFileError(f"{path}: {wrong}")
         arrays = {k: f[k][()] for k in PER_TRAJECTORY}
         scenes = [s.decode() if isinstance(s, bytes) else str(s) for s in f["scenes"][()]]
-    horizon = attrs["horizon"]
-    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
-        shown = horizon.item() if isinstance(horizon, np.generic) else horizon
-        raise DataFileError(f"{path}: attribute 'horizon' is {shown!r}, expected steps >= 1")
-    try:
-        dt = float(attrs["dt"])
-    except (TypeError, ValueError):
-        dt = float("nan")
-    if not np.isclose(dt, DT, rtol=0.0, atol=1e-12):
-        raise DataFileError(f"{path}: attribute 'dt' is {dt} s, this package's step is {DT} s")
-    for k, kinds in DTYPE_KINDS.items():
-        if arrays[k].dtype.kind not in kinds:
-            raise DataFileError(
-                f"{path}: dataset {k!r} has dtype {arrays[k].dtype}, expected "
-                + " or ".join(KIND_NAMES[c] for c in kinds)
-            )
     n = len(arrays["goals"])
-    T1 = int(horizon) + 1
-    expected = {
-        "positions": (n, T1, 2),
-        "velocities": (n, T1, 2),
-        "commands": (n, T1, 2),
-        "starts": (n, 4),
-        "goals": (n, 2),
-        "goal_index": (n,),
-        "scene_index": (n,),
-        "obstacles": (n, MAX_OBSTACLES, OBSTACLE_FEATURES),
-        "converged": (n,),
-        "cost": (n,),
-        "violation": (n, 4),
-        "iterations": (n,),
-    }
-    for k, shape in expected.items():
-        if arrays[k].shape != shape:
-            raise DataFileError(
-                f"{path}: dataset {k!r} has shape {arrays[k].shape}, expected {shape}"
-            )
     if n and (arrays["scene_index"].min() < 0 or arrays["scene_index"].max() >= len(scenes)):
         raise DataFileError(f"{path}: scene_index out of range for {len(scenes)} scenes")
     converged = arrays["converged"]
