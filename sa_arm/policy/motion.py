@@ -33,6 +33,7 @@ from sa_arm.constants import MAX_OBSTACLES
 from sa_arm.errors import InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
 from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+from sa_arm.policy.motion_checkpoint import check_motion_state
 from sa_arm.policy.motion_shield import shield_np, shield_planes_, shield_torch
 
 KIND = "motion"
@@ -380,13 +381,15 @@ class MotionNet(nn.Module):
         """Load a ``motion`` checkpoint; with ``cfg``, refuse one of another architecture.
 
         Raises:
-            sa_arm.errors.CheckpointError: not a motion checkpoint, another package version, or
-                another architecture.
+            sa_arm.errors.CheckpointError: not a motion checkpoint, another package version,
+                another architecture, or another input width (another obstacle encoding,
+                :mod:`sa_arm.policy.motion_checkpoint`).
         """
         expected = {"net": cfg.to_dict()} if cfg is not None else None
         ckpt = load_checkpoint(path, KIND, expected)
         from sa_arm.errors import CheckpointError
 
+        check_motion_state(path, ckpt.state_dict, N_FEATURES)
         try:
             net = cls(MotionNetConfig.from_dict(ckpt.config["net"]))
             net.load_state_dict(ckpt.state_dict)
