@@ -1,5 +1,5 @@
 """A motion checkpoint of another obstacle encoding is refused naming the input width, not with
-torch's list of size mismatches.
+torch's list of size mismatches; one with a normalisation SD <= 0 is refused at load.
 
 The features are velocity (2), goal - position (2), position (2) and 3 obstacle slots of 6
 numbers: 24. A network trained on 4 slots (or on slots of 8) takes 30.
@@ -49,3 +49,21 @@ def test_another_obstacle_encoding_is_named(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match=message) as info:
         MotionPolicy.from_checkpoint(bad)
     assert "obstacle encoding" in str(info.value) and "size mismatch" not in str(info.value)
+
+
+@pytest.mark.parametrize(("buffer", "size"), [("in_std", WIDTH), ("out_std", 2)])
+@pytest.mark.parametrize("sd", [0.0, -0.5])
+def test_a_normalisation_sd_that_is_not_positive_is_refused(
+    tmp_path: Path, buffer: str, size: int, sd: float
+) -> None:
+    """An input SD of 0 divides by zero (NaN commands); an output SD of 0 zeroes a command
+    component; training clamps both to >= 1e-3."""
+    std = torch.ones(size)
+    std[1] = sd
+    with pytest.raises(CheckpointError, match=rf"normalisation '{buffer}' holds 1 SD\(s\) <= 0"):
+        MotionPolicy.from_checkpoint(_saved(tmp_path, {buffer: std}))
+
+
+def test_a_tiny_positive_sd_still_loads(tmp_path: Path) -> None:
+    std = torch.full((2,), 1e-3)  # training's floor
+    assert MotionNet.load(_saved(tmp_path, {"out_std": std})).out_std.tolist() == std.tolist()

@@ -382,8 +382,8 @@ class MotionNet(nn.Module):
 
         Raises:
             sa_arm.errors.CheckpointError: not a motion checkpoint, another package version,
-                another architecture, or another input width (another obstacle encoding,
-                :mod:`sa_arm.policy.motion_checkpoint`).
+                another architecture, another input width (another obstacle encoding), or a
+                normalisation SD <= 0 (:mod:`sa_arm.policy.motion_checkpoint`).
         """
         expected = {"net": cfg.to_dict()} if cfg is not None else None
         ckpt = load_checkpoint(path, KIND, expected)

@@ -4,6 +4,9 @@
   :data:`~sa_arm.constants.MAX_OBSTACLES` obstacle slots of
   :data:`~sa_arm.geometry.OBSTACLE_FEATURES` numbers each; a checkpoint trained on another
   obstacle encoding has another width, which torch reports only as a list of size mismatches.
+- The normalisation SDs: the network divides its inputs by ``in_std`` and multiplies its
+  outputs by ``out_std``. Training clamps both to at least 1e-3; an SD of 0 gives NaN commands
+  (input) or a command component that is always 0 (output), with no error.
 """
 
 from __future__ import annotations
@@ -19,16 +22,20 @@ from sa_arm.geometry import OBSTACLE_FEATURES
 
 WIDTH_TENSORS = ("in_mean", "in_std", "mlp.0.weight")
 """Tensors whose last dimension is the input width."""
+SD_BUFFERS = ("in_std", "out_std")
+"""Normalisation SDs: the input's (divided by) and the output's (multiplied by)."""
 
 
 def check_motion_state(
     path: str | os.PathLike[str], state: dict[str, Any], n_features: int
 ) -> None:
     """Refuse a motion checkpoint's ``state`` (its state dict) of another input width than
-    ``n_features`` (:data:`sa_arm.policy.motion.N_FEATURES`, 24), naming ``path``.
+    ``n_features`` (:data:`sa_arm.policy.motion.N_FEATURES`, 24) or with a normalisation
+    SD <= 0, naming ``path`` (NaN is refused by load_checkpoint).
 
     Raises:
-        sa_arm.errors.CheckpointError: naming the tensor and both widths.
+        sa_arm.errors.CheckpointError: naming the tensor and both widths, or the
+            buffer and how many of its SDs are <= 0.
     """
     for name in WIDTH_TENSORS:
         t = state.get(name)
@@ -38,4 +45,12 @@ def check_motion_state(
                 f"network takes {n_features} (velocity, goal - position, position: 6, and "
                 f"{MAX_OBSTACLES} obstacle slots of {OBSTACLE_FEATURES}, sa_arm.geometry): a "
                 "network of another obstacle encoding; retrain it on this package's data"
+            )
+    for name in SD_BUFFERS:
+        t = state.get(name)
+        if isinstance(t, torch.Tensor) and not bool((t > 0).all()):
+            raise CheckpointError(
+                f"{path}: normalisation {name!r} holds {int((~(t > 0)).sum())} SD(s) <= 0 "
+                "(training keeps them >= 1e-3; an input SD of 0 gives NaN commands, an output "
+                "SD of 0 a command component that is always 0); retrain it"
             )
