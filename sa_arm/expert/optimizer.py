@@ -521,8 +521,9 @@ def optimize_trajectory(
         InvalidCommandError: NaN / inf or wrongly shaped input.
         SceneError: start or goal outside the workspace.
         InfeasibleProblemError: goal inside an obstacle or its margin.
+        ValueError: settings :meth:`SolverConfig.check` refuses (e.g. ``max_iterations`` 0).
     """
-    cfg = cfg or SolverConfig()
+    cfg = (cfg or SolverConfig()).check()  # ~6 us; a run takes milliseconds
     pc = cfg.problem
     obs_in = np.zeros((0, OBSTACLE_FEATURES)) if obstacles is None else obstacles
     p0, v0, g, obs = _check_inputs(start, start_velocity, goal, obs_in, pc.margin)

@@ -1,0 +1,48 @@
+"""optimize_trajectory on degenerate problems: each gives a named error or a documented result.
+
+Settings SolverConfig.check refuses (0 or -1 iterations, a horizon of 1) were run by the Python
+API: 0 and -1 iterations returned 'converged' after 13-14 fallback iterations, a horizon of 1
+died in numpy ('zero-size array to reduction operation maximum').
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sa_arm.errors import InvalidCommandError
+from sa_arm.expert import InfeasibleProblemError, ProblemConfig, SolverConfig, optimize_trajectory
+
+START = np.array([0.1, 0.1])
+GOAL = np.array([0.3, 0.3])
+REST = np.zeros(2)
+
+
+@pytest.mark.parametrize(
+    ("cfg", "flag"),
+    [
+        (dataclasses.replace(SolverConfig(), max_iterations=0), "--solver.max-iterations"),
+        (dataclasses.replace(SolverConfig(), max_iterations=-1), "--solver.max-iterations"),
+        (SolverConfig(problem=ProblemConfig(horizon=1)), "--solver.problem.horizon"),
+    ],
+)
+def test_settings_the_cli_refuses_are_refused_by_the_api(cfg: SolverConfig, flag: str) -> None:
+    with pytest.raises(ValueError, match=flag):
+        optimize_trajectory(START, REST, GOAL, None, cfg)
+
+
+def test_a_start_at_rest_on_the_goal_stays_there() -> None:
+    r = optimize_trajectory(GOAL, REST, GOAL)
+    assert r.converged
+    np.testing.assert_allclose(r.positions, np.broadcast_to(GOAL, r.positions.shape), atol=1e-9)
+    np.testing.assert_allclose(r.commands, 0.0, atol=1e-9)
+
+
+def test_a_goal_inside_an_obstacle_and_a_nan_start_are_named() -> None:
+    disc = np.array([[1.0, 0.0, 0.3, 0.3, 0.03, 0.0]])  # present, disc at the goal, r = 3 cm
+    with pytest.raises(InfeasibleProblemError, match="from an obstacle"):
+        optimize_trajectory(START, REST, GOAL, disc)
+    with pytest.raises(InvalidCommandError, match="start: contains NaN"):
+        optimize_trajectory(np.array([np.nan, 0.1]), REST, GOAL)
