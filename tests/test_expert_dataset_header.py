@@ -63,3 +63,20 @@ def test_train_motion_exits_2_naming_the_file(
     assert main(["train", "motion", "--data", str(bad), "--out", str(out), "--epochs", "1"]) == 2
     assert f"{bad}: dataset 'positions' has shape ({HUGE}, " in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_directory_an_empty_and_a_text_file_are_named(tmp_path: Path) -> None:
+    """``--data`` given a folder said 'not an HDF5 file ([Errno 21] Unable to synchronously
+    open file (file read failed: time = ...' over two lines; an empty file 'file signature not
+    found'."""
+    empty = tmp_path / "empty.h5"
+    empty.touch()
+    text = tmp_path / "text.h5"
+    text.write_text("positions,velocities\n")
+    for path, what in [
+        (tmp_path, "a directory, not an expert dataset"),
+        (empty, r"an empty file \(0 bytes\), not an expert dataset"),
+        (text, "not an HDF5 file"),
+    ]:
+        with pytest.raises(DataFileError, match=rf"^{tmp_path}.*: {what}"):
+            load_expert_dataset(path)

@@ -283,17 +283,22 @@ def load_expert_dataset(path: str | os.PathLike[str]) -> ExpertDataset:
     """Read an expert dataset, validating its layout.
 
     Raises:
-        DataFileError: missing file, not HDF5, wrong format or version, a missing dataset or
-            attribute, a horizon that is not a positive integer, another step ``dt`` than
-            :data:`sa_arm.constants.DT`, a dataset header of the wrong shape or dtype (checked
-            before any data is read, :mod:`sa_arm.expert.dataset_header`), or NaN or inf in a
-            converged trajectory; the message names which.
+        DataFileError: missing file, a directory, an empty file, not HDF5, wrong format or
+            version, a missing dataset or attribute, a horizon that is not a positive integer,
+            another step ``dt`` than :data:`sa_arm.constants.DT`, a dataset header of the wrong
+            shape or dtype (checked before any data is read,
+            :mod:`sa_arm.expert.dataset_header`), or NaN or inf in a converged trajectory; the
+            message names which.
     """
     import h5py
 
     path = Path(path)
     if not path.exists():
         raise DataFileError(f"{path}: no such expert dataset")
+    if path.is_dir():
+        raise DataFileError(f"{path}: a directory, not an expert dataset")
+    if path.stat().st_size == 0:
+        raise DataFileError(f"{path}: an empty file (0 bytes), not an expert dataset")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
