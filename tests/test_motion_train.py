@@ -53,7 +53,8 @@ def test_a_dataset_of_one_scene_is_refused_naming_the_split(tmp_path):
             scenes="open", trajectories=4, out=str(data), seed=5, backend="serial", progress=False
         )
     )
-    with pytest.raises(DataFileError, match=r"one.h5: 1 scene\(s\); need at least 2"):
+    message = r"one.h5: 1 scene\(s\) with a converged trajectory .*need at least 2"
+    with pytest.raises(DataFileError, match=message):
         train_motion(MotionTrainConfig(data=str(data), out=str(tmp_path / "m.pt"), progress=False))
     assert not (tmp_path / "m.pt").exists()
 

@@ -146,9 +146,12 @@ def train_motion(cfg: MotionTrainConfig) -> dict[str, Any]:
     s = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
     scenes = np.unique(s["scene"])
     if len(scenes) < 2:
+        files = ", ".join(str(p) for p in (cfg.data, *cfg.extra_data))
+        converged = sum(len(np.unique(part["trajectory"])) for part in parts)
         raise DataFileError(
-            f"{cfg.data}: {len(scenes)} scene(s); need at least 2, since whole scenes are held "
-            f"out for validation (val_fraction {cfg.val_fraction})"
+            f"{files}: {len(scenes)} scene(s) with a converged trajectory ({converged} "
+            "converged trajectories; only they are training samples); need at least 2, since "
+            f"whole scenes are held out for validation (val_fraction {cfg.val_fraction})"
         )
     n_val = min(len(scenes) - 1, max(1, round(cfg.val_fraction * len(scenes))))
     val_scenes = rng.choice(scenes, size=n_val, replace=False)
