@@ -149,14 +149,30 @@ def _relabel(job: _Job) -> dict[str, list[Any]]:
     return rows
 
 
+def _check_counts(cfg: MotionAggregateConfig) -> None:
+    """Refuse counts below 1 and a noise SD that is not finite and >= 0, naming the field."""
+    for name in ("episodes", "states_per_episode", "steps"):
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name}: expected a whole number >= 1, got {v!r}")
+    if not (np.isfinite(cfg.noise) and cfg.noise >= 0):
+        raise ValueError(f"noise: expected a finite SD >= 0 [m/s], got {cfg.noise!r}")
+
+
 def aggregate_motion_states(cfg: MotionAggregateConfig) -> dict[str, Any]:
     """Roll out ``cfg.checkpoint``, relabel visited states with the optimizer, write ``cfg.out``.
+
+    Raises:
+        ValueError: the evaluation-set seed, a count below 1 or a noise SD that is not finite
+            and >= 0 (before any rollout), or no visited state that could be relabelled
+            (nothing written).
 
     Returns:
         Summary: ``path``, ``trajectories``, ``converged_fraction``.
     """
     if cfg.seed == EVAL_SET_SEED:
         raise ValueError(f"seed {cfg.seed} is the evaluation-set seed; use another")
+    _check_counts(cfg)
     scenes = [sample_scene(cfg.scenes, cfg.seed * SEED_STRIDE + i) for i in range(cfg.episodes)]
     problems = _rollout_states(cfg, scenes)
     scene_json = {i: s.to_json() for i, s in enumerate(scenes)}
@@ -169,6 +185,12 @@ def aggregate_motion_states(cfg: MotionAggregateConfig) -> dict[str, Any]:
     for rows in map_jobs(_relabel, jobs, cfg.backend, cfg.workers, "relabel", cfg.progress):
         for k in PER_TRAJECTORY:
             cols[k].extend(rows[k])
+    if not cols["goals"]:
+        raise ValueError(
+            f"none of the {len(problems)} visited states of {cfg.episodes} rollouts could be "
+            f"relabelled (each rests at its goal or can no longer avoid contact); {cfg.out} is "
+            "not written"
+        )
     arrays = {k: np.asarray(cols[k], dtype=dt) for k, dt in PER_TRAJECTORY.items()}
     attrs = dataset_attrs(
         cfg.scenes,
