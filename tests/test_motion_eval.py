@@ -31,3 +31,12 @@ def test_pursuit_in_free_space_always_succeeds_without_contact():
     assert out["success_rate"] == 1.0
     assert out["contact_rate"] == 0.0
     assert np.isfinite(out["path_ratio_mean"])
+
+
+def test_no_episodes_is_refused_naming_it():
+    """episodes=0 or -2 died in numpy's 'need at least one array to stack' (measured)."""
+    import pytest
+
+    for bad in (0, -2, True):
+        with pytest.raises(ValueError, match=rf"episodes: expected a whole number >= 1, got {bad}"):
+            evaluate_motion(_Still(), "open", episodes=bad)

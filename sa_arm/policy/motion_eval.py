@@ -65,9 +65,14 @@ def evaluate_motion(
 
     Returns:
         The metrics of the module docstring plus ``episodes``, ``family``, ``optimizer_converged``.
+
+    Raises:
+        ValueError: ``episodes`` is not a whole number >= 1.
     """
     from sa_arm.worlds.planar import PlanarWorldBatch
 
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes: expected a whole number >= 1, got {episodes!r}")
     solver = solver or SolverConfig()
     scenes = _scenes(family, episodes)
     rng = np.random.default_rng([seed, 0x3E7A])
