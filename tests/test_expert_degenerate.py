@@ -46,3 +46,18 @@ def test_a_goal_inside_an_obstacle_and_a_nan_start_are_named() -> None:
         optimize_trajectory(START, REST, GOAL, disc)
     with pytest.raises(InvalidCommandError, match="start: contains NaN"):
         optimize_trajectory(np.array([np.nan, 0.1]), REST, GOAL)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("trajectories", True), ("trajectories", 2.5), ("per_scene", 1.5)]
+)
+def test_dataset_counts_that_are_no_whole_number_are_named(tmp_path, field, value) -> None:
+    """trajectories=True ran 1 trajectory, 2.5 raised 'float' object cannot be interpreted as
+    an integer, per_scene=1.5 'seed: expected a non-negative integer, got 1000003.0'."""
+    from sa_arm.expert import ExpertDatasetConfig, generate_expert_dataset
+
+    out = tmp_path / "x.h5"
+    cfg = ExpertDatasetConfig(trajectories=4, out=str(out), backend="serial", progress=False)
+    with pytest.raises(ValueError, match=rf"{field}: expected a whole number >= 1, got {value}"):
+        generate_expert_dataset(dataclasses.replace(cfg, **{field: value}))
+    assert not out.exists()

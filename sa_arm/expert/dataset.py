@@ -171,10 +171,10 @@ def _check_seed(cfg: ExpertDatasetConfig) -> None:
         raise SceneError(
             f"seed {cfg.seed} is the evaluation-set seed; expert data must use other seeds"
         )
-    if cfg.trajectories < 1 or cfg.per_scene < 1:
-        raise ValueError(
-            f"trajectories and per_scene must be positive, got {cfg.trajectories}, {cfg.per_scene}"
-        )
+    for name in ("trajectories", "per_scene"):
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            raise ValueError(f"{name}: expected a whole number >= 1, got {v!r}")
 
 
 def generate_expert_dataset(cfg: ExpertDatasetConfig) -> dict[str, Any]:
