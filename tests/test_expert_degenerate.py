@@ -61,3 +61,19 @@ def test_dataset_counts_that_are_no_whole_number_are_named(tmp_path, field, valu
     with pytest.raises(ValueError, match=rf"{field}: expected a whole number >= 1, got {value}"):
         generate_expert_dataset(dataclasses.replace(cfg, **{field: value}))
     assert not out.exists()
+
+
+@pytest.mark.parametrize("shape", [(1, 5), (2, 7), (3, 4), (6,)])
+def test_obstacles_not_k_by_6_are_named(shape: tuple[int, ...]) -> None:
+    """The encoding is one row of 6 per obstacle. Before, any array was reshaped to (-1, 6):
+    (3, 4) of ones became 2 obstacles ('goal ... is -0.3000 m from an obstacle'), (1, 5) and
+    (2, 7) raised numpy's 'cannot reshape array of size 5 into shape (6)'."""
+    with pytest.raises(InvalidCommandError, match=rf"obstacles: expected shape \(K, 6\).*{shape}"):
+        optimize_trajectory(START, REST, GOAL, np.ones(shape))
+
+
+def test_no_obstacles_in_any_empty_form_is_free_space() -> None:
+    free = optimize_trajectory(START, REST, GOAL)
+    for empty in (np.zeros((0, 6)), [], np.zeros((3, 6))):  # absent slots are ignored
+        r = optimize_trajectory(START, REST, GOAL, empty)
+        np.testing.assert_array_equal(r.positions, free.positions)

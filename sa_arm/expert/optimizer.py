@@ -223,11 +223,17 @@ def _check_inputs(
     p0 = check_finite_vector(start, "start", (2,))
     v0 = check_finite_vector(start_velocity, "start_velocity", (2,))
     g = check_finite_vector(goal, "goal", (2,))
-    obs = (
-        np.asarray(obstacles, dtype=float).reshape(-1, OBSTACLE_FEATURES)
-        if np.size(obstacles)
-        else np.zeros((0, OBSTACLE_FEATURES))
-    )
+    try:
+        obs = np.asarray(obstacles, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"obstacles: not numbers ({exc})") from None
+    if not obs.size:
+        obs = np.zeros((0, OBSTACLE_FEATURES))
+    if obs.ndim != 2 or obs.shape[1] != OBSTACLE_FEATURES:
+        raise InvalidCommandError(
+            f"obstacles: expected shape (K, {OBSTACLE_FEATURES}) (one row [present, is_box, cx, "
+            f"cy, sx, sy] per obstacle), got {obs.shape}"
+        )
     if not np.all(np.isfinite(obs)):
         raise InvalidCommandError("obstacles: contains NaN or inf")
     hi = np.asarray(WORKSPACE_SIZE)
@@ -518,7 +524,7 @@ def optimize_trajectory(
         The trajectory; check :attr:`TrajectoryResult.converged` before using it.
 
     Raises:
-        InvalidCommandError: NaN / inf or wrongly shaped input.
+        InvalidCommandError: NaN / inf or wrongly shaped input (obstacles not (K, 6)).
         SceneError: start or goal outside the workspace.
         InfeasibleProblemError: goal inside an obstacle or its margin.
         ValueError: settings :meth:`SolverConfig.check` refuses (e.g. ``max_iterations`` 0).
