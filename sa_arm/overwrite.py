@@ -25,7 +25,6 @@ TEXT = "text"
 """What a JSON, markdown or HTML output writes."""
 EXPERT = "expert"
 """What ``sa-arm expert`` writes: an HDF5 expert dataset (root attribute ``format``)."""
-EXPERT_FORMAT = "sa_arm.expert"
 EXPERT_THERE = "an expert dataset (HDF5)"
 
 
@@ -50,11 +49,13 @@ def checkpoint_kind(path: Path) -> str | None:
     another tool's readable torch file, None if it cannot be read as tensors and containers."""
     import torch
 
+    from sa_arm.policy.checkpoint import FORMAT  # that module imports this one
+
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception:
         return None
-    if isinstance(payload, dict) and payload.get("format") == "sa_arm.checkpoint":
+    if isinstance(payload, dict) and payload.get("format") == FORMAT:
         return str(payload.get("kind"))
     return ""
 
@@ -64,13 +65,15 @@ def hdf5_kind(path: Path) -> str:
     group), or something else."""
     import h5py
 
+    from sa_arm.expert.dataset import FORMAT
+
     try:
         with h5py.File(path, "r") as f:
             value = f.attrs.get("format")
             episodes = "data" in f
     except (OSError, RuntimeError, ValueError):
         return "an unreadable HDF5 file"
-    if (value.decode() if isinstance(value, bytes) else value) == EXPERT_FORMAT:
+    if (value.decode() if isinstance(value, bytes) else value) == FORMAT:
         return EXPERT_THERE
     return "an episode file (HDF5)" if episodes else "an HDF5 file"
 

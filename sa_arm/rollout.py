@@ -13,6 +13,7 @@ randomness from its own seed, so results are bit-identical on every backend.
 from __future__ import annotations
 
 import importlib
+import inspect
 import logging
 import math
 import os
@@ -223,8 +224,6 @@ def checked_operator(obj: object, spec: str) -> Operator:
 
 def _signature(fn: Callable[..., Any]) -> str:
     """``fn``'s signature as text, e.g. ``(self)`` -> ``()`` for a bound method."""
-    import inspect
-
     try:
         return str(inspect.signature(fn))
     except ValueError:

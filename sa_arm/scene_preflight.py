@@ -4,11 +4,10 @@
 arm's table cannot hold (blocks overlapping, the start inside an obstacle, a block MuJoCo cannot
 give a mass) only when an episode reset the arm with it: with a bad last scene of a 6-scene set,
 ``evaluate --world arm --workers 2`` ran 2 of its 3 jobs (8 s) before it failed (measured), a
-full run all but the last chunk's work. :func:`preflight_scenes` runs each world's own reset
-checks on every scene up front (the planar world's: the Scene's fields, what
-:func:`sa_arm.worlds.base.check_scene` refuses; the arm's: the same, then
-:func:`sa_arm.worlds.arm.scene_models.build_scene_models`, about 7 ms a scene), so nothing is
-run or written.
+full run all but the last chunk's work. :func:`preflight_scenes` runs the arm's reset checks
+(:func:`sa_arm.worlds.arm.scene_models.build_scene_models`, about 7 ms a scene) on every scene up
+front, so nothing is run or written. The planar world's checks are the Scene's own, run when
+each scene was built (:func:`sa_arm.scene.load_scene_set` names the scene's index).
 """
 
 from __future__ import annotations
@@ -17,7 +16,6 @@ from collections.abc import Iterable, Sequence
 
 from sa_arm.errors import SceneError, UnknownNameError
 from sa_arm.scene import Scene
-from sa_arm.worlds.base import check_scene
 
 WORLDS = ("arm", "planar")
 """The worlds a scene is checked for."""
@@ -25,7 +23,8 @@ WORLDS = ("arm", "planar")
 
 def preflight_scenes(scenes: Sequence[Scene], worlds: Iterable[str], source: str) -> None:
     """Refuse a scene that a world of ``worlds`` would refuse at reset: the first one the
-    Scene's own checks refuse (both worlds), else the first one the arm's table refuses.
+    arm's table refuses (the Scene's own checks, all the planar world has, ran when it was
+    built).
 
     Args:
         scenes: The run's scenes (episode ``i`` runs scene ``i mod len(scenes)``).
@@ -33,19 +32,13 @@ def preflight_scenes(scenes: Sequence[Scene], worlds: Iterable[str], source: str
         source: What the scenes came from (the scene-set file), named in the error.
 
     Raises:
-        SceneError: ``'<source>: scene <i>: <problem>'``, or with ``on the arm's table`` before
-            the problem if only the arm refuses it.
+        SceneError: ``'<source>: scene <i>: on the arm's table: <problem>'``.
         UnknownNameError: an unknown world.
     """
     worlds = tuple(worlds)
     for world in worlds:
         if world not in WORLDS:
             raise UnknownNameError("world", world, WORLDS)
-    for i, scene in enumerate(scenes):
-        try:
-            check_scene(scene)
-        except SceneError as exc:
-            raise SceneError(f"{source}: scene {i}: {exc}") from None
     if "arm" not in worlds:
         return
     from sa_arm.worlds.arm.scene_models import build_scene_models  # mujoco: for the arm only

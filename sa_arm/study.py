@@ -37,6 +37,7 @@ from sa_arm.scene import Scene, check_family, evaluation_scenes, sample_scenes
 from sa_arm.scene_preflight import preflight_scenes
 
 COLLECT_SCENE_SEED = 1
+"""Seed of the scenes of collected (training) data; disjoint from the evaluation sets."""
 RESUME_CHECK_EPISODES = 8
 """Stored episodes a resumed ``collect`` runs again and compares (:func:`check_reproduces`).
 A change of behaviour that alters 4 in 10 episodes (the participants' speed-accuracy change
@@ -44,7 +45,6 @@ of 2026-12 altered 539 of 1,400) goes unnoticed with probability 0.6^8 < 2 %."""
 RESUME_CHECK_TOLERANCE = 1e-6
 """Largest gripper-position difference [m] between a stored and a rerun episode that counts as
 the same episode (the networks' float32 results depend on the batch by ~1e-7)."""
-"""Seed of the scenes of collected (training) data; disjoint from the evaluation sets."""
 
 
 def episode_specs(

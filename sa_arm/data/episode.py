@@ -21,6 +21,7 @@ from sa_arm.data.schema import (
     REQUIRED_FIELDS,
     STEP_FIELDS,
 )
+from sa_arm.json_values import numpy_default
 
 _INT64 = np.iinfo(np.int64)
 
@@ -166,17 +167,9 @@ def _jsonable(value: Any) -> Any:
     elif dataclasses.is_dataclass(value) and not isinstance(value, type):
         value = dataclasses.asdict(value)
     try:
-        return json.loads(json.dumps(value, default=_json_default, allow_nan=True))
+        return json.loads(json.dumps(value, default=numpy_default, allow_nan=True))
     except (TypeError, ValueError):
         return value  # left for validation to name
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def _normalise_attrs(attrs: Mapping[str, Any]) -> dict[str, Any]:

@@ -49,6 +49,7 @@ import numpy as np
 
 from sa_arm.constants import MAX_SPEED
 from sa_arm.errors import InvalidCommandError, OperatorError
+from sa_arm.json_values import numpy_default
 from sa_arm.scene import Scene
 from sa_arm.worlds.base import PlanarView, check_grasp
 
@@ -109,22 +110,13 @@ def described(params: object, where: str) -> dict[str, Any]:
     out = dict(params)
     for key, value in out.items():
         try:
-            json.dumps({key: value}, default=_numpy_json, allow_nan=True)
+            json.dumps({key: value}, default=numpy_default, allow_nan=True)
         except (TypeError, ValueError) as exc:
             raise OperatorError(
                 f"{where} returned {key!r}: {type(value).__name__}, which is not "
                 f"JSON-serialisable ({exc}); give numbers, strings, lists or dicts"
             ) from None
     return out
-
-
-def _numpy_json(obj: object) -> object:
-    """numpy scalars and arrays as JSON values (as the episode files write them)."""
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
 
 
 def validate_command(velocity: object, grasp: object, field: str = "a_u") -> OperatorCommand:
@@ -148,7 +140,7 @@ def real_array(value: object, field: str) -> np.ndarray:
     try:
         arr = np.asarray(value)
         if arr.dtype.kind != "c":
-            return np.asarray(value, dtype=float)
+            return arr.astype(float, copy=False)
     except (TypeError, ValueError) as exc:
         raise InvalidCommandError(f"{field}: not numeric ({exc})") from None
     except Exception as exc:  # an array-like's __array__ failed

@@ -21,7 +21,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -269,6 +269,28 @@ def load_checkpoint(
         data_hash=str(payload.get("data_hash", "")),
         package_version=version,
     )
+
+
+def check_sds(
+    path: str | os.PathLike[str], state: Mapping[str, Any], buffers: Sequence[str], effect: str
+) -> None:
+    """Refuse normalisation SDs that are not all > 0 in the ``buffers`` of ``state`` (a loaded
+    checkpoint's state dict; a missing buffer passes): the networks divide or multiply by them,
+    and an SD of 0 loads without error and gives NaN or constant outputs.
+
+    Args:
+        effect: What such an SD does in this network (for the message).
+
+    Raises:
+        CheckpointError: naming ``path``, the buffer and how many of its SDs are <= 0.
+    """
+    for name in buffers:
+        t = state.get(name)
+        if isinstance(t, torch.Tensor) and not bool((t > 0).all()):
+            raise CheckpointError(
+                f"{path}: normalisation {name!r} holds {int((~(t > 0)).sum())} SD(s) <= 0 "
+                f"({effect}); retrain it"
+            )
 
 
 FLOAT32_MAX = float(torch.finfo(torch.float32).max)

@@ -94,7 +94,7 @@ from torch import nn
 from sa_arm.constants import INTENT_GRID, MAX_OBSTACLES, N_OBJECTS, WORKSPACE_SIZE
 from sa_arm.errors import CheckpointError, InvalidCommandError
 from sa_arm.geometry import OBSTACLE_FEATURES
-from sa_arm.policy.checkpoint import load_checkpoint, save_checkpoint
+from sa_arm.policy.checkpoint import check_sds, load_checkpoint, save_checkpoint
 from sa_arm.policy.intent_readout import (
     axis_masks,
     cell_centres,
@@ -588,13 +588,7 @@ class IntentNet(nn.Module):
             raise CheckpointError(
                 f"{path}: weights do not fit the stored architecture ({exc})"
             ) from None
-        for buffer in ("in_std", "object_std"):
-            std = ckpt.state_dict.get(buffer)
-            if std is not None and not bool((std > 0).all()):
-                raise CheckpointError(
-                    f"{path}: input normalisation {buffer!r} holds {int((std <= 0).sum())} "
-                    "SD(s) <= 0 (every step would divide by it: NaN); retrain it"
-                )
+        check_sds(path, ckpt.state_dict, ("in_std", "object_std"), "every step divides by it: NaN")
         train = ckpt.config.get("train", {})
         window = train.get("window", 5) if isinstance(train, dict) else None
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:

@@ -19,6 +19,7 @@ import torch
 from sa_arm.constants import MAX_OBSTACLES
 from sa_arm.errors import CheckpointError
 from sa_arm.geometry import OBSTACLE_FEATURES
+from sa_arm.policy.checkpoint import check_sds
 
 WIDTH_TENSORS = ("in_mean", "in_std", "mlp.0.weight")
 """Tensors whose last dimension is the input width."""
@@ -46,11 +47,10 @@ def check_motion_state(
                 f"{MAX_OBSTACLES} obstacle slots of {OBSTACLE_FEATURES}, sa_arm.geometry): a "
                 "network of another obstacle encoding; retrain it on this package's data"
             )
-    for name in SD_BUFFERS:
-        t = state.get(name)
-        if isinstance(t, torch.Tensor) and not bool((t > 0).all()):
-            raise CheckpointError(
-                f"{path}: normalisation {name!r} holds {int((~(t > 0)).sum())} SD(s) <= 0 "
-                "(training keeps them >= 1e-3; an input SD of 0 gives NaN commands, an output "
-                "SD of 0 a command component that is always 0); retrain it"
-            )
+    check_sds(
+        path,
+        state,
+        SD_BUFFERS,
+        "training keeps them >= 1e-3; an input SD of 0 gives NaN commands, an output SD of 0 "
+        "a command component that is always 0",
+    )
